@@ -1,0 +1,50 @@
+// A calibration dataset in memory: the phantom's control points and, for each view, the
+// console's (alpha, beta, SID) and the detected image points. The file format is
+// docs/dataset-format.md; read_dataset / write_dataset implement it.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace carm::fit {
+
+// How a view was taken (docs/dataset-format.md). Plate-on-detector views share no world
+// frame with the motion views: the plate moves with the detector (MODEL.md (28)-(31)).
+enum class Setup { Motion, PlateOnDetector };
+
+struct ImagePoint {
+  int id = 0;          // control-point id, a key of Dataset::phantom
+  double u = 0, v = 0;  // px, centre of the top-left pixel at (0, 0)
+};
+
+struct DatasetView {
+  double alpha_deg = 0, beta_deg = 0, sid_mm = 0;
+  Setup setup = Setup::Motion;
+  std::vector<ImagePoint> points;
+  std::string image;  // optional path of the view's image, relative to the dataset file
+};
+
+struct Dataset {
+  int width = 0, height = 0;        // image size, px
+  double pixel_spacing_mm = 0;      // detector pixel pitch; 0 when the file does not say
+  std::map<int, Eigen::Vector3d> phantom;  // id -> X, Y, Z in mm, phantom frame
+  std::vector<DatasetView> views;
+  std::string device, phantom_name;  // free text, copied into the blob's metadata
+  std::string path;                  // where it was read from ("" when built in memory)
+  std::vector<std::string> warnings;  // filled by read_dataset
+};
+
+// Bad input: the message names the file, the view index and the field.
+struct DatasetError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+Dataset read_dataset(const std::string& path);  // throws DatasetError
+// Writes atomically (temporary file, then rename); throws DatasetError on failure.
+void write_dataset(const Dataset& d, const std::string& path);
+
+}  // namespace carm::fit

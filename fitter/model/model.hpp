@@ -1,0 +1,127 @@
+// The calibrated C-arm model as the fitter holds it, and the Eigen reference evaluation
+// of docs/blob-format.md section 5. The runtime's tests compare against this code, so it
+// is written for clarity, not speed.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace carm::fit {
+
+using Mat3 = Eigen::Matrix3d;
+using Vec3 = Eigen::Vector3d;
+using Mat34 = Eigen::Matrix<double, 3, 4>;
+using Mat4 = Eigen::Matrix4d;
+
+// Numbers fixed by docs/blob-format.md; they never change meaning.
+enum class ModelKind : std::uint32_t { M1 = 1, M2 = 2, M3 = 3, Dumay = 4, PerView = 5 };
+enum class FocalKind : std::uint32_t { Fixed = 1, LinearSid = 2 };
+
+const char* model_kind_name(ModelKind kind);  // "m1", "m2", "m3", "dumay", "per-view"
+
+// The kinematic chain of MODEL.md (4)-(8): T_w_cam = E0 * Ealpha * Ebeta * Eac.
+struct Kinematics {
+  Mat3 E0_R = Mat3::Identity();  // rotation of E0 = T_w_ref
+  Vec3 E0_t = Vec3::Zero();      // translation of E0, mm
+  double r = 800.0;              // source-circle radius, mm
+  Vec3 a = Vec3::UnitY();        // alpha axis direction in ref, unit
+  Vec3 p = Vec3(0, 0, 800.0);    // a point on the alpha axis in ref, mm
+  Mat3 Eac = Mat3::Identity();   // rotation mot -> cam
+};
+
+// Rigid 4x4 transforms of the chain; angles in degrees.
+Mat4 ealpha(const Kinematics& k, double alpha_deg);
+Mat4 ebeta(double r, double beta_deg);
+Mat4 T_w_cam(const Kinematics& k, double alpha_deg, double beta_deg);
+
+// u0 or v0 as a bivariate polynomial of total degree `degree` in the normalised angles
+// x = (alpha - alpha_c) / alpha_s, y = (beta - beta_c) / beta_s (MODEL.md (24)).
+struct AnglePoly {
+  int degree = 0;
+  double alpha_c = 0.0, alpha_s = 30.0, beta_c = 0.0, beta_s = 30.0;
+  std::vector<double> coef = {0.0};  // (degree+1)(degree+2)/2 terms, j = n(n+1)/2 + m
+
+  static int term_count(int degree) { return (degree + 1) * (degree + 2) / 2; }
+  double eval(double alpha_deg, double beta_deg) const;
+  // The monomials x^(n-m) y^m at (alpha, beta), in coefficient order.
+  std::vector<double> basis(double alpha_deg, double beta_deg) const;
+};
+
+struct ViewKey {
+  double alpha_deg = 0.0, beta_deg = 0.0, sid_mm = 0.0;
+};
+
+struct Domain {
+  double alpha_min_deg = 0.0, alpha_max_deg = 0.0;
+  double beta_min_deg = 0.0, beta_max_deg = 0.0;
+  double sid_min_mm = 0.0, sid_max_mm = 0.0;
+  double angle_tol_deg = 0.5;  // a query this close to a calibrated view counts as it
+  double sid_tol_mm = 0.5;
+  std::vector<ViewKey> views;  // the calibrated views, in fit order
+};
+
+// One row of a PER_VIEW model: the view's own K and E.
+struct PerViewCamera {
+  double f = 0.0, u0 = 0.0, v0 = 0.0;
+  Mat3 R = Mat3::Identity();  // world -> camera
+  Vec3 t = Vec3::Zero();
+};
+
+struct Metadata {
+  std::int64_t created_unix_s = 0;
+  std::array<std::uint8_t, 32> dataset_sha256{};
+  double rms_px = 0.0, mean_px = 0.0, max_px = 0.0;
+  std::uint32_t n_points = 0, n_rejected = 0, seed = 0;
+  std::string device, phantom, fitter_version;
+};
+
+struct Model {
+  ModelKind kind = ModelKind::M2;
+  std::uint32_t flags = 0;  // bit 0: points were dewarped before the fit
+  std::uint32_t image_width = 1024, image_height = 1024;
+  double pixel_pitch_mm = 0.2;
+
+  Kinematics kin;  // all kinds but PerView
+
+  FocalKind focal_kind = FocalKind::Fixed;
+  double f_px = 0.0, sid_cal_mm = 0.0;  // Fixed
+  double k_px_per_mm = 0.0, delta_mm = 0.0;  // LinearSid
+
+  AnglePoly u0_poly, v0_poly;  // M2, M3, Dumay
+  Domain domain;
+  std::vector<Eigen::Vector2d> view_pp;  // M1: (u0, v0) of each domain view
+  std::vector<PerViewCamera> view_cams;  // PerView: one camera per domain view
+  Metadata meta;
+};
+
+// Flags of an evaluation; the same bits as the runtime's CARM_FLAG_*.
+enum EvalFlags : std::uint32_t {
+  kOutsideDomain = 1u << 0,
+  kNotCalibratedView = 1u << 1,
+};
+
+struct Pose {
+  Mat3 K = Mat3::Identity();
+  Mat3 R = Mat3::Identity();  // world -> camera
+  Vec3 t = Vec3::Zero();
+  Mat34 P = Mat34::Zero();  // K [R | t], unscaled
+  Vec3 source_w = Vec3::Zero();
+  Vec3 detector_centre_w = Vec3::Zero();
+  std::uint32_t flags = 0;
+};
+
+enum class EvalStatus { Ok, BadInput, SidNotCalibrated };
+
+// docs/blob-format.md section 5, literally. `out` is written only on Ok.
+EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, double sid_mm,
+                          Pose* out);
+
+// Pixel (u, v) of world point X under P; returns false when X is not in front (Z <= 0).
+bool project(const Mat34& P, const Vec3& X, Eigen::Vector2d* uv);
+
+}  // namespace carm::fit

@@ -1,0 +1,1 @@
+# Every test runs through CTest. One folder per component under test.

@@ -1,0 +1,1 @@
+# Command-line front ends, the simulator and the blob decoder.
