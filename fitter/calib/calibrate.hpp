@@ -1,0 +1,99 @@
+// Fitting a C-arm model to a dataset: the models M1, M2, M3 of the paper and the Dumay and
+// per-view baselines (MODEL.md), with robust refinement, identifiability checks,
+// uncertainty and the axis check (32)-(33). This header is the interface between the
+// fitting engine (fitter/calib, fitter/solve) and its front ends (tools/carm_fit, bench).
+#pragma once
+
+#include "dataset/dataset.hpp"
+#include "model/model.hpp"
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace carm::fit {
+
+struct FitOptions {
+  std::optional<ModelKind> kind;  // empty: the most general model the data supports
+  int deg_u = -1, deg_v = -1;     // M2/M3 polynomial degrees; -1: chosen by cross-validation
+  int max_degree = 4;             // cross-validation tries 0..max_degree
+  int cv_folds = 7;               // folds of whole orientations
+  double huber_px = 1.0;          // robust loss threshold, px (<= 0: plain least squares)
+  double reject_sigmas = 5.0;     // reject points beyond this many robust sigmas
+  int max_iterations = 100;
+  std::uint32_t seed = 1;         // recorded in the output (fold assignment)
+  // Progress: a stage name and a fraction in [0, 1]; may be empty.
+  std::function<void(const std::string& stage, double fraction)> progress;
+
+  void validate() const;  // throws std::invalid_argument naming the bad option
+};
+
+struct IterationLog {
+  std::string stage;  // e.g. "m1", "m2(2,3)"
+  int iteration = 0;
+  double cost = 0, rms_px = 0, lambda = 0, step_norm = 0;
+};
+
+struct ParamReport {
+  std::string name;      // e.g. "r", "a.x", "E0.rx", "u0[3]"
+  double value = 0, sigma = 0;  // sigma from the covariance with the n - p denominator
+  bool held = false;     // held at `value` because the data cannot determine it
+  std::string why;       // when held: the reason
+};
+
+struct ViewReport {
+  int dataset_index = 0;
+  double alpha_deg = 0, beta_deg = 0, sid_mm = 0;
+  int n_points = 0, n_rejected = 0;
+  double mean_px = 0, max_px = 0;
+};
+
+struct Rejection {
+  int dataset_index = 0, point_id = 0;
+  double residual_px = 0;
+};
+
+// (32)-(33), per view: the rotation angle and axis recovered from the view's own extrinsic.
+struct AxisCheckRow {
+  int dataset_index = 0;
+  double alpha_deg = 0, beta_deg = 0;
+  double alpha_angle_err_deg = 0, beta_angle_err_deg = 0;
+  double alpha_axis_err_deg = -1, beta_axis_err_deg = -1;  // -1: angle 0, no axis
+};
+
+struct CvRow {
+  int deg_u = 0, deg_v = 0;
+  double heldout_mean_px = 0, heldout_rms_px = 0;
+};
+
+// Projection uncertainty (1 sigma, px) at one orientation, from the parameter covariance.
+struct UncertaintyRow {
+  double alpha_deg = 0, beta_deg = 0, sid_mm = 0;
+  bool inside_domain = true;
+  double rms_px = 0, max_px = 0;  // over a lattice of points around the isocentre
+};
+
+struct FitResult {
+  Model model;
+  double rms_px = 0, mean_px = 0, max_px = 0;
+  int n_points = 0, n_params = 0;
+  std::vector<ViewReport> views;
+  std::vector<IterationLog> log;
+  std::vector<ParamReport> params;
+  std::vector<Rejection> rejected;
+  std::vector<AxisCheckRow> axis_check;
+  std::vector<CvRow> cv;
+  std::vector<UncertaintyRow> uncertainty;
+  std::vector<std::string> notes;  // what was held, what was chosen and why
+  double seconds = 0;
+};
+
+struct FitError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Throws FitError with a reason a service engineer can act on.
+FitResult calibrate(const Dataset& data, const FitOptions& opt = {});
+
+}  // namespace carm::fit
