@@ -1,0 +1,244 @@
+/* carm_eval: the geometry at one C-arm position (docs/blob-format.md section 5), from the
+ * quantities carm_load precomputed. One sine and one cosine per angle, one 3x3 product. */
+#include "carm_internal.h"
+
+#include <string.h>
+
+/* One row of the Horner scheme in x: (hu, hv) = sum over i of r[i] x^(n - i), i = 0 .. n,
+ * n <= 6. Straight-line: each case falls through to the next lower power. */
+static inline void horner_row(const carm_real (*r)[2], int n, carm_real x, carm_real *hu,
+                              carm_real *hv) {
+  const carm_real(*e)[2] = r + n; /* the constant term; case s adds r[n - s + 1] = e[1 - s] */
+  carm_real u = r[0][0], v = r[0][1];
+  switch (n) {
+  case 6: u = u * x + e[-5][0]; v = v * x + e[-5][1]; /* fall through */
+  case 5: u = u * x + e[-4][0]; v = v * x + e[-4][1]; /* fall through */
+  case 4: u = u * x + e[-3][0]; v = v * x + e[-3][1]; /* fall through */
+  case 3: u = u * x + e[-2][0]; v = v * x + e[-2][1]; /* fall through */
+  case 2: u = u * x + e[-1][0]; v = v * x + e[-1][1]; /* fall through */
+  case 1: u = u * x + e[0][0]; v = v * x + e[0][1]; /* fall through */
+  default: break;
+  }
+  *hu = u;
+  *hv = v;
+}
+
+/* u0 and v0 together from load_poly's interleaved layout: one pass over the coefficients,
+ * two independent chains for the pipeline. The rows are stored from the highest power of
+ * y (shortest row) down; they are read here from y^0 (the longest row, of length deg) up, so
+ * that the switch on the degree can enter at the first row and fall through the others,
+ * with no loop: the polynomial of each degree is straight-line code. */
+static void eval_pp(const carm_model *m, carm_real x, carm_real y, carm_real *u0,
+                    carm_real *v0) {
+  const int deg = (int)m->deg_pp;
+  /* row of y^k starts after the rows of y^deg .. y^(k+1), of lengths 1 .. deg - k */
+  const carm_real(*c)[2] = m->cuv + (size_t)deg * (deg + 1) / 2;
+  carm_real su = 0, sv = 0, yk = 1, hu, hv;
+/* the row of degree n in x, times y^k; then on to the next, shorter row */
+#define CARM__PP_ROW(n)                 \
+  horner_row(c, n, x, &hu, &hv);        \
+  su += yk * hu;                        \
+  sv += yk * hv;                        \
+  yk *= y;                              \
+  c -= n
+  switch (deg) {
+  case 6: CARM__PP_ROW(6); /* fall through */
+  case 5: CARM__PP_ROW(5); /* fall through */
+  case 4: CARM__PP_ROW(4); /* fall through */
+  case 3: CARM__PP_ROW(3); /* fall through */
+  case 2: CARM__PP_ROW(2); /* fall through */
+  case 1: CARM__PP_ROW(1); /* fall through */
+  default: CARM__PP_ROW(0); break;
+  }
+#undef CARM__PP_ROW
+  *u0 = su;
+  *v0 = sv;
+}
+
+/* Index of the stored view nearest to (alpha, beta), lowest index on a tie, among those
+ * within sid_tol of sid (PER_VIEW) or all (M1); -1 when none qualifies. */
+static int nearest_view(const carm_model *m, carm_real alpha, carm_real beta, carm_real sid,
+                        carm_real *dist) {
+  int best = -1;
+  carm_real best_d2 = 0;
+  uint32_t j;
+  for (j = 0; j < m->n_table; ++j) {
+    carm_real da, db, d2;
+    if (m->kind == CARM_KIND_PER_VIEW) {
+      if (CARM__FABS(sid - m->table.pv.key[j][2]) > m->sid_tol) continue;
+      da = alpha - m->table.pv.key[j][0];
+      db = beta - m->table.pv.key[j][1];
+    } else {
+      da = alpha - m->table.m1.key[j][0];
+      db = beta - m->table.m1.key[j][1];
+    }
+    d2 = da * da + db * db;
+    if (best < 0 || d2 < best_d2) {
+      best_d2 = d2;
+      best = (int)j;
+    }
+  }
+  *dist = CARM__SQRT(best_d2);
+  return best;
+}
+
+/* Row e of E times B = [G row 0; B1; B2] into row, and e . (-p0, d1, d2) + q into *c. */
+static inline void chain_row(const carm_real e[3], const carm_real G[9], const carm_real B1[3],
+                             const carm_real B2[3], carm_real p0, carm_real d1, carm_real d2,
+                             carm_real q, carm_real row[3], carm_real *c) {
+  row[0] = e[0] * G[0] + e[1] * B1[0] + e[2] * B2[0];
+  row[1] = e[0] * G[1] + e[1] * B1[1] + e[2] * B2[1];
+  row[2] = e[0] * G[2] + e[1] * B1[2] + e[2] * B2[2];
+  *c = (q - e[0] * p0) + e[1] * d1 + e[2] * d2;
+}
+
+/* R, t and the source of the kinematic chain: T_w_cam = E0 Ealpha Ebeta [Eac | 0]. Written
+ * out element by element: a 3x3 loop costs as much in control as in arithmetic. */
+static void chain(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                  carm_real Rwc[9], carm_real c_w[3]) {
+  const carm_real a = alpha_deg * (carm_real)CARM__DEG_TO_RAD;
+  const carm_real b = beta_deg * (carm_real)CARM__DEG_TO_RAD;
+  const carm_real ca = CARM__COS(a), sa = CARM__SIN(a);
+  const carm_real cb = CARM__COS(b), sb = CARM__SIN(b);
+  const carm_real *KA = m->KA, *KB = m->KB, *KC = m->KC, *G = m->Eac;
+  carm_real E[9], B1[3], B2[3], d1, d2;
+  int i;
+  /* E = E0_R Ra, three entries per step (a 9-step loop is mostly control) */
+  for (i = 0; i < 9; i += 3) {
+    E[i] = KA[i] + ca * KB[i] + sa * KC[i];
+    E[i + 1] = KA[i + 1] + ca * KB[i + 1] + sa * KC[i + 1];
+    E[i + 2] = KA[i + 2] + ca * KB[i + 2] + sa * KC[i + 2];
+  }
+  /* B = Rx(beta) Eac: row 0 is Eac's, rows 1 and 2 mix Eac's rows 1 and 2 */
+  B1[0] = cb * G[3] - sb * G[6];
+  B1[1] = cb * G[4] - sb * G[7];
+  B1[2] = cb * G[5] - sb * G[8];
+  B2[0] = sb * G[3] + cb * G[6];
+  B2[1] = sb * G[4] + cb * G[7];
+  B2[2] = sb * G[5] + cb * G[8];
+  /* c_w = E0_R (Ra (tb - p) + p) + E0_t = E (tb - p) + q, tb = (0, r sin b, r (1 - cos b)) */
+  d1 = m->r * sb - m->p[1];
+  d2 = (m->r - m->r * cb) - m->p[2];
+  /* Rwc = E B and c_w, row by row; three rows written out (a 3-step loop is mostly control) */
+  chain_row(E, G, B1, B2, m->p[0], d1, d2, m->q[0], Rwc, c_w);
+  chain_row(E + 3, G, B1, B2, m->p[0], d1, d2, m->q[1], Rwc + 3, c_w + 1);
+  chain_row(E + 6, G, B1, B2, m->p[0], d1, d2, m->q[2], Rwc + 6, c_w + 2);
+}
+
+/* 1 when every value the pose can get from the model is finite (the slow, exact check). */
+static int pose_is_finite(const carm_pose *p) {
+  int i, j, ok = 1;
+  for (i = 0; i < 3; ++i) {
+    for (j = 0; j < 3; ++j) ok &= isfinite(p->K[i][j]) && isfinite(p->R[i][j]);
+    for (j = 0; j < 4; ++j) ok &= isfinite(p->P[i][j]) != 0;
+    ok &= isfinite(p->t[i]) && isfinite(p->source_w[i]) && isfinite(p->detector_centre_w[i]);
+  }
+  return ok;
+}
+
+carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                      carm_real sid_mm, carm_pose *out) {
+  carm_real Rwc[9], c_w[3], t[3]; /* Rwc = R^T: camera -> world */
+  carm_real f, u0, v0, z;
+  carm_real centre[3];
+  uint32_t flags = 0;
+  int i;
+
+  if (!m || !out) return CARM_ERR_NULL_ARGUMENT;
+  if (!carm__is_loaded(m)) return CARM_ERR_NOT_LOADED;
+  if (!isfinite(alpha_deg) || !isfinite(beta_deg) || !isfinite(sid_mm))
+    return CARM_ERR_NONFINITE_INPUT;
+
+  if (m->kind == CARM_KIND_PER_VIEW) {
+    carm_real dist;
+    const int j = nearest_view(m, alpha_deg, beta_deg, sid_mm, &dist);
+    const carm_real *cam;
+    if (j < 0) return CARM_ERR_SID_NOT_CALIBRATED;
+    cam = m->table.pv.cam[j];
+    f = cam[0];
+    u0 = cam[1];
+    v0 = cam[2];
+    for (i = 0; i < 3; ++i) {
+      Rwc[3 * i] = cam[3 + i]; /* Rwc = R^T */
+      Rwc[3 * i + 1] = cam[6 + i];
+      Rwc[3 * i + 2] = cam[9 + i];
+      t[i] = cam[12 + i];
+    }
+    for (i = 0; i < 3; ++i)
+      c_w[i] = -(Rwc[3 * i] * t[0] + Rwc[3 * i + 1] * t[1] + Rwc[3 * i + 2] * t[2]);
+    if (dist > m->angle_tol) flags |= CARM_FLAG_NOT_CALIBRATED_VIEW;
+  } else {
+    if (m->focal_kind == 1) {
+      if (CARM__FABS(sid_mm - m->sid_cal_mm) > m->sid_tol) return CARM_ERR_SID_NOT_CALIBRATED;
+      f = m->f_px;
+    } else {
+      f = m->k_px_per_mm * (sid_mm + m->delta_mm);
+      if (!(f > 0)) return CARM_ERR_SID_NOT_CALIBRATED; /* sid <= -delta: no real C-arm */
+    }
+    if (m->kind == CARM_KIND_M1) {
+      carm_real dist;
+      const int j = nearest_view(m, alpha_deg, beta_deg, sid_mm, &dist);
+      if (j < 0) return CARM_ERR_SID_NOT_CALIBRATED; /* unreachable: n_views >= 1 */
+      u0 = m->table.m1.pp[j][0];
+      v0 = m->table.m1.pp[j][1];
+      if (dist > m->angle_tol) flags |= CARM_FLAG_NOT_CALIBRATED_VIEW;
+    } else {
+      const carm_real x = (alpha_deg - m->alpha_c) * m->inv_alpha_s;
+      const carm_real y = (beta_deg - m->beta_c) * m->inv_beta_s;
+      eval_pp(m, x, y, &u0, &v0);
+    }
+    chain(m, alpha_deg, beta_deg, Rwc, c_w);
+    /* t = -R c_w with R = Rwc^T: column j of Rwc dotted with c_w */
+    t[0] = -(Rwc[0] * c_w[0] + Rwc[3] * c_w[1] + Rwc[6] * c_w[2]);
+    t[1] = -(Rwc[1] * c_w[0] + Rwc[4] * c_w[1] + Rwc[7] * c_w[2]);
+    t[2] = -(Rwc[2] * c_w[0] + Rwc[5] * c_w[1] + Rwc[8] * c_w[2]);
+  }
+
+  if (alpha_deg < m->alpha_min || alpha_deg > m->alpha_max || beta_deg < m->beta_min ||
+      beta_deg > m->beta_max || sid_mm < m->sid_min || sid_mm > m->sid_max)
+    flags |= CARM_FLAG_OUTSIDE_DOMAIN;
+
+  out->K[0][0] = f;  out->K[0][1] = 0; out->K[0][2] = u0;
+  out->K[1][0] = 0;  out->K[1][1] = f; out->K[1][2] = v0;
+  out->K[2][0] = 0;  out->K[2][1] = 0; out->K[2][2] = 1;
+  for (i = 0; i < 3; ++i) { /* R[j][i] = Rwc[i][j] */
+    const carm_real r0 = Rwc[3 * i], r1 = Rwc[3 * i + 1], r2 = Rwc[3 * i + 2];
+    out->R[0][i] = r0;
+    out->R[1][i] = r1;
+    out->R[2][i] = r2;
+    out->P[0][i] = f * r0 + u0 * r2;
+    out->P[1][i] = f * r1 + v0 * r2;
+    out->P[2][i] = r2;
+    out->t[i] = t[i];
+    out->source_w[i] = c_w[i];
+  }
+  out->P[0][3] = f * t[0] + u0 * t[2];
+  out->P[1][3] = f * t[1] + v0 * t[2];
+  out->P[2][3] = t[2];
+  /* detector centre: ((uc - u0) pitch, (vc - v0) pitch, f pitch) in the camera frame */
+  z = f * m->pixel_pitch_mm;
+  centre[0] = (m->uc - u0) * m->pixel_pitch_mm;
+  centre[1] = (m->vc - v0) * m->pixel_pitch_mm;
+  centre[2] = z;
+  out->detector_centre_w[0] = Rwc[0] * centre[0] + Rwc[1] * centre[1] + Rwc[2] * centre[2] + c_w[0];
+  out->detector_centre_w[1] = Rwc[3] * centre[0] + Rwc[4] * centre[1] + Rwc[5] * centre[2] + c_w[1];
+  out->detector_centre_w[2] = Rwc[6] * centre[0] + Rwc[7] * centre[1] + Rwc[8] * centre[2] + c_w[2];
+  out->flags = flags;
+  /* One test for all outputs: a sum is NaN or infinite when any term is. R is left out: its
+   * entries are products of validated rotations, |R_ij| <= 1. Four partial sums keep the
+   * dependency chain short. A sum of finite terms may still overflow (absurd magnitudes
+   * only): then the exact check decides. */
+  {
+    const carm_real s0 = (f + u0) + (v0 + out->t[0]) + (out->t[1] + out->t[2]);
+    const carm_real s1 = (out->P[0][0] + out->P[0][1]) + (out->P[0][2] + out->P[0][3]) +
+                         (out->P[1][0] + out->P[1][1]) + (out->P[1][2] + out->P[1][3]);
+    const carm_real s2 = (c_w[0] + c_w[1]) + c_w[2];
+    const carm_real s3 = (out->detector_centre_w[0] + out->detector_centre_w[1]) +
+                         out->detector_centre_w[2];
+    if (!isfinite((s0 + s1) + (s2 + s3)) && !pose_is_finite(out)) {
+      memset(out, 0, sizeof *out);
+      return CARM_ERR_NONFINITE_RESULT;
+    }
+  }
+  return CARM_OK;
+}

@@ -1,0 +1,37 @@
+# cmake -DNM=<nm> -DLIB=<libcarm_runtime.a> -P check_imports.cmake
+# Fails when the runtime imports heap, stdio or other host services.
+if(NOT NM OR NOT LIB)
+  message(FATAL_ERROR "usage: cmake -DNM=nm -DLIB=lib.a -P check_imports.cmake")
+endif()
+execute_process(COMMAND ${NM} -u ${LIB} OUTPUT_VARIABLE out RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${NM} -u ${LIB} failed (${rc})")
+endif()
+set(forbidden malloc calloc realloc free aligned_alloc posix_memalign printf fprintf sprintf
+    snprintf vprintf vfprintf puts fputs putchar fputc fwrite fread fopen fclose fflush
+    stdout stderr stdin exit abort atexit getenv time clock rand srand errno __errno_location
+    pthread_mutex_lock)
+string(REPLACE "\n" ";" lines "${out}")
+set(bad "")
+set(imports "")
+foreach(line IN LISTS lines)
+  string(STRIP "${line}" line)
+  string(REGEX REPLACE "^U +" "" sym "${line}")
+  string(REGEX REPLACE "@.*$" "" sym "${sym}")
+  string(REGEX REPLACE "^_" "" plain "${sym}")  # Mach-O leading underscore
+  if(sym STREQUAL "" OR sym MATCHES ":$")
+    continue()
+  endif()
+  list(APPEND imports ${sym})
+  foreach(f IN LISTS forbidden)
+    if(plain STREQUAL f OR plain MATCHES "^__${f}_chk$" OR plain MATCHES "^__isoc99_")
+      list(APPEND bad ${sym})
+    endif()
+  endforeach()
+endforeach()
+list(REMOVE_DUPLICATES imports)
+message(STATUS "imports of ${LIB}: ${imports}")
+if(bad)
+  list(REMOVE_DUPLICATES bad)
+  message(FATAL_ERROR "the runtime imports forbidden symbols: ${bad}")
+endif()
