@@ -1,0 +1,28 @@
+// Shared between the writer and the reader: tags, sizes, and the validation helpers that
+// both apply, so the two sides cannot drift apart.
+#pragma once
+
+#include <string>
+
+#include "blob/blob.hpp"
+
+namespace carm::fit::blob_detail {
+
+constexpr std::uint8_t kMagic[8] = {0x89, 'C', 'A', 'R', 'M', '\r', '\n', 0x1a};
+constexpr std::size_t kHeaderSize = 24, kSectionHeaderSize = 16, kCrcSize = 4;
+constexpr std::uint32_t kMaxSections = 64, kMaxViews = 1024, kMaxDegree = 6;
+constexpr std::uint32_t kCriticalBit = 1u;
+constexpr std::size_t kModlSize = 24, kKineSize = 224, kIntrSize = 24, kMetaFixedSize = 80;
+constexpr double kRotationTol = 1e-9, kAxisTol = 1e-9;
+
+// Sections a model kind must / must not carry (section 3).
+bool needs_kine(ModelKind k);  // also INTR
+bool needs_ppol(ModelKind k);
+bool needs_view(ModelKind k);
+bool valid_kind(std::uint32_t k);
+
+// Largest |R^T R - I| element.
+double orthonormality_error(const Mat3& R);
+bool is_valid_utf8(const std::string& s);
+
+}  // namespace carm::fit::blob_detail

@@ -1,0 +1,176 @@
+// The JSON twin of a blob: the same fields under the spec's names, for people and scripts.
+// Doubles go through %.17g (cJSON's own printer may shorten them) so that strtod gives the
+// stored bits back.
+#include <cjson/cJSON.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "blob/blob_internal.hpp"
+#include "util/file_io.hpp"
+#include "util/hex.hpp"
+
+namespace carm::fit {
+
+using namespace blob_detail;
+
+namespace {
+
+void add_num(cJSON* obj, const char* name, double v) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.17g", v);
+  cJSON_AddItemToObject(obj, name, cJSON_CreateRaw(text));
+}
+void add_int(cJSON* obj, const char* name, double v) {
+  cJSON_AddNumberToObject(obj, name, v);
+}
+
+cJSON* num_array(const double* v, int n) {
+  cJSON* a = cJSON_CreateArray();
+  for (int i = 0; i < n; ++i) {
+    char text[40];
+    std::snprintf(text, sizeof text, "%.17g", v[i]);
+    cJSON_AddItemToArray(a, cJSON_CreateRaw(text));
+  }
+  return a;
+}
+cJSON* mat3_array(const Mat3& m) {  // row-major, as in the blob
+  double v[9];
+  for (int i = 0; i < 9; ++i) v[i] = m(i / 3, i % 3);
+  return num_array(v, 9);
+}
+cJSON* vec3_array(const Vec3& x) {
+  return num_array(x.data(), 3);
+}
+
+}  // namespace
+
+std::string blob_to_json(const Model& model) {
+  const Model m = canonical_model(model);
+  std::unique_ptr<cJSON, void (*)(cJSON*)> root(cJSON_CreateObject(), cJSON_Delete);
+  cJSON* r = root.get();
+  cJSON_AddStringToObject(r, "format", "carm-model-json");
+  cJSON_AddStringToObject(r, "blob_version", "1.0");
+
+  cJSON* modl = cJSON_AddObjectToObject(r, "MODL");
+  add_int(modl, "model_kind", static_cast<double>(m.kind));
+  cJSON_AddStringToObject(modl, "model_kind_name", model_kind_name(m.kind));
+  add_int(modl, "flags", m.flags);
+  add_int(modl, "image_width", m.image_width);
+  add_int(modl, "image_height", m.image_height);
+  add_num(modl, "pixel_pitch_mm", m.pixel_pitch_mm);
+
+  if (needs_kine(m.kind)) {
+    cJSON* kine = cJSON_AddObjectToObject(r, "KINE");
+    cJSON_AddItemToObject(kine, "E0_R", mat3_array(m.kin.E0_R));
+    cJSON_AddItemToObject(kine, "E0_t", vec3_array(m.kin.E0_t));
+    add_num(kine, "r", m.kin.r);
+    cJSON_AddItemToObject(kine, "a", vec3_array(m.kin.a));
+    cJSON_AddItemToObject(kine, "p", vec3_array(m.kin.p));
+    cJSON_AddItemToObject(kine, "Eac_R", mat3_array(m.kin.Eac));
+    cJSON* intr = cJSON_AddObjectToObject(r, "INTR");
+    add_int(intr, "focal_kind", static_cast<double>(m.focal_kind));
+    if (m.focal_kind == FocalKind::Fixed) {
+      cJSON_AddStringToObject(intr, "focal_kind_name", "FIXED");
+      add_num(intr, "f_px", m.f_px);
+      add_num(intr, "sid_cal_mm", m.sid_cal_mm);
+    } else {
+      cJSON_AddStringToObject(intr, "focal_kind_name", "LINEAR_SID");
+      add_num(intr, "k_px_per_mm", m.k_px_per_mm);
+      add_num(intr, "delta_mm", m.delta_mm);
+    }
+  }
+
+  if (needs_ppol(m.kind)) {
+    cJSON* ppol = cJSON_AddObjectToObject(r, "PPOL");
+    add_int(ppol, "deg_u", m.u0_poly.degree);
+    add_int(ppol, "deg_v", m.v0_poly.degree);
+    add_num(ppol, "alpha_c", m.u0_poly.alpha_c);
+    add_num(ppol, "alpha_s", m.u0_poly.alpha_s);
+    add_num(ppol, "beta_c", m.u0_poly.beta_c);
+    add_num(ppol, "beta_s", m.u0_poly.beta_s);
+    cJSON_AddItemToObject(
+        ppol, "a_j", num_array(m.u0_poly.coef.data(), static_cast<int>(m.u0_poly.coef.size())));
+    cJSON_AddItemToObject(
+        ppol, "b_j", num_array(m.v0_poly.coef.data(), static_cast<int>(m.v0_poly.coef.size())));
+  }
+
+  const Domain& d = m.domain;
+  cJSON* domn = cJSON_AddObjectToObject(r, "DOMN");
+  add_num(domn, "alpha_min_deg", d.alpha_min_deg);
+  add_num(domn, "alpha_max_deg", d.alpha_max_deg);
+  add_num(domn, "beta_min_deg", d.beta_min_deg);
+  add_num(domn, "beta_max_deg", d.beta_max_deg);
+  add_num(domn, "sid_min_mm", d.sid_min_mm);
+  add_num(domn, "sid_max_mm", d.sid_max_mm);
+  add_num(domn, "angle_tol_deg", d.angle_tol_deg);
+  add_num(domn, "sid_tol_mm", d.sid_tol_mm);
+  add_int(domn, "n_views", static_cast<double>(d.views.size()));
+  cJSON* views = cJSON_AddArrayToObject(domn, "views");
+  for (const ViewKey& v : d.views) {
+    const double row[3] = {v.alpha_deg, v.beta_deg, v.sid_mm};
+    cJSON_AddItemToArray(views, num_array(row, 3));
+  }
+
+  if (needs_view(m.kind)) {
+    cJSON* view = cJSON_AddObjectToObject(r, "VIEW");
+    const bool m1 = m.kind == ModelKind::M1;
+    add_int(view, "n_rows", static_cast<double>(d.views.size()));
+    add_int(view, "n_cols", m1 ? 2 : 15);
+    cJSON* rows = cJSON_AddArrayToObject(view, "rows");
+    for (std::size_t i = 0; i < d.views.size(); ++i) {
+      cJSON* row = cJSON_CreateObject();
+      if (m1) {
+        add_num(row, "u0", m.view_pp[i].x());
+        add_num(row, "v0", m.view_pp[i].y());
+      } else {
+        const PerViewCamera& c = m.view_cams[i];
+        add_num(row, "f", c.f);
+        add_num(row, "u0", c.u0);
+        add_num(row, "v0", c.v0);
+        cJSON_AddItemToObject(row, "R", mat3_array(c.R));
+        cJSON_AddItemToObject(row, "t", vec3_array(c.t));
+      }
+      cJSON_AddItemToArray(rows, row);
+    }
+  }
+
+  const Metadata& md = m.meta;
+  cJSON* meta = cJSON_AddObjectToObject(r, "META");
+  // An integer as text: exact for every i64, where a JSON double would round past 2^53.
+  cJSON_AddItemToObject(meta, "created_unix_s",
+                        cJSON_CreateRaw(std::to_string(md.created_unix_s).c_str()));
+  cJSON_AddStringToObject(meta, "dataset_sha256", to_hex(md.dataset_sha256.data(), 32).c_str());
+  add_num(meta, "rms_px", md.rms_px);
+  add_num(meta, "mean_px", md.mean_px);
+  add_num(meta, "max_px", md.max_px);
+  add_int(meta, "n_points", md.n_points);
+  add_int(meta, "n_rejected", md.n_rejected);
+  add_int(meta, "seed", md.seed);
+  cJSON_AddStringToObject(meta, "device", md.device.c_str());
+  cJSON_AddStringToObject(meta, "phantom", md.phantom.c_str());
+  cJSON_AddStringToObject(meta, "fitter_version", md.fitter_version.c_str());
+
+  char* text = cJSON_Print(r);
+  if (!text) throw std::runtime_error("cannot print the model JSON: out of memory");
+  std::string out(text);
+  cJSON_free(text);
+  out.push_back('\n');
+  return out;
+}
+
+void write_model_files(const Model& m, const std::string& carm_path) {
+  const std::string ext = ".carm";
+  if (carm_path.size() <= ext.size() ||
+      carm_path.compare(carm_path.size() - ext.size(), ext.size(), ext) != 0)
+    throw std::invalid_argument("model output '" + carm_path +
+                                "' must end in .carm (its twin gets .json)");
+  const std::string json_path = carm_path.substr(0, carm_path.size() - ext.size()) + ".json";
+  // Both are built in memory first, so a bad model writes nothing.
+  const std::vector<std::uint8_t> blob = encode_blob(m);
+  const std::string json = blob_to_json(m);
+  write_files_atomic(
+      {{carm_path, blob}, {json_path, std::vector<std::uint8_t>(json.begin(), json.end())}});
+}
+
+}  // namespace carm::fit

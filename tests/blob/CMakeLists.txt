@@ -1,0 +1,38 @@
+# The blob writer, the C++ reader, the JSON twin, the Python decoder and the golden files.
+if(CARM_BUILD_FITTER)
+  find_package(GTest REQUIRED)
+  find_package(Python3 COMPONENTS Interpreter)
+  set(CARM_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.0)
+  set(CARM_BLOB_DUMP ${CMAKE_CURRENT_SOURCE_DIR}/../../tools/carm_blob_dump.py)
+
+  add_executable(blob_test blob_test.cpp util_test.cpp conrad_test.cpp)
+  target_link_libraries(blob_test PRIVATE carm_blob carm_util carm_model cjson GTest::gtest_main)
+  target_compile_definitions(blob_test PRIVATE CARM_GOLDEN_DIR="${CARM_GOLDEN_DIR}"
+                                               CARM_SHARED_DIR="${CARM_SHARED_DIR}")
+  include(GoogleTest)
+  gtest_discover_tests(blob_test)
+
+  add_executable(blob_verdicts blob_verdicts.cpp)
+  target_link_libraries(blob_verdicts PRIVATE carm_blob)
+
+  if(Python3_Interpreter_FOUND)
+    # The independent decoder: validates every golden blob, agrees with the JSON twin and
+    # with the golden vectors of reference_eval, rejects corrupt files with exit 1, and gives
+    # the same verdict (and offset) as the C++ reader on thousands of re-CRC'd bit flips.
+    add_test(NAME blob_dump_py
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_blob_dump.py
+                     ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR}
+                     ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1.c
+                     $<TARGET_FILE:blob_verdicts>)
+    set_tests_properties(blob_dump_py PROPERTIES SKIP_RETURN_CODE 77)
+  else()
+    message(STATUS "tests/blob: python3 not found, blob_dump_py not registered")
+  endif()
+
+  # The committed golden files must be what the generator writes today.
+  add_test(NAME golden_up_to_date
+           COMMAND ${CMAKE_COMMAND} -DGENERATOR=$<TARGET_FILE:carm-make-golden>
+                   -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/golden_regen
+                   -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/../..
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_golden.cmake)
+endif()

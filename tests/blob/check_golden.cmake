@@ -1,0 +1,25 @@
+# Regenerates the golden files into OUT_DIR and compares them with those in SOURCE_DIR.
+file(REMOVE_RECURSE ${OUT_DIR})
+execute_process(COMMAND ${GENERATOR} --out-dir ${OUT_DIR} RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "carm-make-golden failed (${rc})")
+endif()
+file(GLOB_RECURSE generated RELATIVE ${OUT_DIR} ${OUT_DIR}/*)
+list(LENGTH generated n)
+if(n EQUAL 0)
+  message(FATAL_ERROR "carm-make-golden wrote no files into ${OUT_DIR}")
+endif()
+set(stale "")
+foreach(f IN LISTS generated)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E compare_files ${OUT_DIR}/${f} ${SOURCE_DIR}/${f}
+                  RESULT_VARIABLE diff)
+  if(NOT diff EQUAL 0)
+    list(APPEND stale ${f})
+  endif()
+endforeach()
+if(stale)
+  message(FATAL_ERROR "golden files differ from what carm-make-golden writes now: ${stale}\n"
+          "If the change is intended (a new golden model or query, never a changed 1.0 blob),\n"
+          "regenerate them with\n  ${GENERATOR} --out-dir ${SOURCE_DIR}\nand commit the result.")
+endif()
+message(STATUS "${n} golden files up to date")

@@ -1,0 +1,242 @@
+#!/usr/bin/env python3
+"""Tests of tools/carm_blob_dump.py, the independent decoder.
+
+    test_blob_dump.py TOOL GOLDEN_DIR GOLDEN_C VERDICTS_EXE
+
+Against truth its code did not produce: the golden blobs and JSON twins of the C++ writer,
+and the golden vectors of the Eigen reference_eval (parsed from golden_v1.c, hex floats).
+Exit 0 pass, 1 fail, 77 skip.
+"""
+import glob
+import importlib.util
+import json
+import math
+import os
+import re
+import struct
+import subprocess
+import sys
+import tempfile
+import zlib
+
+REL_TOL = 1e-9  # reference_eval vs pure Python: same formulas, different rounding order
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+        print("FAIL:", what)
+
+
+def load_tool(path):
+    spec = importlib.util.spec_from_file_location("carm_blob_dump", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def c_number(tok):
+    tok = tok.strip().rstrip("u")
+    return {"NAN": math.nan, "INFINITY": math.inf, "-INFINITY": -math.inf}.get(tok) or (
+        float.fromhex(tok) if "0x" in tok and "p" in tok else float(int(tok, 0)))
+
+
+def parse_golden_c(text):
+    """{name: (kind, blob bytes, [query tuples])} from the generated C file."""
+    models = {}
+    for name, kind in re.findall(r'\{"(\w+)", (\d+), blob_', text):
+        body = re.search(r"blob_%s\[\d+\] = \{(.*?)\};" % name, text, re.S).group(1)
+        blob = bytes(int(x, 16) for x in body.replace("\n", " ").split(",") if x.strip())
+        qbody = re.search(r"queries_%s\[\] = \{(.*?)\n\};" % name, text, re.S).group(1)
+        toks = [t for t in qbody.replace("{", " ").replace("}", " ").split(",") if t.strip()]
+        nums = [c_number(t) for t in toks]
+        queries = [nums[i:i + 44] for i in range(0, len(nums), 44)]
+        models[name] = (int(kind), blob, queries)
+    return models
+
+
+def close(a, b):
+    scale = max(1.0, max(abs(x) for x in b))
+    return all(abs(x - y) <= REL_TOL * max(abs(y), scale) for x, y in zip(a, b)) and len(a) == len(b)
+
+
+def run(tool, *args):
+    return subprocess.run([sys.executable, tool, *args], capture_output=True, text=True)
+
+
+def corrupt_cases(buf):
+    """A sample of truncations and single-bit flips (the C++ test sweeps all of them)."""
+    n = len(buf)
+    for cut in list(range(0, 40)) + list(range(40, n, 37)) + [n - 1]:
+        yield f"truncated to {cut}", buf[:cut]
+    for bit in range(0, 8 * n, 61):
+        b = bytearray(buf)
+        b[bit // 8] ^= 1 << (bit % 8)
+        yield f"bit {bit} flipped", bytes(b)
+
+
+def with_crc(b):
+    b = bytearray(b)
+    struct.pack_into("<I", b, 12, len(b))
+    struct.pack_into("<I", b, len(b) - 4, zlib.crc32(bytes(b[:-4])))
+    return bytes(b)
+
+
+def differential(dump, verdicts_exe, name, buf, stride):
+    """Bit flips and truncations with file_size and CRC repaired, so that they reach the
+    field checks: the Python decoder and the C++ reader must give the same verdict and the
+    same offset. Returns the number of cases compared."""
+    cases = []
+    for bit in range(8 * 24, 8 * (len(buf) - 4), stride):  # the header is covered above
+        b = bytearray(buf)
+        b[bit // 8] ^= 1 << (bit % 8)
+        cases.append((f"bit {bit}", with_crc(b)))
+    for cut in range(32, len(buf) - 4):
+        cases.append((f"cut at {cut}", with_crc(buf[:cut] + b"\0\0\0\0")))
+    feed = b"".join(struct.pack("<I", len(c)) + c for _, c in cases)
+    p = subprocess.run([verdicts_exe], input=feed, capture_output=True)
+    cpp = p.stdout.decode().splitlines()
+    check(p.returncode == 0 and len(cpp) == len(cases), f"{name}: blob_verdicts ran ({p.stderr})")
+    accepted = 0
+    for (what, data), theirs in zip(cases, cpp):
+        try:
+            dump.decode(data)
+            mine = "ok"
+            accepted += 1
+        except dump.Invalid as e:
+            mine = "bad %d %s" % (e.offset, e.field)
+        check(mine == theirs, f"{name} {what}: Python says {mine!r}, C++ says {theirs!r}")
+    print(f"# {name}: {len(cases)} re-CRC'd corruptions, {accepted} accepted by both decoders")
+    return len(cases)
+
+
+def main(tool, golden_dir, golden_c, verdicts_exe):
+    blobs = sorted(glob.glob(os.path.join(golden_dir, "*.carm")))
+    if not blobs or not os.path.exists(golden_c):
+        print("SKIP: no golden files in", golden_dir)
+        return 77
+    dump = load_tool(tool)
+    with open(golden_c) as fh:
+        golden = parse_golden_c(fh.read())
+    check(set(golden) == {os.path.basename(b)[:-5] for b in blobs},
+          "golden_v1.c and the .carm files name the same models")
+    check("m3_deg4" in golden, "the benchmark's model m3_deg4 is golden")
+    check({k for k, _, _ in golden.values()} == {1, 2, 3, 4, 5}, "every model kind has a golden blob")
+
+    n_queries = 0
+    for path in blobs:
+        name = os.path.basename(path)[:-5]
+        with open(path, "rb") as fh:
+            buf = fh.read()
+        m = dump.decode(buf)
+        # The decoder agrees with the C++ writer's JSON twin, field for field, bit for bit.
+        with open(path[:-5] + ".json") as fh:
+            twin = json.load(fh)
+        mine = {k: v for k, v in m.items() if k != "sections"}
+        check(mine == twin, f"{name}: decoded fields equal the JSON twin")
+        kind, cblob, queries = golden[name]
+        check(cblob == buf, f"{name}: blob in golden_v1.c equals the .carm file")
+        check(m["MODL"]["model_kind"] == kind, f"{name}: model kind")
+        statuses = set()
+        for q in queries:
+            a, b, s, status, flags = q[:5]
+            r = dump.evaluate(m, a, b, s)
+            statuses.add(status)
+            check(r["status"] == status, f"{name} {q[:3]}: status {r['status']} != {status}")
+            if status == 0 and r["status"] == 0:
+                check(r["flags"] == flags, f"{name} {q[:3]}: flags {r['flags']} != {flags}")
+                fields = (("K", 5, 9), ("R", 14, 9), ("t", 23, 3), ("P", 26, 12), ("source_w", 38, 3),
+                          ("detector_centre_w", 41, 3))
+                for key, at, size in fields:
+                    want = q[at:at + size]
+                    check(close(r[key], want), f"{name} {q[:3]}: {key} {r[key]} != {want}")
+            n_queries += 1
+        check({0, 1, 2} <= statuses or name in ("m3_deg4", "dumay"),
+              f"{name}: queries cover statuses 0, 1, 2")
+
+        # The command line: exit 0, the JSON dump, --eval through argv (negative and inf too).
+        q0 = queries[0]  # a domain corner, status 0
+        p = run(tool, path, "--json", "--eval", "-inf", "0", "1000", "--eval", *map(repr, q0[:3]))
+        check(p.returncode == 0, f"{name}: exit 0 for a valid blob ({p.stderr})")
+        out = json.loads(p.stdout)
+        check(out["evaluations"][0]["status"] == 1, f"{name}: -inf is a bad input")
+        e = out["evaluations"][1]
+        check(e["status"] == q0[3] == 0 and close(e["P"], q0[26:38]) and close(e["K"], q0[5:14]),
+              f"{name}: --eval on the command line gives the golden P and K")
+
+        # Corruption: every sampled truncation and bit flip is rejected with exit status 1.
+        with tempfile.TemporaryDirectory() as tmp:
+            bad = os.path.join(tmp, "bad.carm")
+            for what, data in corrupt_cases(buf):
+                with open(bad, "wb") as fh:
+                    fh.write(data)
+                try:
+                    dump.decode(data)
+                    check(False, f"{name}: {what} accepted")
+                except dump.Invalid:
+                    pass
+            with open(bad, "wb") as fh:
+                fh.write(buf[:-1])
+            p = run(tool, bad)
+            check(p.returncode == 1 and "byte 12 (file_size)" in p.stderr,
+                  f"{name}: truncated file exits 1 naming byte 12 ({p.stderr})")
+
+    # A field made bad with the CRC repaired: the message gives the spec's offset and name.
+    with open(os.path.join(golden_dir, "m3_deg4.carm"), "rb") as fh:
+        buf = fh.read()
+    kine_payload = 24 + 16 + 24 + 16  # MODL is first (24 bytes), KINE follows it
+    check(buf[64:68] == b"KINE", "KINE follows MODL in m3_deg4")
+    bad = bytearray(buf)
+    struct.pack_into("<d", bad, kine_payload + 96, -5.0)
+    try:
+        dump.decode(with_crc(bad))
+        check(False, "negative r accepted")
+    except dump.Invalid as e:
+        check(str(e).startswith(f"byte {kine_payload + 96} (KINE.r)"), f"negative r reported as: {e}")
+    bad = bytearray(buf)
+    struct.pack_into("<d", bad, kine_payload + 104 + 8, 1.5)
+    try:
+        dump.decode(with_crc(bad))
+        check(False, "non-unit axis accepted")
+    except dump.Invalid as e:
+        check(str(e).startswith(f"byte {kine_payload + 104} (KINE.a)"), f"non-unit axis reported as: {e}")
+    newer = bytearray(buf)
+    struct.pack_into("<H", newer, 8, 2)
+    try:
+        dump.decode(with_crc(newer))
+        check(False, "major version 2 accepted")
+    except dump.Invalid as e:
+        check(str(e).startswith("byte 8 (version_major)"), f"major 2 reported as: {e}")
+    # A newer minor with an unknown non-critical section is read, the section skipped.
+    ext = bytearray(buf[:-4]) + b"AUDT" + struct.pack("<III", 0, 3, 0) + b"xyz" + b"\0\0\0\0"
+    struct.pack_into("<H", ext, 10, 4)
+    struct.pack_into("<I", ext, 16, struct.unpack_from("<I", ext, 16)[0] + 1)
+    m = dump.decode(with_crc(ext))
+    check(m["blob_version"] == "1.4" and m["sections"][-1]["skipped"],
+          "unknown non-critical section skipped")
+
+    # Usage errors exit 2.
+    check(run(tool).returncode == 2, "no arguments: exit 2")
+    check(run(tool, blobs[0], "--eval", "1", "2").returncode == 2, "--eval with two numbers: exit 2")
+    check(run(tool, blobs[0], "--frobnicate").returncode == 2, "unknown option: exit 2")
+    check(run(tool, os.path.join(golden_dir, "missing.carm")).returncode == 2, "missing file: exit 2")
+
+    n_diff = 0
+    for path in blobs:
+        with open(path, "rb") as fh:
+            name = os.path.basename(path)
+            # Every bit of the benchmark's model, a sample of the others (time).
+            stride = 1 if name == "m3_deg4.carm" else 5
+            n_diff += differential(dump, verdicts_exe, name, fh.read(), stride)
+
+    print(f"{len(blobs)} golden blobs, {n_queries} queries, {n_diff} differential cases, "
+          f"{len(failures)} failures")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 5:
+        print(__doc__)
+        sys.exit(2)
+    sys.exit(main(*sys.argv[1:]))
