@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -17,7 +16,7 @@ namespace carm::fit {
 enum class Setup { Motion, PlateOnDetector };
 
 struct ImagePoint {
-  int id = 0;          // control-point id, a key of Dataset::phantom
+  int id = 0;           // control-point id, a key of Dataset::phantom
   double u = 0, v = 0;  // px, centre of the top-left pixel at (0, 0)
 };
 
@@ -29,12 +28,13 @@ struct DatasetView {
 };
 
 struct Dataset {
-  int width = 0, height = 0;        // image size, px
-  double pixel_spacing_mm = 0;      // detector pixel pitch; 0 when the file does not say
+  int width = 0, height = 0;               // image size, px
+  double pixel_spacing_mm = 0;             // detector pixel pitch; 0 when the file does not say
   std::map<int, Eigen::Vector3d> phantom;  // id -> X, Y, Z in mm, phantom frame
   std::vector<DatasetView> views;
-  std::string device, phantom_name;  // free text, copied into the blob's metadata
-  std::string path;                  // where it was read from ("" when built in memory)
+  std::string device, phantom_name;   // free text, copied into the blob's metadata
+  bool dewarped = false;  // the points were undistorted (carm-detect --dewarp) before the fit
+  std::string path;                   // where it was read from ("" when built in memory)
   std::vector<std::string> warnings;  // filled by read_dataset
 };
 
@@ -46,5 +46,14 @@ struct DatasetError : std::runtime_error {
 Dataset read_dataset(const std::string& path);  // throws DatasetError
 // Writes atomically (temporary file, then rename); throws DatasetError on failure.
 void write_dataset(const Dataset& d, const std::string& path);
+
+// Added for the simulator and the tools (docs/dataset-format.md):
+const char* setup_name(Setup s);  // "motion" or "plate-on-detector"
+// The file's text as write_dataset writes it; throws DatasetError (naming
+// `path_for_errors`) on a non-finite number.
+std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors);
+// Writes `text` to `path` through a temporary file beside it and rename(); throws
+// DatasetError naming `path` on failure, leaving no temporary file behind.
+void write_text_atomically(const std::string& text, const std::string& path);
 
 }  // namespace carm::fit

@@ -1,0 +1,386 @@
+// read_dataset / write_dataset: docs/dataset-format.md. cJSON parses; the writer prints by
+// hand so that every double goes out as %.17g (exact round trip) and the file stays diffable
+// (one point per line).
+#include "dataset.hpp"
+
+#include <cjson/cJSON.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <set>
+#include <sstream>
+
+namespace carm::fit {
+
+namespace {
+
+constexpr int kFormatVersion = 1;
+constexpr std::size_t kMinViewPoints = 6;   // fewer cannot fix a 3x4 P (11 dof)
+constexpr std::size_t kFewViewPoints = 20;  // below this the view is accepted with a warning
+constexpr double kMaxAbsId = 2147483647.0;
+
+using JsonPtr = std::unique_ptr<cJSON, decltype(&cJSON_Delete)>;
+
+// Builds error messages "<file>: <where>: <what>" and collects warnings the same way.
+class Reader {
+ public:
+  explicit Reader(const std::string& path) : path_(path) {}
+
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw DatasetError(path_ + ": " + where + ": " + what);
+  }
+  std::string warning(const std::string& where, const std::string& what) const {
+    return path_ + ": " + where + ": " + what;
+  }
+
+  const cJSON* member(const cJSON* obj, const char* key, const std::string& where) const {
+    const cJSON* item = cJSON_GetObjectItemCaseSensitive(obj, key);
+    if (!item) fail(where + "." + key, "missing key \"" + std::string(key) + "\"");
+    return item;
+  }
+
+  double number(const cJSON* item, const std::string& where) const {
+    if (!cJSON_IsNumber(item))
+      fail(where, std::string("expected a number, found ") + type_name(item));
+    const double v = item->valuedouble;
+    if (!std::isfinite(v)) fail(where, "not a finite number");
+    return v;
+  }
+
+  double number_key(const cJSON* obj, const char* key, const std::string& where) const {
+    return number(member(obj, key, where), where + "." + key);
+  }
+
+  int integer(const cJSON* item, const std::string& where) const {
+    const double v = number(item, where);
+    if (v != std::floor(v) || std::fabs(v) > kMaxAbsId)
+      fail(where, "expected an integer, found " + format_double(v));
+    return static_cast<int>(v);
+  }
+
+  std::string string(const cJSON* item, const std::string& where) const {
+    if (!cJSON_IsString(item) || !item->valuestring)
+      fail(where, std::string("expected a string, found ") + type_name(item));
+    return item->valuestring;
+  }
+
+  const cJSON* object(const cJSON* item, const std::string& where) const {
+    if (!cJSON_IsObject(item))
+      fail(where, std::string("expected an object, found ") + type_name(item));
+    return item;
+  }
+
+  const cJSON* array(const cJSON* item, const std::string& where) const {
+    if (!cJSON_IsArray(item))
+      fail(where, std::string("expected an array, found ") + type_name(item));
+    return item;
+  }
+
+  // Unknown keys are harmless: a newer writer may add some. They become warnings.
+  // A key given twice is an error: cJSON would silently use the first one.
+  void check_keys(const cJSON* obj, const std::string& where,
+                  std::initializer_list<const char*> known, std::vector<std::string>* out) const {
+    std::set<std::string> seen;
+    for (const cJSON* it = obj->child; it; it = it->next) {
+      if (it->string && !seen.insert(it->string).second)
+        fail(where, std::string("key \"") + it->string + "\" given twice");
+      bool found = false;
+      for (const char* k : known) found = found || (it->string && std::strcmp(it->string, k) == 0);
+      if (!found)
+        out->push_back(warning(
+            where, std::string("unknown key \"") + (it->string ? it->string : "") + "\" ignored"));
+    }
+  }
+
+  static const char* type_name(const cJSON* item) {
+    if (!item) return "nothing";
+    if (cJSON_IsNumber(item)) return "a number";
+    if (cJSON_IsString(item)) return "a string";
+    if (cJSON_IsArray(item)) return "an array";
+    if (cJSON_IsObject(item)) return "an object";
+    if (cJSON_IsBool(item)) return "a boolean";
+    if (cJSON_IsNull(item)) return "null";
+    return "an invalid value";
+  }
+
+  static std::string format_double(double v) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+  }
+
+ private:
+  std::string path_;
+};
+
+std::string slurp(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw DatasetError(path + ": cannot open: " + std::strerror(errno));
+  std::string s;
+  char buf[65536];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+  const bool bad = std::ferror(f) != 0;
+  std::fclose(f);
+  if (bad) throw DatasetError(path + ": read error");
+  return s;
+}
+
+std::string index(const std::string& base, std::size_t i) {
+  return base + "[" + std::to_string(i) + "]";
+}
+
+}  // namespace
+
+const char* setup_name(Setup s) {
+  return s == Setup::PlateOnDetector ? "plate-on-detector" : "motion";
+}
+
+Dataset read_dataset(const std::string& path) {
+  const Reader rd(path);
+  const std::string text = slurp(path);
+  const char* end = nullptr;
+  JsonPtr root(cJSON_ParseWithLengthOpts(text.c_str(), text.size(), &end, false), &cJSON_Delete);
+  if (!root) {
+    const std::size_t off = end ? static_cast<std::size_t>(end - text.c_str()) : 0;
+    std::size_t line = 1;
+    for (std::size_t i = 0; i < off && i < text.size(); ++i) line += text[i] == '\n';
+    throw DatasetError(path + ": line " + std::to_string(line) + " (byte " + std::to_string(off) +
+                       "): not valid JSON");
+  }
+  const cJSON* top = rd.object(root.get(), "top level");
+
+  Dataset d;
+  d.path = path;
+
+  const std::string format = rd.string(rd.member(top, "format", "top level"), "format");
+  if (format != "carm-dataset")
+    rd.fail("format", "expected \"carm-dataset\", found \"" + format + "\"");
+  const int version = rd.integer(rd.member(top, "version", "top level"), "version");
+  if (version != kFormatVersion)
+    rd.fail("version", "version " + std::to_string(version) +
+                           " is not supported (this reader knows " +
+                           std::to_string(kFormatVersion) + "); use a newer carm");
+  rd.check_keys(top, "top level", {"format", "version", "image", "phantom", "device", "dewarped", "views"},
+                &d.warnings);
+
+  const cJSON* image = rd.object(rd.member(top, "image", "top level"), "image");
+  d.width = rd.integer(rd.member(image, "width", "image"), "image.width");
+  d.height = rd.integer(rd.member(image, "height", "image"), "image.height");
+  if (d.width <= 0) rd.fail("image.width", "must be positive, found " + std::to_string(d.width));
+  if (d.height <= 0) rd.fail("image.height", "must be positive, found " + std::to_string(d.height));
+  if (const cJSON* ps = cJSON_GetObjectItemCaseSensitive(image, "pixel_spacing_mm")) {
+    d.pixel_spacing_mm = rd.number(ps, "image.pixel_spacing_mm");
+    if (d.pixel_spacing_mm <= 0)
+      rd.fail("image.pixel_spacing_mm",
+              "must be positive, found " + Reader::format_double(d.pixel_spacing_mm));
+  }
+  rd.check_keys(image, "image", {"width", "height", "pixel_spacing_mm"}, &d.warnings);
+
+  const cJSON* phantom = rd.object(rd.member(top, "phantom", "top level"), "phantom");
+  if (const cJSON* name = cJSON_GetObjectItemCaseSensitive(phantom, "name"))
+    d.phantom_name = rd.string(name, "phantom.name");
+  const cJSON* ppts = rd.array(rd.member(phantom, "points", "phantom"), "phantom.points");
+  std::size_t i = 0;
+  for (const cJSON* p = ppts->child; p; p = p->next, ++i) {
+    const std::string where = index("phantom.points", i);
+    rd.array(p, where);
+    if (cJSON_GetArraySize(p) != 4) rd.fail(where, "expected [id, X, Y, Z] (4 numbers)");
+    const int id = rd.integer(cJSON_GetArrayItem(p, 0), where + "[0] (id)");
+    Eigen::Vector3d X;
+    for (int c = 0; c < 3; ++c) X[c] = rd.number(cJSON_GetArrayItem(p, c + 1), index(where, c + 1));
+    if (!d.phantom.emplace(id, X).second)
+      rd.fail(where, "duplicate point id " + std::to_string(id));
+  }
+  if (d.phantom.empty()) rd.fail("phantom.points", "no control points");
+  rd.check_keys(phantom, "phantom", {"name", "points"}, &d.warnings);
+
+  if (const cJSON* dev = cJSON_GetObjectItemCaseSensitive(top, "device"))
+    d.device = rd.string(dev, "device");
+  if (const cJSON* dw = cJSON_GetObjectItemCaseSensitive(top, "dewarped")) {
+    if (!cJSON_IsBool(dw)) rd.fail("dewarped", "expected true or false");
+    d.dewarped = cJSON_IsTrue(dw);
+  }
+
+  const cJSON* views = rd.array(rd.member(top, "views", "top level"), "views");
+  std::size_t j = 0;
+  for (const cJSON* v = views->child; v; v = v->next, ++j) {
+    const std::string where = index("views", j);
+    rd.object(v, where);
+    DatasetView view;
+    view.alpha_deg = rd.number_key(v, "alpha_deg", where);
+    view.beta_deg = rd.number_key(v, "beta_deg", where);
+    view.sid_mm = rd.number_key(v, "sid_mm", where);
+    if (view.sid_mm <= 0)
+      rd.fail(where + ".sid_mm", "must be positive, found " + Reader::format_double(view.sid_mm));
+    if (const cJSON* s = cJSON_GetObjectItemCaseSensitive(v, "setup")) {
+      const std::string setup = rd.string(s, where + ".setup");
+      if (setup == "motion")
+        view.setup = Setup::Motion;
+      else if (setup == "plate-on-detector")
+        view.setup = Setup::PlateOnDetector;
+      else
+        rd.fail(where + ".setup",
+                "expected \"motion\" or \"plate-on-detector\", found \"" + setup + "\"");
+    }
+    if (const cJSON* im = cJSON_GetObjectItemCaseSensitive(v, "image"))
+      view.image = rd.string(im, where + ".image");
+
+    const std::string pw = where + ".points";
+    const cJSON* pts = rd.array(rd.member(v, "points", where), pw);
+    std::set<int> seen;
+    std::size_t k = 0;
+    for (const cJSON* p = pts->child; p; p = p->next, ++k) {
+      const std::string pwk = index(pw, k);
+      rd.array(p, pwk);
+      if (cJSON_GetArraySize(p) != 3) rd.fail(pwk, "expected [id, u, v] (3 numbers)");
+      ImagePoint ip;
+      ip.id = rd.integer(cJSON_GetArrayItem(p, 0), pwk + "[0] (id)");
+      ip.u = rd.number(cJSON_GetArrayItem(p, 1), pwk + "[1] (u)");
+      ip.v = rd.number(cJSON_GetArrayItem(p, 2), pwk + "[2] (v)");
+      if (!d.phantom.count(ip.id))
+        rd.fail(pwk, "unknown point id " + std::to_string(ip.id) + " (not in phantom.points)");
+      if (!seen.insert(ip.id).second)
+        rd.fail(pwk, "duplicate point id " + std::to_string(ip.id) + " in this view");
+      if (ip.u < -0.5 || ip.u > d.width - 0.5 || ip.v < -0.5 || ip.v > d.height - 0.5)
+        rd.fail(pwk, "point (" + Reader::format_double(ip.u) + ", " + Reader::format_double(ip.v) +
+                         ") outside the image: u must be in [-0.5, " + std::to_string(d.width - 1) +
+                         ".5], v in [-0.5, " + std::to_string(d.height - 1) + ".5]");
+      view.points.push_back(ip);
+    }
+    if (view.points.size() < kMinViewPoints)
+      rd.fail(pw, "only " + std::to_string(view.points.size()) + " points; a view needs at least " +
+                      std::to_string(kMinViewPoints) + " (drop the view or detect more points)");
+    if (view.points.size() < kFewViewPoints)
+      d.warnings.push_back(rd.warning(pw, "only " + std::to_string(view.points.size()) +
+                                              " points; this view will constrain the fit weakly"));
+    rd.check_keys(v, where, {"alpha_deg", "beta_deg", "sid_mm", "setup", "image", "points"},
+                  &d.warnings);
+    d.views.push_back(std::move(view));
+  }
+  if (d.views.empty()) rd.fail("views", "no views");
+  return d;
+}
+
+namespace {
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (unsigned char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      default:
+        if (c < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += static_cast<char>(c);
+        }
+    }
+  }
+  return out + "\"";
+}
+
+class Writer {
+ public:
+  explicit Writer(const std::string& path) : path_(path) {}
+  std::string num(double v, const std::string& where) const {
+    if (!std::isfinite(v))
+      throw DatasetError(path_ + ": " + where + ": not a finite number, cannot write");
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+  }
+
+ private:
+  std::string path_;
+};
+
+}  // namespace
+
+std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors) {
+  const Writer w(path_for_errors);
+  std::ostringstream o;
+  o << "{\n  \"format\": \"carm-dataset\",\n  \"version\": " << kFormatVersion << ",\n";
+  o << "  \"image\": {\"width\": " << d.width << ", \"height\": " << d.height;
+  if (d.pixel_spacing_mm > 0)
+    o << ", \"pixel_spacing_mm\": " << w.num(d.pixel_spacing_mm, "image.pixel_spacing_mm");
+  o << "},\n";
+  o << "  \"phantom\": {\"name\": " << json_string(d.phantom_name) << ", \"points\": [";
+  std::size_t i = 0;
+  for (const auto& [id, X] : d.phantom) {
+    const std::string where = index("phantom.points", i);
+    o << (i++ ? ",\n" : "\n") << "    [" << id << ", " << w.num(X.x(), where) << ", "
+      << w.num(X.y(), where) << ", " << w.num(X.z(), where) << "]";
+  }
+  o << "]},\n";
+  o << "  \"device\": " << json_string(d.device) << ",\n";
+  if (d.dewarped) o << "  \"dewarped\": true,\n";
+  o << "  \"views\": [";
+  for (std::size_t j = 0; j < d.views.size(); ++j) {
+    const DatasetView& v = d.views[j];
+    const std::string where = index("views", j);
+    o << (j ? ",\n" : "\n") << "    {\"alpha_deg\": " << w.num(v.alpha_deg, where + ".alpha_deg")
+      << ", \"beta_deg\": " << w.num(v.beta_deg, where + ".beta_deg")
+      << ", \"sid_mm\": " << w.num(v.sid_mm, where + ".sid_mm") << ", \"setup\": \""
+      << setup_name(v.setup) << "\"";
+    if (!v.image.empty()) o << ", \"image\": " << json_string(v.image);
+    o << ", \"points\": [";
+    for (std::size_t k = 0; k < v.points.size(); ++k) {
+      const ImagePoint& p = v.points[k];
+      const std::string pw = index(where + ".points", k);
+      o << (k ? ",\n" : "\n") << "      [" << p.id << ", " << w.num(p.u, pw) << ", "
+        << w.num(p.v, pw) << "]";
+    }
+    o << "]}";
+  }
+  o << "]\n}\n";
+  return o.str();
+}
+
+void write_text_atomically(const std::string& text, const std::string& path) {
+  // The temporary file sits beside the target so that rename() stays on one file system.
+  const std::string tmp = path + ".tmp." + std::to_string(static_cast<long>(::getpid()));
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f)
+    throw DatasetError(path + ": cannot create temporary file " + tmp + ": " +
+                       std::strerror(errno));
+  const bool wrote = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  const bool flushed = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const bool closed = std::fclose(f) == 0;
+  if (!wrote || !flushed || !closed) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw DatasetError(path + ": write failed: " + std::strerror(err));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw DatasetError(path + ": cannot rename " + tmp + " into place: " + std::strerror(err));
+  }
+}
+
+void write_dataset(const Dataset& d, const std::string& path) {
+  write_text_atomically(dataset_to_json(d, path), path);
+}
+
+}  // namespace carm::fit

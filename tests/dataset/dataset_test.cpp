@@ -1,0 +1,407 @@
+// read_dataset / write_dataset: one test per error kind (the message must name the file, the
+// view index and the field), the warnings, and the exact write -> read round trip.
+#include "dataset/dataset.hpp"
+
+#include <cjson/cJSON.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "sim/sim.hpp"
+
+namespace carm::fit {
+namespace {
+
+using Json = std::unique_ptr<cJSON, decltype(&cJSON_Delete)>;
+
+std::string temp_path(const std::string& name) {
+  return ::testing::TempDir() + "carm_dataset_test_" + std::to_string(::getpid()) + "_" + name;
+}
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  f << text;
+}
+
+// A valid file: a 3 x 3 grid phantom (ids 0..8) and 4 views of all 9 points.
+Json base_doc() {
+  Json root(cJSON_CreateObject(), &cJSON_Delete);
+  cJSON* r = root.get();
+  cJSON_AddStringToObject(r, "format", "carm-dataset");
+  cJSON_AddNumberToObject(r, "version", 1);
+  cJSON* image = cJSON_AddObjectToObject(r, "image");
+  cJSON_AddNumberToObject(image, "width", 100);
+  cJSON_AddNumberToObject(image, "height", 80);
+  cJSON_AddNumberToObject(image, "pixel_spacing_mm", 0.2);
+  cJSON* ph = cJSON_AddObjectToObject(r, "phantom");
+  cJSON_AddStringToObject(ph, "name", "grid3");
+  cJSON* pts = cJSON_AddArrayToObject(ph, "points");
+  for (int id = 0; id < 9; ++id) {
+    const double p[4] = {double(id), 10.0 * (id % 3), 10.0 * (id / 3), 0.0};
+    cJSON_AddItemToArray(pts, cJSON_CreateDoubleArray(p, 4));
+  }
+  cJSON_AddStringToObject(r, "device", "test");
+  cJSON* views = cJSON_AddArrayToObject(r, "views");
+  for (int j = 0; j < 4; ++j) {
+    cJSON* v = cJSON_CreateObject();
+    cJSON_AddNumberToObject(v, "alpha_deg", 10.0 * j);
+    cJSON_AddNumberToObject(v, "beta_deg", -5.0 * j);
+    cJSON_AddNumberToObject(v, "sid_mm", 1000);
+    cJSON_AddStringToObject(v, "setup", "motion");
+    cJSON* vp = cJSON_AddArrayToObject(v, "points");
+    for (int id = 0; id < 9; ++id) {
+      const double p[3] = {double(id), 20.0 + 5.0 * (id % 3) + j, 20.0 + 5.0 * (id / 3)};
+      cJSON_AddItemToArray(vp, cJSON_CreateDoubleArray(p, 3));
+    }
+    cJSON_AddItemToArray(views, v);
+  }
+  return root;
+}
+
+cJSON* view(cJSON* doc, int j) {
+  return cJSON_GetArrayItem(cJSON_GetObjectItem(doc, "views"), j);
+}
+cJSON* view_point(cJSON* doc, int j, int k) {
+  return cJSON_GetArrayItem(cJSON_GetObjectItem(view(doc, j), "points"), k);
+}
+
+std::string print(const cJSON* doc) {
+  std::unique_ptr<char, decltype(&cJSON_free)> s(cJSON_Print(doc), &cJSON_free);
+  return s.get();
+}
+
+// Reads `text` from a file named after the test and returns the DatasetError's message.
+std::string error_of(const std::string& text, const std::string& name, std::string* path_out) {
+  const std::string path = temp_path(name + ".json");
+  write_file(path, text);
+  *path_out = path;
+  try {
+    read_dataset(path);
+  } catch (const DatasetError& e) {
+    std::remove(path.c_str());
+    return e.what();
+  }
+  std::remove(path.c_str());
+  ADD_FAILURE() << "read_dataset accepted " << name;
+  return "";
+}
+
+void expect_names(const std::string& msg, const std::string& path,
+                  std::initializer_list<const char*> parts) {
+  EXPECT_NE(msg.find(path), std::string::npos) << msg;
+  for (const char* p : parts)
+    EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+}
+
+TEST(DatasetRead, BaseDocumentIsValid) {
+  const std::string path = temp_path("base.json");
+  write_file(path, print(base_doc().get()));
+  const Dataset d = read_dataset(path);
+  std::remove(path.c_str());
+  EXPECT_EQ(d.width, 100);
+  EXPECT_EQ(d.height, 80);
+  EXPECT_EQ(d.pixel_spacing_mm, 0.2);
+  ASSERT_EQ(d.phantom.size(), 9u);
+  EXPECT_EQ(d.phantom.at(5), Eigen::Vector3d(20, 10, 0));
+  ASSERT_EQ(d.views.size(), 4u);
+  EXPECT_EQ(d.views[2].alpha_deg, 20.0);
+  EXPECT_EQ(d.views[2].beta_deg, -10.0);
+  EXPECT_EQ(d.views[3].points[4].u, 28.0);
+  EXPECT_EQ(d.phantom_name, "grid3");
+  EXPECT_EQ(d.device, "test");
+  EXPECT_EQ(d.path, path);
+  // 9 points is "few" (< 20): one warning per view, naming it.
+  ASSERT_EQ(d.warnings.size(), 4u);
+  EXPECT_NE(d.warnings[1].find("views[1].points"), std::string::npos) << d.warnings[1];
+}
+
+TEST(DatasetRead, MissingKey) {
+  Json doc = base_doc();
+  cJSON_DeleteItemFromObject(view(doc.get(), 2), "sid_mm");
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "missing", &path);
+  expect_names(msg, path, {"views[2]", "sid_mm", "missing"});
+}
+
+TEST(DatasetRead, WrongType) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInObject(view(doc.get(), 1), "alpha_deg", cJSON_CreateString("ten"));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "type", &path);
+  expect_names(msg, path, {"views[1]", "alpha_deg", "expected a number", "a string"});
+}
+
+TEST(DatasetRead, NonFiniteNumber) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInObject(view(doc.get(), 3), "beta_deg", cJSON_CreateNumber(12345.0));
+  std::string text = print(doc.get());
+  const std::size_t at = text.find("12345");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 5, "1e999");  // JSON has no literal for infinity; this overflows to it
+  std::string path;
+  const std::string msg = error_of(text, "nonfinite", &path);
+  expect_names(msg, path, {"views[3]", "beta_deg", "finite"});
+}
+
+TEST(DatasetRead, UnknownPointId) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInArray(view_point(doc.get(), 3, 4), 0, cJSON_CreateNumber(999));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "unknown_id", &path);
+  expect_names(msg, path, {"views[3]", "points[4]", "unknown point id 999"});
+}
+
+TEST(DatasetRead, DuplicateIdInView) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInArray(view_point(doc.get(), 1, 6), 0, cJSON_CreateNumber(2));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "dup", &path);
+  expect_names(msg, path, {"views[1]", "points[6]", "duplicate point id 2"});
+}
+
+TEST(DatasetRead, PointOutsideImage) {
+  // v = 79.6 is beyond the last row's far edge (height 80: v <= 79.5).
+  Json doc = base_doc();
+  cJSON_ReplaceItemInArray(view_point(doc.get(), 2, 7), 2, cJSON_CreateNumber(79.6));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "outside", &path);
+  expect_names(msg, path, {"views[2]", "points[7]", "outside the image"});
+  // The edges themselves are inside.
+  Json ok = base_doc();
+  cJSON_ReplaceItemInArray(view_point(ok.get(), 2, 7), 2, cJSON_CreateNumber(79.5));
+  cJSON_ReplaceItemInArray(view_point(ok.get(), 2, 7), 1, cJSON_CreateNumber(-0.5));
+  const std::string okpath = temp_path("edge.json");
+  write_file(okpath, print(ok.get()));
+  EXPECT_NO_THROW(read_dataset(okpath));
+  std::remove(okpath.c_str());
+}
+
+TEST(DatasetRead, TooFewPoints) {
+  Json doc = base_doc();
+  cJSON* pts = cJSON_GetObjectItem(view(doc.get(), 1), "points");
+  for (int i = 0; i < 4; ++i) cJSON_DeleteItemFromArray(pts, 0);  // 5 left
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "few", &path);
+  expect_names(msg, path, {"views[1]", "points", "only 5 points", "at least 6"});
+}
+
+TEST(DatasetRead, WrongFormat) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInObject(doc.get(), "format", cJSON_CreateString("carm-blob"));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "format", &path);
+  expect_names(msg, path, {"format", "carm-dataset", "carm-blob"});
+}
+
+TEST(DatasetRead, WrongVersion) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInObject(doc.get(), "version", cJSON_CreateNumber(2));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "version", &path);
+  expect_names(msg, path, {"version", "2", "not supported"});
+}
+
+TEST(DatasetRead, UnknownSetup) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInObject(view(doc.get(), 0), "setup", cJSON_CreateString("plate"));
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "setup", &path);
+  expect_names(msg, path, {"views[0]", "setup", "plate-on-detector"});
+}
+
+TEST(DatasetRead, BadPointShapeAndTopLevel) {
+  Json doc = base_doc();
+  cJSON_ReplaceItemInArray(cJSON_GetObjectItem(view(doc.get(), 2), "points"), 3,
+                           cJSON_CreateString("x"));
+  std::string path;
+  std::string msg = error_of(print(doc.get()), "shape", &path);
+  expect_names(msg, path, {"views[2]", "points[3]", "expected an array"});
+
+  Json doc2 = base_doc();
+  cJSON_DeleteItemFromObject(cJSON_GetObjectItem(doc2.get(), "image"), "width");
+  msg = error_of(print(doc2.get()), "width", &path);
+  expect_names(msg, path, {"image.width", "missing"});
+}
+
+TEST(DatasetRead, DuplicateKey) {
+  Json doc = base_doc();
+  cJSON_AddNumberToObject(view(doc.get(), 2), "sid_mm", 1100);  // a second "sid_mm"
+  std::string path;
+  const std::string msg = error_of(print(doc.get()), "dupkey", &path);
+  expect_names(msg, path, {"views[2]", "sid_mm", "twice"});
+}
+
+TEST(DatasetRead, InvalidJsonNamesLine) {
+  std::string text = print(base_doc().get());
+  const std::size_t at = text.find("\"device\"");
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at, "@");
+  std::size_t line = 1;
+  for (std::size_t i = 0; i < at; ++i) line += text[i] == '\n';
+  std::string path;
+  const std::string msg = error_of(text, "json", &path);
+  expect_names(msg, path, {"not valid JSON"});
+  EXPECT_NE(msg.find("line " + std::to_string(line)), std::string::npos) << msg;
+}
+
+TEST(DatasetRead, MissingFile) {
+  const std::string path = temp_path("does_not_exist.json");
+  try {
+    read_dataset(path);
+    FAIL() << "no error";
+  } catch (const DatasetError& e) {
+    expect_names(e.what(), path, {"cannot open"});
+  }
+}
+
+TEST(DatasetRead, UnknownKeysWarnAndAreIgnored) {
+  Json doc = base_doc();
+  cJSON_AddStringToObject(doc.get(), "comment", "hello");
+  cJSON_AddNumberToObject(view(doc.get(), 2), "exposure_ms", 7);
+  cJSON_AddStringToObject(view(doc.get(), 1), "image", "img/view1.png");
+  const std::string path = temp_path("unknown.json");
+  write_file(path, print(doc.get()));
+  const Dataset d = read_dataset(path);
+  std::remove(path.c_str());
+  EXPECT_EQ(d.views[1].image, "img/view1.png");
+  int hits = 0;
+  for (const std::string& w : d.warnings) {
+    if (w.find("\"comment\"") != std::string::npos) ++hits;
+    if (w.find("views[2]") != std::string::npos && w.find("\"exposure_ms\"") != std::string::npos)
+      ++hits;
+  }
+  EXPECT_EQ(hits, 2);
+}
+
+TEST(DatasetRead, EveryTruncationIsAnError) {
+  // Every cut of a valid file must be rejected cleanly (never accepted, never a crash).
+  std::unique_ptr<char, decltype(&cJSON_free)> compact(cJSON_PrintUnformatted(base_doc().get()),
+                                                       &cJSON_free);
+  const std::string text = compact.get();
+  const std::size_t last = text.find_last_of('}');
+  ASSERT_NE(last, std::string::npos);
+  const std::string path = temp_path("trunc.json");
+  int errors = 0, cuts = 0;
+  // Every cut in the header, then every 5th byte (each cut is a file write: keep it short).
+  for (std::size_t n = 0; n <= last; n += n < 120 ? 1 : 5) {
+    ++cuts;
+    write_file(path, text.substr(0, n));
+    try {
+      read_dataset(path);
+    } catch (const DatasetError& e) {
+      errors += std::string(e.what()).find(path) != std::string::npos;
+    }
+  }
+  std::remove(path.c_str());
+  EXPECT_EQ(errors, cuts);
+  EXPECT_GT(cuts, 200);
+}
+
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
+TEST(DatasetRead, DewarpedFlagDefaultsFalseAndRoundTrips) {
+  Json doc = base_doc();
+  std::string path = temp_path("dewarped.json");
+  write_file(path, print(doc.get()));
+  Dataset d = read_dataset(path);
+  EXPECT_FALSE(d.dewarped);
+  d.dewarped = true;
+  write_dataset(d, path);
+  EXPECT_TRUE(read_dataset(path).dewarped);
+  d.dewarped = false;
+  write_dataset(d, path);
+  EXPECT_FALSE(read_dataset(path).dewarped);
+  std::remove(path.c_str());
+  // Not a boolean: refused by name.
+  cJSON_AddStringToObject(doc.get(), "dewarped", "yes");
+  const std::string msg = error_of(print(doc.get()), "dewarped_type", &path);
+  expect_names(msg, path, {"dewarped", "true or false"});
+}
+
+TEST(DatasetWrite, RoundTripIsExact) {
+  SimOptions opt;
+  opt.noise_px = 0.3;  // noisy values have all 17 digits
+  opt.sids = {1000.0};
+  opt.plate_series = true;
+  Dataset d = simulate(random_carm(11), opt);
+  d.views[3].image = "dir/im\"age \\3.png";
+  d.device = "dev\tice \xc3\xa9";
+  const std::string path = temp_path("roundtrip.json");
+  write_dataset(d, path);
+  const Dataset e = read_dataset(path);
+  std::remove(path.c_str());
+  EXPECT_TRUE(e.warnings.empty()) << e.warnings.front();
+  EXPECT_EQ(e.width, d.width);
+  EXPECT_EQ(e.height, d.height);
+  EXPECT_TRUE(same_bits(e.pixel_spacing_mm, d.pixel_spacing_mm));
+  EXPECT_EQ(e.device, d.device);
+  EXPECT_EQ(e.phantom_name, d.phantom_name);
+  ASSERT_EQ(e.phantom.size(), d.phantom.size());
+  for (const auto& [id, X] : d.phantom)
+    for (int c = 0; c < 3; ++c) EXPECT_TRUE(same_bits(e.phantom.at(id)[c], X[c]));
+  ASSERT_EQ(e.views.size(), d.views.size());
+  std::size_t n = 0;
+  for (std::size_t j = 0; j < d.views.size(); ++j) {
+    const DatasetView &a = d.views[j], &b = e.views[j];
+    EXPECT_TRUE(same_bits(a.alpha_deg, b.alpha_deg) && same_bits(a.beta_deg, b.beta_deg) &&
+                same_bits(a.sid_mm, b.sid_mm));
+    EXPECT_EQ(a.setup, b.setup);
+    EXPECT_EQ(a.image, b.image);
+    ASSERT_EQ(a.points.size(), b.points.size());
+    for (std::size_t k = 0; k < a.points.size(); ++k) {
+      EXPECT_EQ(a.points[k].id, b.points[k].id);
+      n += same_bits(a.points[k].u, b.points[k].u) && same_bits(a.points[k].v, b.points[k].v);
+    }
+  }
+  std::size_t total = 0;
+  for (const DatasetView& v : d.views) total += v.points.size();
+  EXPECT_EQ(n, total);
+  EXPECT_EQ(e.views.back().setup, Setup::PlateOnDetector);
+}
+
+TEST(DatasetWrite, AtomicReplaceAndCleanFailure) {
+  SimOptions opt;
+  opt.orientations = {{0, 0}, {10, 0}, {0, 10}};
+  const Dataset d = simulate(default_carm(), opt);
+  const std::string path = temp_path("atomic.json");
+  write_file(path, "old contents");
+  write_dataset(d, path);
+  EXPECT_EQ(read_dataset(path).views.size(), 3u);
+  std::remove(path.c_str());
+
+  // A folder that does not exist: an error naming the target, and no file left behind.
+  const std::string bad = temp_path("no_such_dir") + "/x.json";
+  try {
+    write_dataset(d, bad);
+    FAIL() << "no error";
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+  }
+
+  // A non-finite value cannot be written; the old file stays as it was.
+  Dataset nan = d;
+  nan.views[1].points[2].u = std::nan("");
+  write_file(path, "old contents");
+  try {
+    write_dataset(nan, path);
+    FAIL() << "no error";
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("views[1].points[2]"), std::string::npos) << e.what();
+  }
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_EQ(ss.str(), "old contents");
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace carm::fit

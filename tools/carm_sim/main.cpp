@@ -1,0 +1,180 @@
+// carm-sim: writes a simulated calibration dataset and its truth (tools/sim/sim.hpp).
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "sim/sim.hpp"
+
+namespace {
+
+using namespace carm::fit;
+
+const char* kUsage =
+    "usage: carm-sim -o OUTDIR [options]\n"
+    "Writes OUTDIR/dataset.json (docs/dataset-format.md) and OUTDIR/truth.json.\n"
+    "  -o, --out DIR        output folder (created if absent)\n"
+    "  --seed N             seed of the noise stream, and of the C-arm with --random (default 1)\n"
+    "  --random             draw a random non-ideal C-arm from the seed (default: the fixed one)\n"
+    "  --noise PX           Gaussian pixel noise sigma (default 0.1)\n"
+    "  --drop F             fraction of points dropped at random (default 0)\n"
+    "  --outliers F         fraction of points displaced by 5-20 px (default 0)\n"
+    "  --sid S1,S2,...      SIDs in mm, one full orientation grid each (default 1000)\n"
+    "  --roll90             detector mounted with a 90 degree roll\n"
+    "  --flip-alpha         alpha axis along -y of the reference frame\n"
+    "  --plate-series       append the plate-on-detector series (SID 900..1200, 6 values)\n"
+    "  --holdout            also write OUTDIR/holdout.json: the paper's held-out orientations\n"
+    "                       (alpha {-25,-15,0,15,25} x beta {-25,-15,15,25}) at each SID\n"
+    "  --holdout-sid S,...  SIDs of the held-out views (default: those of --sid)\n"
+    "  -h, --help           this text\n";
+
+[[noreturn]] void usage_error(const std::string& msg) {
+  std::fprintf(stderr, "carm-sim: %s\n%s", msg.c_str(), kUsage);
+  std::exit(2);
+}
+
+double parse_double(const std::string& opt, const char* s) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s, &end);
+  if (end == s || *end != '\0' || errno != 0 || !std::isfinite(v))
+    usage_error(opt + ": expected a number, got \"" + s + "\"");
+  return v;
+}
+
+std::vector<double> parse_list(const std::string& opt, const char* s) {
+  std::vector<double> out;
+  std::string item;
+  for (const char* c = s;; ++c) {
+    if (*c == ',' || *c == '\0') {
+      if (item.empty()) usage_error(opt + ": empty item in \"" + s + "\"");
+      out.push_back(parse_double(opt, item.c_str()));
+      item.clear();
+      if (*c == '\0') break;
+    } else {
+      item += *c;
+    }
+  }
+  return out;
+}
+
+void make_dir(const std::string& dir) {
+  if (::mkdir(dir.c_str(), 0777) != 0 && errno != EEXIST) {
+    std::fprintf(stderr, "carm-sim: cannot create %s: %s\n", dir.c_str(), std::strerror(errno));
+    std::exit(1);
+  }
+}
+
+std::size_t count_points(const Dataset& d) {
+  std::size_t n = 0;
+  for (const DatasetView& v : d.views) n += v.points.size();
+  return n;
+}
+
+std::size_t count_outliers(const SimTruth& t) {
+  std::size_t n = 0;
+  for (const SimViewTruth& v : t.views) n += v.outlier_ids.size();
+  return n;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out;
+  std::uint64_t seed = 1;
+  bool random = false, holdout = false, holdout_sid_given = false;
+  RandomCarmOptions ropt;
+  SimOptions opt;
+  std::vector<double> holdout_sids;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) usage_error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "-o" || a == "--out") {
+      out = value();
+    } else if (a == "--seed") {
+      const char* s = value();
+      char* end = nullptr;
+      errno = 0;
+      const unsigned long long v = std::strtoull(s, &end, 10);
+      if (end == s || *end != '\0' || errno != 0 || s[0] == '-')
+        usage_error("--seed: expected a non-negative integer, got \"" + std::string(s) + "\"");
+      seed = v;
+    } else if (a == "--random") {
+      random = true;
+    } else if (a == "--noise") {
+      opt.noise_px = parse_double(a, value());
+    } else if (a == "--drop") {
+      opt.drop_fraction = parse_double(a, value());
+    } else if (a == "--outliers") {
+      opt.outlier_fraction = parse_double(a, value());
+    } else if (a == "--sid") {
+      opt.sids = parse_list(a, value());
+    } else if (a == "--roll90") {
+      ropt.roll90 = true;
+    } else if (a == "--flip-alpha") {
+      ropt.flip_alpha_sense = true;
+    } else if (a == "--plate-series") {
+      opt.plate_series = true;
+    } else if (a == "--holdout") {
+      holdout = true;
+    } else if (a == "--holdout-sid") {
+      holdout_sids = parse_list(a, value());
+      holdout_sid_given = true;
+    } else {
+      usage_error("unknown option \"" + a + "\"");
+    }
+  }
+  if (out.empty()) usage_error("-o OUTDIR is required");
+  if (holdout_sid_given && !holdout) usage_error("--holdout-sid needs --holdout");
+
+  SimCarm carm = random ? random_carm(seed, ropt) : default_carm(ropt.roll90);
+  if (!random && ropt.flip_alpha_sense) carm.kin.a = -carm.kin.a;
+  opt.seed = seed;
+  try {
+    opt.validate();
+  } catch (const std::exception& e) {
+    usage_error(e.what());
+  }
+
+  try {
+    make_dir(out);
+    SimTruth truth;
+    const Dataset d = simulate(carm, opt, &truth);
+    SimTruth htruth;
+    if (holdout) {
+      SimOptions hopt = opt;
+      hopt.seed = seed ^ 0x9e3779b97f4a7c15ULL;  // its own noise stream
+      hopt.orientations = paper_holdout_grid();
+      hopt.sids = holdout_sid_given ? holdout_sids : opt.sids;
+      hopt.plate_series = false;
+      const Dataset h = simulate(carm, hopt, &htruth);
+      write_dataset(h, out + "/holdout.json");
+      std::printf("holdout.json: %zu views, %zu points\n", h.views.size(), count_points(h));
+    }
+    write_dataset(d, out + "/dataset.json");
+    write_text_atomically(truth_to_json(truth, holdout ? &htruth : nullptr), out + "/truth.json");
+    std::printf("carm-sim: %s C-arm%s, seed %llu\n", carm.name.c_str(),
+                carm.roll90 ? " (detector rolled 90 deg)" : "",
+                static_cast<unsigned long long>(seed));
+    std::printf("dataset.json: %zu views, %zu points, %zu outliers, noise %.3g px\n",
+                d.views.size(), count_points(d), count_outliers(truth), opt.noise_px);
+    std::printf("truth: r %.3f mm, k %.6g px/mm, delta %.3f mm, plate eps %.3f mm\n", carm.kin.r,
+                carm.k_px_per_mm(), carm.delta_mm, carm.plate_eps_mm());
+    for (const std::string& w : d.warnings) std::printf("warning: %s\n", w.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "carm-sim: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
