@@ -1,0 +1,107 @@
+#include "calib/calibrate.hpp"
+
+#include "calib/chain_problem.hpp"
+#include "calib/fit_tools.hpp"
+#include "init/initialize.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <random>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace carm::fit {
+
+namespace {
+
+// The SIDs of the motion views, grouped 0.5 mm apart, with their view counts.
+std::vector<std::pair<double, int>> motion_sids(const Dataset& d) {
+  std::vector<std::pair<double, int>> out;
+  for (const DatasetView& v : d.views) {
+    if (v.setup != Setup::Motion) continue;
+    bool found = false;
+    for (auto& s : out)
+      if (std::fabs(s.first - v.sid_mm) <= 0.5) {
+        ++s.second;
+        found = true;
+      }
+    if (!found) out.push_back({v.sid_mm, 1});
+  }
+  return out;
+}
+
+bool has_plate_series(const Dataset& d) {
+  std::set<long> sids;
+  for (const DatasetView& v : d.views)
+    if (v.setup == Setup::PlateOnDetector) sids.insert(std::lround(v.sid_mm * 2));
+  return sids.size() >= 3;
+}
+
+}  // namespace
+
+void FitOptions::validate() const {
+  auto bad = [](const std::string& m) { throw std::invalid_argument(m); };
+  if (deg_u < -1 || deg_u > 8) bad("FitOptions::deg_u must be -1 (cross-validate) or 0..8");
+  if (deg_v < -1 || deg_v > 8) bad("FitOptions::deg_v must be -1 (cross-validate) or 0..8");
+  if (max_degree < 0 || max_degree > 8) bad("FitOptions::max_degree must be in 0..8");
+  if (cv_folds < 2) bad("FitOptions::cv_folds must be >= 2");
+  if (!std::isfinite(huber_px)) bad("FitOptions::huber_px must be finite");
+  if (!(reject_sigmas > 0) || !std::isfinite(reject_sigmas))
+    bad("FitOptions::reject_sigmas must be > 0 (use a large value to keep every point)");
+  if (max_iterations < 1) bad("FitOptions::max_iterations must be >= 1");
+}
+
+FitResult calibrate(const Dataset& data, const FitOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
+  opt.validate();
+  if (data.phantom.empty()) throw FitError("the dataset has no phantom control points");
+  const auto sids = motion_sids(data);
+  if (sids.empty())
+    throw FitError("the dataset has no motion views (setup \"motion\"): nothing to calibrate");
+  const bool plate = has_plate_series(data);
+  int n_main = 0;
+  double sid_main = 0;
+  for (const auto& s : sids)
+    if (s.second > n_main) {
+      n_main = s.second;
+      sid_main = s.first;
+    }
+
+  FitContext ctx(data, opt);
+  ModelKind kind;
+  if (opt.kind) {
+    kind = *opt.kind;
+    if (kind == ModelKind::M3 && !plate && sids.size() < 2)
+      throw FitError(
+          "model m3 needs the focal law f = k (sid + delta): add a plate-on-detector series "
+          "(>= 3 SIDs, MODEL.md (28)-(31)) or motion views at >= 2 SIDs, or choose m1/m2");
+  } else if (plate || sids.size() >= 2) {
+    kind = ModelKind::M3;
+    ctx.note(std::string("model m3 chosen: ") +
+             (plate ? "a plate-on-detector series is present" : "motion views at several SIDs"));
+  } else if (n_main >= 2 * opt.cv_folds && n_main >= 10) {
+    kind = ModelKind::M2;
+    ctx.note("model m2 chosen: one SID, " + std::to_string(n_main) +
+             " orientations are enough for cross-validation of the u0/v0 polynomials");
+  } else {
+    kind = ModelKind::M1;
+    ctx.note("model m1 chosen: one SID and only " + std::to_string(n_main) +
+             " orientations (too few for cross-validated u0/v0 polynomials)");
+  }
+  if (sids.size() > 1 && kind != ModelKind::M3 && kind != ModelKind::Dumay)
+    ctx.note("motion views at " + std::to_string(sids.size()) + " SIDs: model " +
+             model_kind_name(kind) + " uses the " + std::to_string(n_main) +
+             " views at SID " + fmt(sid_main, 1) + " mm only");
+
+  FitResult res = ctx.run(kind, sid_main);
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return res;
+}
+
+}  // namespace carm::fit

@@ -1,0 +1,241 @@
+#include "calib/chain_problem.hpp"
+
+#include <cmath>
+
+namespace carm::fit {
+
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+Mat3 skew(const Vec3& v) {
+  Mat3 S;
+  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return S;
+}
+
+// Rotation of angle b about the x axis (the Ebeta of model.cpp).
+Mat3 rot_x(double b) {
+  const double c = std::cos(b), s = std::sin(b);
+  Mat3 R;
+  R << 1, 0, 0, 0, c, -s, 0, s, c;
+  return R;
+}
+}  // namespace
+
+Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& a) {
+  int i = 0;
+  a.cwiseAbs().minCoeff(&i);
+  const Vec3 e = Vec3::Unit(i);
+  const Vec3 b1 = a.cross(e).normalized();
+  const Vec3 b2 = a.cross(b1);
+  Eigen::Matrix<double, 3, 2> B;
+  B << b1, b2;
+  return B;
+}
+
+Mat3 so3_exp(const Vec3& w) {
+  const double th = w.norm();
+  if (th < 1e-12) return Mat3::Identity() + skew(w);
+  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
+}
+
+Mat3 so3_right_jacobian(const Vec3& phi) {
+  const double th = phi.norm();
+  const Mat3 S = skew(phi);
+  if (th < 1e-8) return Mat3::Identity() - 0.5 * S;
+  return Mat3::Identity() - (1 - std::cos(th)) / (th * th) * S +
+         (th - std::sin(th)) / (th * th * th) * S * S;
+}
+
+ChainProblem::ChainProblem(const ChainData* data, const ChainConfig& cfg,
+                           const ChainState& start)
+    : data_(data), cfg_(cfg), state_(start), saved_(start) {
+  off_focal_ = 14;
+  const int nf = cfg.focal == FocalKind::Fixed ? 1 : 2;
+  off_u_ = off_focal_ + nf;
+  if (!cfg.pp_per_view) {
+    nu_ = AnglePoly::term_count(cfg.deg_u);
+    nv_ = AnglePoly::term_count(cfg.deg_v);
+  }
+  off_v_ = off_u_ + nu_;
+  n_global_ = off_v_ + nv_;
+  state_.cu.resize(nu_, 0.0);
+  state_.cv.resize(nv_, 0.0);
+  if (cfg.pp_per_view) state_.pp.resize(data->views.size(), Eigen::Vector2d::Zero());
+  state_.kin.p.y() = 0;
+  if (cfg.tie_p_to_r) state_.kin.p = Vec3(0, 0, state_.kin.r);
+  saved_ = state_;
+}
+
+double ChainProblem::focal(const ChainView& v) const {
+  return cfg_.focal == FocalKind::Fixed ? state_.f : state_.k * (v.sid_mm + state_.delta);
+}
+
+Eigen::Vector2d ChainProblem::principal_point(int j) const {
+  if (cfg_.pp_per_view) return state_.pp[j];
+  const ChainView& v = data_->views[j];
+  double u = 0, w = 0;
+  for (int i = 0; i < nu_; ++i) u += state_.cu[i] * v.basis_u[i];
+  for (int i = 0; i < nv_; ++i) w += state_.cv[i] * v.basis_v[i];
+  return {u, w};
+}
+
+void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const {
+  const Kinematics& k = state_.kin;
+  const int ng = n_global_;
+  std::vector<double> Jg(with_jacobian ? 2 * ng : 0, 0.0);
+  double Jl[4] = {1, 0, 0, 1};
+  const Mat3 R0t = k.E0_R.transpose(), Ract = k.Eac.transpose();
+  const Eigen::Matrix<double, 3, 2> B = tangent_basis(k.a);
+  const Vec3 p = cfg_.tie_p_to_r ? Vec3(0, 0, k.r) : Vec3(k.p.x(), 0, k.p.z());
+  const Vec3 O(0, 0, k.r);
+
+  for (int j = 0; j < static_cast<int>(data_->views.size()); ++j) {
+    const ChainView& v = data_->views[j];
+    const double al = v.alpha_deg * kDeg, be = v.beta_deg * kDeg;
+    const Vec3 phi = al * k.a;
+    const Mat3 Rat = so3_exp(phi).transpose();
+    const Mat3 Rbt = rot_x(be).transpose();
+    const double f = focal(v);
+    const Eigen::Vector2d pp = principal_point(j);
+    // Per-view constants of the chain derivative.
+    const Mat3 A2 = Ract * Rbt;   // d Xc / d X_a
+    const Mat3 A1 = A2 * Rat;     // d Xc / d X_ref
+    const Mat3 M = A1 * R0t;      // world -> camera rotation
+    const Mat3 dXc_dt0 = -M;
+    Vec3 dXc_dr = Ract * (Mat3::Identity() - Rbt).col(2);
+    if (cfg_.tie_p_to_r) dXc_dr += A2 * (Mat3::Identity() - Rat).col(2);
+    const Mat3 IRa = A2 * (Mat3::Identity() - Rat);
+    const Eigen::Matrix<double, 3, 2> Ga = so3_right_jacobian(phi) * al * B;
+    const Eigen::Vector3d ref_off = -R0t * k.E0_t;
+
+    for (int i = v.begin; i < v.end; ++i) {
+      const Vec3 Xref = R0t * data_->X[i] + ref_off;
+      const Vec3 q = Rat * (Xref - p);
+      const Vec3 Xa = q + p;
+      const Vec3 Xm = Rbt * (Xa - O) + O;
+      const Vec3 Xc = Ract * Xm;
+      double r[2];
+      const bool front = Xc.z() > 1e-6;
+      if (front) {
+        r[0] = f * Xc.x() / Xc.z() + pp.x() - data_->uv[i].x();
+        r[1] = f * Xc.y() / Xc.z() + pp.y() - data_->uv[i].y();
+      } else {
+        r[0] = r[1] = 1e6;
+      }
+      if (!with_jacobian) {
+        sink.add(i, j, r, nullptr, nullptr);
+        continue;
+      }
+      if (!front) {
+        std::fill(Jg.begin(), Jg.end(), 0.0);
+        const double zero[4] = {0, 0, 0, 0};
+        sink.add(i, j, r, Jg.data(), zero);
+        continue;
+      }
+      const double iz = 1.0 / Xc.z();
+      Eigen::Matrix<double, 2, 3> P;
+      P << f * iz, 0, -f * Xc.x() * iz * iz, 0, f * iz, -f * Xc.y() * iz * iz;
+      Eigen::Map<Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> J(Jg.data(), 2, ng);
+      const Eigen::Matrix<double, 2, 3> PA1 = P * A1;
+      J.block<2, 3>(0, 0) = PA1 * skew(Xref);
+      J.block<2, 3>(0, 3) = P * dXc_dt0;
+      J.col(6) = P * dXc_dr;
+      J.block<2, 2>(0, 7) = (P * A2) * (skew(q) * Ga);
+      if (cfg_.tie_p_to_r) {
+        J.block<2, 2>(0, 9).setZero();
+      } else {
+        J.col(9) = P * IRa.col(0);
+        J.col(10) = P * IRa.col(2);
+      }
+      J.block<2, 3>(0, 11) = P * skew(Xc);
+      const Eigen::Vector2d dfv(Xc.x() * iz, Xc.y() * iz);
+      if (cfg_.focal == FocalKind::Fixed) {
+        J.col(off_focal_) = dfv;
+      } else {
+        J.col(off_focal_) = dfv * (v.sid_mm + state_.delta);
+        J.col(off_focal_ + 1) = dfv * state_.k;
+      }
+      for (int t = 0; t < nu_; ++t) {
+        J(0, off_u_ + t) = v.basis_u[t];
+        J(1, off_u_ + t) = 0;
+      }
+      for (int t = 0; t < nv_; ++t) {
+        J(0, off_v_ + t) = 0;
+        J(1, off_v_ + t) = v.basis_v[t];
+      }
+      sink.add(i, j, r, Jg.data(), Jl);
+    }
+  }
+}
+
+void ChainProblem::plus(const double* dg, const double* dl) {
+  Kinematics& k = state_.kin;
+  k.E0_R = k.E0_R * so3_exp(Vec3(dg[0], dg[1], dg[2]));
+  k.E0_t += Vec3(dg[3], dg[4], dg[5]);
+  k.r += dg[6];
+  k.a = (k.a + tangent_basis(k.a) * Eigen::Vector2d(dg[7], dg[8])).normalized();
+  if (cfg_.tie_p_to_r) {
+    k.p = Vec3(0, 0, k.r);
+  } else {
+    k.p.x() += dg[9];
+    k.p.z() += dg[10];
+    k.p.y() = 0;
+  }
+  k.Eac = k.Eac * so3_exp(Vec3(dg[11], dg[12], dg[13]));
+  if (cfg_.focal == FocalKind::Fixed) {
+    state_.f += dg[off_focal_];
+  } else {
+    state_.k += dg[off_focal_];
+    state_.delta += dg[off_focal_ + 1];
+  }
+  for (int t = 0; t < nu_; ++t) state_.cu[t] += dg[off_u_ + t];
+  for (int t = 0; t < nv_; ++t) state_.cv[t] += dg[off_v_ + t];
+  if (cfg_.pp_per_view && dl)
+    for (std::size_t j = 0; j < state_.pp.size(); ++j)
+      state_.pp[j] += Eigen::Vector2d(dl[2 * j], dl[2 * j + 1]);
+}
+
+std::vector<std::string> ChainProblem::names() const {
+  std::vector<std::string> n = {"E0.rot.x", "E0.rot.y", "E0.rot.z", "E0.t.x", "E0.t.y",
+                                "E0.t.z",   "r",        "a.d1",     "a.d2",   "p.x",
+                                "p.z",      "Eac.rot.x", "Eac.rot.y", "Eac.rot.z"};
+  if (cfg_.focal == FocalKind::Fixed) {
+    n.push_back("f");
+  } else {
+    n.push_back("k");
+    n.push_back("delta");
+  }
+  for (int t = 0; t < nu_; ++t) n.push_back("u0[" + std::to_string(t) + "]");
+  for (int t = 0; t < nv_; ++t) n.push_back("v0[" + std::to_string(t) + "]");
+  return n;
+}
+
+std::pair<int, int> ChainProblem::block(const std::string& name) const {
+  const bool fixed_f = cfg_.focal == FocalKind::Fixed;
+  if (name == "E0.rot") return {0, 3};
+  if (name == "E0.t") return {3, 3};
+  if (name == "E0") return {0, 6};
+  if (name == "r") return {6, 1};
+  if (name == "a") return {7, 2};
+  if (name == "p") return {9, 2};
+  if (name == "Eac") return {11, 3};
+  if (name == "f") return {off_focal_, fixed_f ? 1 : 0};
+  if (name == "k") return {off_focal_, fixed_f ? 0 : 1};
+  if (name == "delta") return {off_focal_ + 1, fixed_f ? 0 : 1};
+  if (name == "u0") return {off_u_, nu_};
+  if (name == "v0") return {off_v_, nv_};
+  return {0, 0};
+}
+
+std::vector<bool> ChainProblem::mask(const std::vector<std::string>& fixed_blocks) const {
+  std::vector<bool> m(n_global_, false);
+  for (const std::string& b : fixed_blocks) {
+    const auto [off, n] = block(b);
+    for (int i = 0; i < n; ++i) m[off + i] = true;
+  }
+  if (cfg_.tie_p_to_r) m[9] = m[10] = true;
+  return m;
+}
+
+}  // namespace carm::fit

@@ -1,0 +1,94 @@
+// The pieces of calibrate(): building the problem from a dataset, the robust staged solve
+// with rejection, the identifiability check, cross-validation of the u0/v0 degrees, the
+// per-view fits, the axis check, the covariance and the projection uncertainty.
+// Internal to fitter/calib, exposed for the tests and the solver benchmark.
+#pragma once
+
+#include "calib/calibrate.hpp"
+#include "calib/chain_problem.hpp"
+#include "solve/block_lm.hpp"
+
+#include <string>
+#include <vector>
+
+namespace carm::fit {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;  // radians per degree
+
+// v with `prec` digits after the point: the numbers of notes and reasons.
+std::string fmt(double v, int prec = 3);
+
+// The polynomial normalisation of a set of views: centre and half-range of the angles
+// (half-range 30 deg when an angle never changes, so the basis stays finite).
+AnglePoly poly_frame(const std::vector<ViewKey>& views, int degree);
+
+// A ChainData over dataset views (indices into data.views); points with unknown ids are
+// skipped. The basis uses the polynomial frame `frame` (its degree ignored) at degrees du, dv.
+ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_indices,
+                           const AnglePoly& frame, int deg_u, int deg_v);
+
+// Per-point residuals (2 each) of a problem at its current state; inactive points too.
+std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p);
+
+// A parameter the data cannot determine, found from the column-scaled normal matrix.
+struct HeldParam {
+  int index = 0;  // global tangent index
+  std::string name, why;
+};
+
+// Relative eigenvalue below which a direction of the column-scaled (unit-diagonal) normal
+// matrix counts as undetermined. Rounding in the accumulated normal matrix sits near
+// 1e-13 relative for ~1e5 residuals; genuinely weak but determined directions of the
+// designs we meet are above 1e-8. 1e-10 sits between, and a direction this weak would
+// amplify pixel noise by >= 1e5 in that parameter combination anyway.
+constexpr double kIdentifiabilityThreshold = 1e-10;
+
+// Finds undetermined directions among the free global parameters (mask `fixed`) and
+// chooses parameters to hold, in the order of preference r, Eac, a, p, delta, k, polynomial
+// terms, others; appends them to `held` and sets them in `fixed`. `design` explains the
+// reason in words (e.g. "beta never changes"). Returns the smallest relative eigenvalue
+// of the free block after holding.
+double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so,
+                         std::vector<bool>* fixed, std::vector<HeldParam>* held,
+                         const std::string& design);
+
+class FitContext {
+ public:
+  FitContext(const Dataset& data, const FitOptions& opt) : data_(data), opt_(opt) {}
+  void note(const std::string& s) { notes_.push_back(s); }
+  FitResult run(ModelKind kind, double sid_main);
+
+ private:
+  struct Fit {
+    ChainData data;
+    ChainConfig cfg;
+    ChainState state;
+    std::vector<bool> active;
+    std::vector<bool> fixed;  // global mask (held + chosen fixed)
+    std::vector<HeldParam> held;
+    solve::SolveSummary summary;
+  };
+
+  // Staged robust solve: `stages` are lists of blocks to hold in each stage (the last
+  // stage frees everything not held); Huber, then rejection rounds.
+  void robust_fit(Fit* fit, const std::vector<std::vector<std::string>>& stages,
+                  const std::vector<std::string>& always_fixed, const std::string& name,
+                  bool check_identifiability);
+  solve::SolveOptions solve_options(const Fit& fit) const;
+  std::string design_words(const ChainData& d) const;
+  void cross_validate(const Fit& m1, int* du, int* dv, std::vector<double>* cu,
+                      std::vector<double>* cv, const AnglePoly& frame);
+  std::vector<PerViewCamera> per_view_fits(const Fit& base, std::vector<bool>* active,
+                                           std::vector<solve::SolveSummary>* sums);
+  void finish(const Fit& fit, ModelKind kind, double sid_main, FitResult* res);
+
+  const Dataset& data_;
+  const FitOptions& opt_;
+  std::vector<std::string> notes_;
+  std::vector<IterationLog> log_;
+  std::vector<CvRow> cv_rows_;
+  std::string stage_;
+  bool quiet_ = false;  // per-view fits: no iteration log
+};
+
+}  // namespace carm::fit

@@ -1,0 +1,11 @@
+# calibrate() and its residual model: finite-difference gradient checks, values against
+# the reference chain, and the acceptance figures against the simulator's truth.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_executable(test_chain_jacobian test_chain_jacobian.cpp)
+target_link_libraries(test_chain_jacobian PRIVATE carm_calib GTest::gtest_main)
+gtest_discover_tests(test_chain_jacobian)
+
+add_executable(test_calibrate test_calibrate.cpp)
+target_link_libraries(test_calibrate PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
+gtest_discover_tests(test_calibrate PROPERTIES TIMEOUT 120)
