@@ -1,0 +1,33 @@
+# carm-fit: unit tests of its parts (arguments, report, truth metric) and end-to-end runs
+# carm-sim -> carm-fit -> carm-query against the simulator's truth.
+find_package(GTest REQUIRED)
+find_package(Python3 COMPONENTS Interpreter)
+
+if(TARGET carm_fit_cli AND TARGET carm_sim)
+  add_executable(carm_fit_unit_test carm_fit_unit_test.cpp)
+  target_link_libraries(carm_fit_unit_test PRIVATE carm_fit_cli carm_truth carm_sim cjson
+                        GTest::gtest_main)
+  gtest_discover_tests(carm_fit_unit_test PROPERTIES LABELS cli)
+endif()
+
+if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET carm-query)
+  foreach(case usage m1_truth auto_m3 bad_missing bad_json bad_point_id bad_truth
+               fit_failure_keeps_old)
+    add_test(NAME cli_e2e_${case}
+             COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/cli_e2e.py ${case}
+                     --bin $<TARGET_FILE_DIR:carm-fit>
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/work)
+    set_tests_properties(cli_e2e_${case} PROPERTIES LABELS cli TIMEOUT 60)
+  endforeach()
+  if(TARGET carm-xray-sim)  # image input: render, detect, fit
+    foreach(case images_m1 images_bad)
+      add_test(NAME cli_e2e_${case}
+               COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/cli_e2e.py ${case}
+                       --bin $<TARGET_FILE_DIR:carm-fit>
+                       --work ${CMAKE_CURRENT_BINARY_DIR}/work)
+      set_tests_properties(cli_e2e_${case} PROPERTIES LABELS cli TIMEOUT 180)
+    endforeach()
+  endif()
+else()
+  message(STATUS "tests/cli: end-to-end tests need python3, carm-fit, carm-sim and carm-query")
+endif()

@@ -1,0 +1,326 @@
+// The parts of carm-fit that need no fit: the argument parser, the report writer and the
+// truth metric (checked against exact pixel shifts and against the simulator's own chain).
+#include "args.hpp"
+#include "report.hpp"
+#include "sim/sim.hpp"
+#include "truth/truth.hpp"
+
+#include <cjson/cJSON.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+
+namespace carm::fit {
+namespace {
+
+Mat34 camera(double f, double u0, double v0, const Mat3& R, const Vec3& t) {
+  Mat3 K;
+  K << f, 0, u0, 0, f, v0, 0, 0, 1;
+  Mat34 Rt;
+  Rt << R, t;
+  return K * Rt;
+}
+
+Mat3 some_rotation() {
+  return (Eigen::AngleAxisd(0.3, Vec3(1, 2, 3).normalized()) *
+          Eigen::AngleAxisd(2.9, Vec3::UnitX()))
+      .toRotationMatrix();
+}
+
+// World -> camera rotation of a camera at C looking at the world origin, rolled by `roll`.
+Mat3 look_at_origin(const Vec3& C, double roll) {
+  const Vec3 z = (-C).normalized();
+  Vec3 x = z.cross(Vec3(0.3, 1, 0.2)).normalized();
+  x = Eigen::AngleAxisd(roll, z) * x;
+  Mat3 R;
+  R.row(0) = x.transpose();
+  R.row(1) = z.cross(x).transpose();
+  R.row(2) = z.transpose();
+  return R;
+}
+
+// ---- truth metric ----------------------------------------------------------------------
+
+TEST(TruthMetric, ImageShiftGivesExactlyItsLength) {
+  const Vec3 C(30, -40, -900);  // source position in the world
+  const Mat3 R = look_at_origin(C, 0.7);
+  const Mat34 P = camera(2500, 512, 500, R, -R * C);
+  Mat3 shift = Mat3::Identity();
+  shift(0, 2) = 3.0;
+  shift(1, 2) = 4.0;
+  const std::vector<Vec3> lattice = lattice_around(rays_centre({central_ray(P)}));
+  const TruthError e = truth_error_px(P, shift * P, lattice);
+  EXPECT_NEAR(e.mean_px, 5.0, 1e-9);
+  EXPECT_NEAR(e.max_px, 5.0, 1e-9);
+  // Any nonzero scale of either matrix is the same camera.
+  EXPECT_NEAR(mean_truth_error_px(-2.5 * P, shift * P * 1e-3, lattice), 5.0, 1e-9);
+  EXPECT_NEAR(mean_truth_error_px(P, P, lattice), 0.0, 1e-12);
+}
+
+TEST(TruthMetric, FocalChangeErrorGrowsAwayFromTheCentre) {
+  const Vec3 C(0, 200, -1000);
+  const Mat3 R = look_at_origin(C, -2.0);
+  const Mat34 P = camera(2500, 512, 512, R, -R * C);
+  const Mat34 Q = camera(2501, 512, 512, R, -R * C);
+  const std::vector<Vec3> lattice = lattice_around(rays_centre({central_ray(P)}));
+  const TruthError e = truth_error_px(P, Q, lattice);
+  EXPECT_GT(e.mean_px, 0.0);
+  EXPECT_GT(e.max_px, e.mean_px);
+}
+
+TEST(TruthMetric, CentralRayOfAKnownCamera) {
+  const Mat3 R = some_rotation();
+  const Vec3 C(12, -7, 850);
+  const Mat34 P = camera(2000, 500, 520, R, -R * C);
+  for (double s : {1.0, -3.0}) {
+    const Ray ray = central_ray(s * P);
+    EXPECT_NEAR((ray.origin - C).norm(), 0.0, 1e-9);
+    EXPECT_NEAR((ray.direction - R.row(2).transpose()).norm(), 0.0, 1e-12);
+  }
+}
+
+TEST(TruthMetric, RaysCentreIsWhereTheRaysMeet) {
+  const Vec3 Q(40, -25, 10);
+  std::vector<Ray> rays;
+  for (const Vec3& o : {Vec3(0, 0, -800), Vec3(500, 0, -600), Vec3(0, -600, -500)})
+    rays.push_back({o, (Q - o).normalized()});
+  EXPECT_NEAR((rays_centre(rays) - Q).norm(), 0.0, 1e-4);
+  // One ray: the point of its line nearest to the world origin.
+  const Vec3 c = rays_centre({{Vec3(100, 0, -800), Vec3::UnitZ()}});
+  EXPECT_NEAR((c - Vec3(100, 0, 0)).norm(), 0.0, 1e-3);
+}
+
+TEST(TruthMetric, LatticeIs5x5x5Over200mm) {
+  const Vec3 c(1, 2, 3);
+  const std::vector<Vec3> pts = lattice_around(c);
+  ASSERT_EQ(pts.size(), 125u);
+  Vec3 lo = pts[0], hi = pts[0], sum = Vec3::Zero();
+  for (const Vec3& p : pts) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    sum += p;
+  }
+  EXPECT_NEAR((lo - (c - Vec3::Constant(100))).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((hi - (c + Vec3::Constant(100))).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((sum / 125.0 - c).norm(), 0.0, 1e-12);
+}
+
+// An M1 model holding the simulator's true geometry, at its calibrated views.
+Model m1_from_sim(const SimCarm& carm, double sid) {
+  Model m;
+  m.kind = ModelKind::M1;
+  m.kin = carm.kin;
+  m.focal_kind = FocalKind::Fixed;
+  m.f_px = carm.f(sid);
+  m.sid_cal_mm = sid;
+  for (const Orientation& o : paper_grid()) {
+    m.domain.views.push_back({o.alpha_deg, o.beta_deg, sid});
+    m.view_pp.emplace_back(carm.u0(o.alpha_deg, o.beta_deg), carm.v0(o.alpha_deg, o.beta_deg));
+  }
+  return m;
+}
+
+TEST(TruthMetric, TrueGeometryThroughReferenceEvalMatchesTheSimulator) {
+  // fitter/model's chain and the simulator's (written independently) must agree, and the
+  // metric must then be ~0; a 0.5 px principal-point error at one view is 0.5 px there.
+  for (bool roll : {false, true}) {
+    const SimCarm carm = default_carm(roll);
+    Model m = m1_from_sim(carm, 1000.0);
+    const auto P_true = [&carm](double a, double b, double s) { return carm.P(a, b, s); };
+    std::vector<Ray> rays;
+    for (const ViewKey& k : m.domain.views) rays.push_back(central_ray(carm.P(k.alpha_deg, k.beta_deg, k.sid_mm)));
+    const std::vector<Vec3> lattice = lattice_around(rays_centre(rays));
+    const TruthSummary exact = model_truth_error(m, m.domain.views, P_true, lattice);
+    ASSERT_EQ(exact.views.size(), 56u);
+    EXPECT_LT(exact.max_px, 1e-6) << "roll " << roll;
+
+    m.view_pp[17].x() += 0.3;
+    m.view_pp[17].y() -= 0.4;
+    const TruthSummary off = model_truth_error(m, m.domain.views, P_true, lattice);
+    EXPECT_NEAR(off.views[17].mean_px, 0.5, 1e-6);
+    EXPECT_NEAR(off.worst_view_mean_px, 0.5, 1e-6);
+    EXPECT_NEAR(off.mean_px, 0.5 / 56.0, 1e-6);
+  }
+}
+
+std::string temp_path(const std::string& name) {
+  return ::testing::TempDir() + "carm_cli_unit_" + name;
+}
+
+TEST(TruthFile, ReadsTheSimulatorsTruthFile) {
+  const SimCarm carm = default_carm();
+  SimOptions opt;
+  opt.plate_series = true;
+  SimTruth truth;
+  const Dataset data = simulate(carm, opt, &truth);
+  const std::string path = temp_path("truth.json");
+  {
+    std::ofstream out(path);
+    out << truth_to_json(truth);
+  }
+  const Truth t = read_truth_json(path);
+  ASSERT_EQ(t.views.size(), data.views.size());
+  int plates = 0;
+  for (std::size_t i = 0; i < t.views.size(); ++i) {
+    EXPECT_EQ(t.views[i].alpha_deg, data.views[i].alpha_deg);
+    EXPECT_EQ(t.views[i].sid_mm, data.views[i].sid_mm);
+    EXPECT_EQ(t.views[i].plate_on_detector, data.views[i].setup == Setup::PlateOnDetector);
+    plates += t.views[i].plate_on_detector;
+    EXPECT_LT((t.views[i].P - truth.views[i].P).cwiseAbs().maxCoeff(),
+              1e-12 * truth.views[i].P.cwiseAbs().maxCoeff());
+  }
+  EXPECT_EQ(plates, 6);
+
+  // The file-based figure equals the one computed from SimCarm::P directly.
+  Model m = m1_from_sim(carm, 1000.0);
+  m.view_pp[3].x() += 1.0;
+  const TruthSummary from_file = model_truth_error(m, t);
+  const TruthSummary direct = model_truth_error(
+      m, m.domain.views, [&carm](double a, double b, double s) { return carm.P(a, b, s); },
+      truth_lattice(t));
+  ASSERT_EQ(from_file.views.size(), 56u);
+  EXPECT_NEAR(from_file.mean_px, direct.mean_px, 1e-9);
+  EXPECT_NEAR(from_file.views[3].mean_px, 1.0, 1e-6);
+  std::remove(path.c_str());
+}
+
+TEST(TruthFile, BadFilesNameThePathAndTheField) {
+  try {
+    read_truth_json("/nonexistent/truth.json");
+    FAIL() << "no error for a missing file";
+  } catch (const TruthFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/truth.json"), std::string::npos);
+  }
+  const std::string path = temp_path("bad_truth.json");
+  {
+    std::ofstream out(path);
+    out << R"({"views": [{"alpha_deg": 0, "beta_deg": 0, "sid_mm": 1000, "P": [1, 2, 3]}]})";
+  }
+  try {
+    read_truth_json(path);
+    FAIL() << "no error for a short P";
+  } catch (const TruthFileError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find(path), std::string::npos) << w;
+    EXPECT_NE(w.find("views[0]"), std::string::npos) << w;
+    EXPECT_NE(w.find("\"P\""), std::string::npos) << w;
+  }
+  std::remove(path.c_str());
+}
+
+// ---- arguments -------------------------------------------------------------------------
+
+TEST(Args, FullCommandLine) {
+  const CliOptions o = parse_args({"d.json", "-o", "out/m.carm", "--model", "m2", "--deg", "2,3",
+                                   "--seed", "42", "--quiet", "--truth", "t.json"});
+  EXPECT_EQ(o.dataset, "d.json");
+  EXPECT_EQ(o.output, "out/m.carm");
+  EXPECT_EQ(o.report, "out/m.report.json");
+  EXPECT_EQ(json_path_for(o.output), "out/m.json");
+  ASSERT_TRUE(o.kind.has_value());
+  EXPECT_EQ(*o.kind, ModelKind::M2);
+  EXPECT_EQ(o.deg_u, 2);
+  EXPECT_EQ(o.deg_v, 3);
+  EXPECT_EQ(o.seed, 42u);
+  EXPECT_TRUE(o.quiet);
+  EXPECT_EQ(o.truth, "t.json");
+  EXPECT_FALSE(parse_args({"d.json", "-o", "m.carm"}).kind.has_value());
+  EXPECT_EQ(parse_args({"d.json", "-o", "m.carm", "--model", "per-view"}).kind, ModelKind::PerView);
+  EXPECT_TRUE(parse_args({"--help"}).help);
+}
+
+TEST(Args, UsageErrors) {
+  using V = std::vector<std::string>;
+  for (const V& bad : {V{}, V{"d.json"}, V{"d.json", "-o"}, V{"d.json", "-o", "m.bin"},
+                       V{"d.json", "-o", "m.carm", "--model", "m4"},
+                       V{"d.json", "-o", "m.carm", "--deg", "2"},
+                       V{"d.json", "-o", "m.carm", "--deg", "2,9"},
+                       V{"d.json", "-o", "m.carm", "--seed", "-1"},
+                       V{"d.json", "-o", "m.carm", "--seed", "x"},
+                       V{"d.json", "-o", "m.carm", "--frobnicate"},
+                       V{"d.json", "e.json", "-o", "m.carm"},
+                       V{"d.json", "-o", "m.carm", "--report", "m.json"},
+                       V{"d.json", "-o", "m.carm", "--model", "m1", "--deg", "1,1"}})
+    EXPECT_THROW(parse_args(bad), UsageError) << ::testing::PrintToString(bad);
+}
+
+// ---- report ----------------------------------------------------------------------------
+
+TEST(Report, HoldsEveryFieldOfTheFit) {
+  FitResult r;
+  r.model.kind = ModelKind::M2;
+  r.rms_px = 0.11;
+  r.mean_px = 0.09;
+  r.max_px = 0.5;
+  r.n_points = 1300;
+  r.n_params = 29;
+  r.views = {{0, -30, -45, 1000, 650, 1, 0.08, 0.4}, {1, -30, -30, 1000, 650, 0, 0.1, 0.5}};
+  r.log = {{"m1", 0, 10.0, 2.0, 1e-3, 0.0}, {"m1", 1, 1.0, 0.1, 1e-4, 0.2}};
+  r.params = {{"r", 780.5, 0.2, false, ""}, {"E0.rx", 0.0, 0.0, true, "beta constant"}};
+  r.rejected = {{0, 123, 14.5}};
+  r.axis_check = {{0, -30, -45, 0.01, 0.02, 0.03, 0.04}, {1, 0, 10, 0, 0.01, -1, 0.02}};
+  r.cv = {{2, 2, 0.12, 0.15}};
+  r.uncertainty = {{0, 0, 1000, true, 0.01, 0.03}};
+  r.notes = {"chose M2: one SID, 56 orientations"};
+  r.seconds = 0.25;
+  ReportContext ctx;
+  ctx.dataset_path = "d.json";
+  ctx.dataset_sha256_hex = std::string(64, 'a');
+  ctx.seed = 9;
+  Baseline dumay;
+  dumay.name = "dumay";
+  dumay.ran = true;
+  dumay.mean_px = 3.5;
+  Baseline pv;
+  pv.name = "per_view";
+  pv.error = "not enough points";
+  ctx.baselines = {dumay, pv};
+  TruthSummary ts;
+  ts.views = {{-30, -45, 1000, 0.01, 0.02}};
+  ts.mean_px = 0.01;
+  ctx.truth = ts;
+  ctx.truth_path = "t.json";
+  ctx.total_seconds = std::numeric_limits<double>::quiet_NaN();
+
+  const std::string text = report_json(r, ctx);
+  cJSON* j = cJSON_Parse(text.c_str());
+  ASSERT_NE(j, nullptr) << text;
+  auto get = [](const cJSON* o, const char* k) { return cJSON_GetObjectItemCaseSensitive(o, k); };
+  for (const char* k : {"rms_px", "mean_px", "max_px", "model", "views", "iterations",
+                        "parameters", "rejected", "axis_check", "cross_validation",
+                        "uncertainty", "notes", "seed", "dataset", "seconds", "baselines", "truth"})
+    EXPECT_NE(get(j, k), nullptr) << k;
+  EXPECT_STREQ(get(j, "model")->valuestring, "m2");
+  EXPECT_DOUBLE_EQ(get(j, "rms_px")->valuedouble, 0.11);
+  EXPECT_EQ(cJSON_GetArraySize(get(j, "views")), 2);
+  const cJSON* v0 = cJSON_GetArrayItem(get(j, "views"), 0);
+  EXPECT_DOUBLE_EQ(get(v0, "beta_deg")->valuedouble, -45);
+  EXPECT_EQ(get(v0, "n_rejected")->valueint, 1);
+  const cJSON* p1 = cJSON_GetArrayItem(get(j, "parameters"), 1);
+  EXPECT_TRUE(cJSON_IsTrue(get(p1, "held")));
+  EXPECT_STREQ(get(p1, "why")->valuestring, "beta constant");
+  const cJSON* a1 = cJSON_GetArrayItem(get(j, "axis_check"), 1);
+  EXPECT_TRUE(cJSON_IsNull(get(a1, "alpha_axis_err_deg")));  // angle 0: no axis
+  EXPECT_DOUBLE_EQ(get(a1, "beta_axis_err_deg")->valuedouble, 0.02);
+  EXPECT_EQ(get(j, "seed")->valueint, 9);
+  EXPECT_STREQ(get(get(j, "dataset"), "sha256")->valuestring, ctx.dataset_sha256_hex.c_str());
+  EXPECT_TRUE(cJSON_IsNull(get(j, "total_seconds")));  // NaN is written as null, not "nan"
+  const cJSON* bl = get(j, "baselines");
+  EXPECT_DOUBLE_EQ(get(get(bl, "dumay"), "mean_px")->valuedouble, 3.5);
+  EXPECT_TRUE(cJSON_IsFalse(get(get(bl, "per_view"), "ran")));
+  EXPECT_STREQ(get(get(bl, "per_view"), "error")->valuestring, "not enough points");
+  EXPECT_EQ(cJSON_GetArraySize(get(get(j, "truth"), "views")), 1);
+  cJSON_Delete(j);
+
+  const std::string s = summary_text(r, ctx, "m.report.json");
+  EXPECT_NE(s.find("m2"), std::string::npos);
+  EXPECT_NE(s.find("E0.rx"), std::string::npos);  // the held parameter is named
+  EXPECT_NE(s.find("dumay"), std::string::npos);
+  EXPECT_NE(s.find("38.9x"), std::string::npos) << s;  // 3.5 / 0.09
+}
+
+}  // namespace
+}  // namespace carm::fit

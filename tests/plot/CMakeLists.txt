@@ -1,0 +1,25 @@
+# The SVG fit report: cells, curves, omitted sections and escaping on hand-built results
+# (the paper's Table 1), and XML well-formedness of written files checked by Python's parser.
+include(GoogleTest)
+add_library(carm_plot_samples STATIC plot_samples.cpp)
+target_link_libraries(carm_plot_samples PUBLIC carm_plot)
+
+add_executable(test_fit_report_svg test_fit_report_svg.cpp)
+target_link_libraries(test_fit_report_svg PRIVATE carm_plot_samples GTest::gtest_main)
+gtest_discover_tests(test_fit_report_svg)
+
+add_executable(write_plot_samples write_plot_samples.cpp)
+target_link_libraries(write_plot_samples PRIVATE carm_plot_samples)
+set(_plot_dir ${CMAKE_CURRENT_BINARY_DIR}/samples)
+file(MAKE_DIRECTORY ${_plot_dir})
+add_test(NAME plot_write_samples COMMAND write_plot_samples ${_plot_dir})
+set_tests_properties(plot_write_samples PROPERTIES FIXTURES_SETUP plot_svg_files)
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME plot_svg_well_formed
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_svg.py
+                   ${_plot_dir}/full.svg ${_plot_dir}/m1.svg ${_plot_dir}/empty.svg)
+  set_tests_properties(plot_svg_well_formed PROPERTIES FIXTURES_REQUIRED plot_svg_files)
+else()
+  message(STATUS "python3 not found: plot_svg_well_formed is not registered")
+endif()

@@ -1,0 +1,31 @@
+// carm-fit's image path. A folder of images (DICOM, PNG, TIFF), or a dataset whose views
+// name an image and carry no points, goes through control-point detection (fitter/detect)
+// before the fit, so a service engineer can hand carm-fit what the console exported.
+#pragma once
+
+#include "dataset/dataset.hpp"
+#include "detect/detect.hpp"
+#include "util/sha256.hpp"
+
+#include <string>
+#include <vector>
+
+namespace carm::fit {
+
+struct ImageInput {
+  std::vector<std::string> files;           // one per view (a multi-frame DICOM: per frame)
+  std::vector<DetectGeometry> geometry;     // NaN: from the file's DICOM tags
+  Sha256Digest digest{};                    // over the image files, in order
+};
+
+// True (and `in` filled) when `path` is a folder, or a dataset JSON whose every view has
+// "image" and no "points". Throws DatasetError naming the file when it cannot tell.
+bool find_image_input(const std::string& path, ImageInput* in);
+
+// Detects every image with the board (`phantom_path`, or the paper's default board when
+// empty). Prints one line per image unless quiet. Views without a usable board are left
+// out with a warning in the dataset; too few left is an error of the fit, not of this.
+Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path,
+                           bool dewarp, bool quiet);
+
+}  // namespace carm::fit

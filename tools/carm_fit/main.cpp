@@ -1,0 +1,262 @@
+// carm-fit: calibrates a C-arm from a dataset and writes MODEL.carm, MODEL.json and the
+// report. Usage and exit codes: usage_text() in args.cpp, docs/usage.md.
+#include "args.hpp"
+#include "image_input.hpp"
+#include "report.hpp"
+
+#include "blob/blob.hpp"
+#include "board/board.hpp"
+#include "calib/calibrate.hpp"
+#include "dataset/dataset.hpp"
+#include "imageio/imageio.hpp"
+#include "plot/fit_report_svg.hpp"
+#include "truth/truth.hpp"
+#include "util/file_io.hpp"
+#include "util/hex.hpp"
+#include "util/sha256.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+
+namespace carm::fit {
+namespace {
+
+constexpr const char* kFitterVersion = "carm-fit 0.1.0";
+
+struct OutputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Progress on stderr. On a terminal one line per stage, redrawn with \r; otherwise (logs,
+// CI) a line at the start of a stage and at each quarter, so logs stay short.
+class Progress {
+ public:
+  Progress(bool enabled, std::string prefix)
+      : enabled_(enabled), tty_(isatty(STDERR_FILENO) == 1), prefix_(std::move(prefix)) {}
+  ~Progress() { end_line(); }
+
+  void operator()(const std::string& stage, double fraction) {
+    if (!enabled_) return;
+    const int pct = static_cast<int>(std::lround(100.0 * std::clamp(fraction, 0.0, 1.0)));
+    if (stage != stage_) {
+      end_line();
+      stage_ = stage;
+      last_pct_ = -100;
+    }
+    if (tty_) {
+      if (pct == last_pct_) return;
+      std::fprintf(stderr, "\r%s%-24s %3d%%", prefix_.c_str(), stage.c_str(), pct);
+      open_ = true;
+    } else {
+      if (pct / 25 == last_pct_ / 25 && pct != 100) return;
+      if (pct == 100 && last_pct_ == 100) return;
+      std::fprintf(stderr, "%s%-24s %3d%%\n", prefix_.c_str(), stage.c_str(), pct);
+    }
+    last_pct_ = pct;
+    std::fflush(stderr);
+  }
+
+  void end_line() {
+    if (open_) std::fputc('\n', stderr);
+    open_ = false;
+  }
+
+ private:
+  bool enabled_, tty_, open_ = false;
+  std::string prefix_, stage_;
+  int last_pct_ = -100;
+};
+
+Baseline fit_baseline(const Dataset& data, const FitOptions& base, ModelKind kind,
+                      const std::string& name, const Truth* truth, bool quiet) {
+  Baseline b;
+  b.name = name;
+  FitOptions opt = base;
+  opt.kind = kind;
+  opt.deg_u = opt.deg_v = -1;
+  Progress progress(!quiet, "carm-fit: baseline ");
+  opt.progress = [&progress](const std::string& s, double f) { progress(s, f); };
+  try {
+    const FitResult r = calibrate(data, opt);
+    b.ran = true;
+    b.rms_px = r.rms_px;
+    b.mean_px = r.mean_px;
+    b.max_px = r.max_px;
+    b.n_points = r.n_points;
+    b.n_params = r.n_params;
+    b.seconds = r.seconds;
+    if (truth) b.truth = model_truth_error(r.model, *truth);
+  } catch (const std::exception& e) {
+    b.ran = false;
+    b.error = e.what();
+  }
+  return b;
+}
+
+// Fails before the fit, not after it, when an output cannot be written.
+void check_output_dir(const std::string& path) {
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+    throw OutputError("cannot write " + path + ": the folder " + dir.string() +
+                      " does not exist (create it, or choose another -o / --report)");
+  if (access(dir.empty() ? "." : dir.c_str(), W_OK) != 0)
+    throw OutputError("cannot write " + path + ": the folder " +
+                      (dir.empty() ? std::string(".") : dir.string()) + " is not writable");
+}
+
+// "R.json" -> "R.svg"; any other name gets ".svg" appended.
+std::string svg_path_for(const std::string& report_path) {
+  const std::string ext = ".json";
+  if (report_path.size() > ext.size() &&
+      report_path.compare(report_path.size() - ext.size(), ext.size(), ext) == 0)
+    return report_path.substr(0, report_path.size() - ext.size()) + ".svg";
+  return report_path + ".svg";
+}
+
+int run(const CliOptions& cli) {
+  const auto t0 = std::chrono::steady_clock::now();
+  check_output_dir(cli.output);
+  check_output_dir(cli.report);
+  ImageInput images;
+  const bool from_images = find_image_input(cli.dataset, &images);
+  // DatasetError names file/view/field; detection names each image it could not use.
+  const Dataset data = from_images
+                           ? detect_image_input(images, cli.phantom, cli.dewarp, cli.quiet)
+                           : read_dataset(cli.dataset);
+  for (const std::string& w : data.warnings) std::cerr << "carm-fit: warning: " << w << "\n";
+  if (!from_images && (!cli.phantom.empty() || cli.dewarp))
+    throw UsageError("--phantom and --dewarp apply to image input only; " + cli.dataset +
+                     " already holds points");
+
+  std::optional<Truth> truth;
+  if (!cli.truth.empty()) truth = read_truth_json(cli.truth);
+
+  const Sha256Digest digest = from_images ? images.digest : sha256_file(cli.dataset);
+
+  FitOptions opt;
+  opt.kind = cli.kind;
+  opt.deg_u = cli.deg_u;
+  opt.deg_v = cli.deg_v;
+  opt.seed = cli.seed;
+  try {
+    opt.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  Progress progress(!cli.quiet, "carm-fit: ");
+  opt.progress = [&progress](const std::string& s, double f) { progress(s, f); };
+
+  FitResult fit = calibrate(data, opt);
+  progress.end_line();
+  if (!cli.quiet) {
+    if (!cli.kind)
+      std::cout << "carm-fit: no --model given; fitted " << model_kind_name(fit.model.kind)
+                << ", the most general model this dataset supports\n";
+    for (const std::string& n : fit.notes) std::cout << "carm-fit: note: " << n << "\n";
+  }
+
+  ReportContext ctx;
+  ctx.dataset_path = cli.dataset;
+  ctx.dataset_sha256_hex = to_hex(digest.data(), digest.size());
+  ctx.dataset_warnings = data.warnings;
+  ctx.seed = cli.seed;
+  ctx.blob_path = cli.output;
+  ctx.json_path = json_path_for(cli.output);
+  ctx.fitter_version = kFitterVersion;
+  if (truth) {
+    ctx.truth_path = cli.truth;
+    ctx.truth = model_truth_error(fit.model, *truth);
+    ctx.truth_holdout = model_holdout_error(fit.model, *truth);
+  }
+  if (cli.baselines) {
+    FitOptions base = opt;
+    base.progress = nullptr;
+    if (fit.model.kind != ModelKind::Dumay)
+      ctx.baselines.push_back(fit_baseline(data, base, ModelKind::Dumay, "dumay",
+                                           truth ? &*truth : nullptr, cli.quiet));
+    if (fit.model.kind != ModelKind::PerView)
+      ctx.baselines.push_back(fit_baseline(data, base, ModelKind::PerView, "per_view",
+                                           truth ? &*truth : nullptr, cli.quiet));
+  }
+
+  // Provenance the engine does not know.
+  Model& m = fit.model;
+  m.meta.created_unix_s = static_cast<std::int64_t>(std::time(nullptr));
+  m.meta.dataset_sha256 = digest;
+  m.meta.seed = cli.seed;
+  m.meta.fitter_version = kFitterVersion;
+  if (m.meta.device.empty()) m.meta.device = data.device.substr(0, 255);
+  if (m.meta.phantom.empty()) m.meta.phantom = data.phantom_name.substr(0, 255);
+  if (data.dewarped) m.flags |= 1u;  // MODL bit 0: the points were dewarped before the fit
+
+  ctx.total_seconds = seconds_since(t0);
+  const std::string report = report_json(fit, ctx);
+  const std::vector<std::uint8_t> blob = encode_blob(m);
+  const std::string twin = blob_to_json(m);
+  const std::string svg = fit_report_svg(fit, "carm-fit " + cli.dataset);
+  // All four or none: temp files first, renamed only when every write succeeded.
+  write_files_atomic({{cli.output, blob},
+                      {ctx.json_path, std::vector<std::uint8_t>(twin.begin(), twin.end())},
+                      {cli.report, std::vector<std::uint8_t>(report.begin(), report.end())},
+                      {svg_path_for(cli.report), std::vector<std::uint8_t>(svg.begin(), svg.end())}});
+  if (!cli.quiet) std::cout << summary_text(fit, ctx, cli.report);
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace carm::fit
+
+int main(int argc, char** argv) {
+  using namespace carm::fit;
+  CliOptions cli;
+  try {
+    cli = parse_args(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const UsageError& e) {
+    std::cerr << "carm-fit: " << e.what() << "\nTry 'carm-fit --help'.\n";
+    return kExitUsage;
+  }
+  if (cli.help) {
+    std::cout << usage_text();
+    return kExitOk;
+  }
+  try {
+    return run(cli);
+  } catch (const DatasetError& e) {
+    std::cerr << "carm-fit: bad dataset: " << e.what()
+              << "\nFix the dataset (format: docs/dataset-format.md) and run again. Nothing was "
+                 "written.\n";
+  } catch (const TruthFileError& e) {
+    std::cerr << "carm-fit: bad truth file: " << e.what()
+              << "\nPass the truth.json that carm-sim wrote with this dataset. Nothing was "
+                 "written.\n";
+  } catch (const FitError& e) {
+    std::cerr << "carm-fit: cannot calibrate from " << cli.dataset << ": " << e.what()
+              << "\nNothing was written.\n";
+  } catch (const UsageError& e) {
+    std::cerr << "carm-fit: " << e.what() << "\nTry 'carm-fit --help'.\n";
+    return kExitUsage;
+  } catch (const ImageError& e) {
+    std::cerr << "carm-fit: cannot read an image: " << e.what() << "\nNothing was written.\n";
+  } catch (const BoardError& e) {
+    std::cerr << "carm-fit: bad board file: " << e.what()
+              << "\nFix it (format: docs/board.md) and run again. Nothing was written.\n";
+  } catch (const OutputError& e) {
+    std::cerr << "carm-fit: " << e.what() << "\nNothing was written.\n";
+  } catch (const std::exception& e) {
+    std::cerr << "carm-fit: failed on " << cli.dataset << ": " << e.what()
+              << "\nNothing was written.\n";
+  }
+  return kExitFailure;
+}
