@@ -1,0 +1,2 @@
+add_executable(carm_bench_detect bench_detect.cpp)
+target_link_libraries(carm_bench_detect PRIVATE carm_detect carm_xray_sim carm_sim carm_board opencv_calib3d opencv_imgproc)

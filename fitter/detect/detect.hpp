@@ -1,0 +1,79 @@
+// Control-point detection in X-ray images of a wire board (board/board.hpp): wire
+// crossings to sub-pixel accuracy, the grid's topology from neighbours, and labels from the
+// board's dot code. docs/detection.md describes the method and its limits.
+//
+// Policy: a returned point is never wrongly labelled on purpose. When the labelling is
+// ambiguous (the dot code fits two placements too closely, too few cells are seen, the
+// grid has contradictions, or the labelled points do not fit one homography) the view is
+// rejected with a reason instead.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "board/board.hpp"
+#include "dataset/dataset.hpp"
+#include "detect/dewarp.hpp"
+
+namespace carm::fit {
+
+struct DetectOptions {
+  double wire_width_px = 0;        // projected wire width; 0 = estimated from the image
+  bool wires_dark = true;          // wires attenuate: darker than the background (raw X-ray)
+  bool auto_polarity = true;       // DICOM MONOCHROME1 flips wires_dark (carm-detect)
+  double min_contrast_sigma = 4;   // arm dips must exceed this many noise sigmas
+  int min_cells = 16;              // coded cells that must be seen to label a view
+  double max_homography_px = 1.5;  // labelled points farther than this from one homography: dropped
+  int min_points = 12;             // fewer labelled points: the view is rejected
+  // Image-intensifier dewarp (dewarp.hpp), off for flat panels: the labelled points are
+  // fitted by D(H(X)) and undistorted; a view whose dewarp is refused is rejected.
+  bool dewarp = false;
+  DewarpOptions dewarp_options;
+  // Throws std::invalid_argument naming the bad option.
+  void validate() const;
+};
+
+struct DetectedPoint {
+  int id = -1;            // board control-point id (-1 if unlabelled)
+  double u = 0, v = 0;    // px, centre of the top-left pixel at (0, 0)
+  int gi = 0, gj = 0;     // grid coordinates in the detection's own frame
+  double fit_rms_px = 0;  // RMS of the wire-centre residuals of its two local line fits
+};
+
+struct ViewDetection {
+  bool ok = false;
+  std::string reason;                 // why the view was rejected ("" when ok)
+  std::vector<DetectedPoint> points;  // labelled points (ok), or unlabelled crossings
+  int n_candidates = 0, n_crossings = 0, n_grid = 0, n_cells_seen = 0;
+  int code_errors = 0, code_second_best = 0;  // mismatches of the best and second-best placement
+  int symmetry = 0;                           // which of the 8 square symmetries the label took
+  double local_fit_rms_px = 0;                // mean over points
+  double homography_rms_px = 0;               // labelled points vs one board->image homography
+  double coverage = 0;                        // fraction of the board's control points found
+  double wire_width_px = 0;                   // the width used
+  DewarpResult dewarp;  // with DetectOptions::dewarp: the fit (points are then undistorted)
+};
+
+// Detects and labels one grey image (CV_8U, CV_16U, CV_16S or CV_32F, one channel).
+ViewDetection detect_view(const cv::Mat& image, const Board& board, const DetectOptions& opt);
+
+// Every image file (PNG/TIFF/DICOM; every frame of a multi-frame DICOM is one view, taken
+// with the same angles) -> a dataset of labelled points. Angles/SID from the DICOM tags; a
+// file without them is refused by name unless `geometry` supplies them (one entry per
+// file, NaN = from the file). Views without a usable board are left out with a message in
+// Dataset::warnings naming the file. `progress` (may be null) gets one line per image.
+struct DetectGeometry {
+  double alpha_deg, beta_deg, sid_mm;  // NaN = from the file
+};
+Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
+                       const DetectOptions& opt);
+Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
+                       const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
+                       void (*progress)(const std::string& line, void* user), void* user,
+                       std::vector<ViewDetection>* detections);
+
+// A colour overlay: crossings (unlabelled: red, labelled: green with the id every 5th).
+cv::Mat draw_detection(const cv::Mat& image, const ViewDetection& det);
+
+}  // namespace carm::fit

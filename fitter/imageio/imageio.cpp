@@ -1,0 +1,217 @@
+#include "imageio/imageio.hpp"
+
+#include <dcmtk/config/osconfig.h>
+#include <dcmtk/dcmdata/dcdeftag.h>
+#include <dcmtk/dcmdata/dcfilefo.h>
+#include <dcmtk/dcmdata/dcrledrg.h>
+#include <dcmtk/dcmjpeg/djdecode.h>
+#include <dcmtk/dcmjpls/djdecode.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace carm::fit {
+
+namespace {
+
+void register_codecs_once() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    DJDecoderRegistration::registerCodecs();
+    DJLSDecoderRegistration::registerCodecs();
+    DcmRLEDecoderRegistration::registerCodecs();
+  });
+}
+
+bool get_double(DcmItem* ds, const DcmTagKey& key, double* out, unsigned long pos = 0) {
+  Float64 v = 0;
+  if (!ds->findAndGetFloat64(key, v, pos).good() || !std::isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
+std::string get_string(DcmItem* ds, const DcmTagKey& key) {
+  OFString s;
+  if (!ds->findAndGetOFString(key, s).good()) return "";
+  return std::string(s.c_str());
+}
+
+void load(DcmFileFormat* ff, const std::string& path) {
+  register_codecs_once();
+  OFCondition st = ff->loadFile(path.c_str());
+  if (!st.good()) throw ImageError(path + ": not a readable DICOM file (" + st.text() + ")");
+}
+
+ImageMeta meta_of(DcmDataset* ds, const std::string& path) {
+  ImageMeta m;
+  m.is_dicom = true;
+  Uint16 rows = 0, cols = 0, bits = 0;
+  if (!ds->findAndGetUint16(DCM_Rows, rows).good() ||
+      !ds->findAndGetUint16(DCM_Columns, cols).good())
+    throw ImageError(path + ": no image (Rows (0028,0010) / Columns (0028,0011) missing)");
+  m.width = cols;
+  m.height = rows;
+  ds->findAndGetUint16(DCM_BitsStored, bits);
+  m.bits_stored = bits;
+  Sint32 frames = 1;
+  if (ds->findAndGetSint32(DCM_NumberOfFrames, frames).good() && frames > 0) m.frames = frames;
+  m.has_alpha = get_double(ds, DCM_PositionerPrimaryAngle, &m.alpha_deg);
+  m.has_beta = get_double(ds, DCM_PositionerSecondaryAngle, &m.beta_deg);
+  m.has_sid = get_double(ds, DCM_DistanceSourceToDetector, &m.sid_mm);
+  m.has_spacing =
+      get_double(ds, DCM_ImagerPixelSpacing, &m.pixel_spacing_mm, 0) && m.pixel_spacing_mm > 0;
+  if (!m.has_spacing) m.pixel_spacing_mm = 0;
+  m.manufacturer = get_string(ds, DCM_Manufacturer);
+  m.model = get_string(ds, DCM_ManufacturerModelName);
+  m.photometric = get_string(ds, DCM_PhotometricInterpretation);
+  return m;
+}
+
+}  // namespace
+
+bool is_dicom_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char buf[132];
+  if (!in.read(buf, sizeof buf)) return false;
+  return buf[128] == 'D' && buf[129] == 'I' && buf[130] == 'C' && buf[131] == 'M';
+}
+
+ImageMeta read_dicom_meta(const std::string& path) {
+  DcmFileFormat ff;
+  register_codecs_once();
+  OFCondition st = ff.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, 4096);
+  if (!st.good()) throw ImageError(path + ": not a readable DICOM file (" + st.text() + ")");
+  return meta_of(ff.getDataset(), path);
+}
+
+std::vector<cv::Mat> read_dicom_frames(const std::string& path, ImageMeta* meta) {
+  DcmFileFormat ff;
+  load(&ff, path);
+  DcmDataset* ds = ff.getDataset();
+  ImageMeta m = meta_of(ds, path);
+  Uint16 spp = 1, alloc = 0, repr = 0;
+  ds->findAndGetUint16(DCM_SamplesPerPixel, spp);
+  ds->findAndGetUint16(DCM_BitsAllocated, alloc);
+  ds->findAndGetUint16(DCM_PixelRepresentation, repr);
+  if (spp != 1)
+    throw ImageError(path + ": " + std::to_string(spp) +
+                     " samples per pixel (0028,0002); only grey images are supported");
+  if (alloc != 8 && alloc != 16)
+    throw ImageError(path + ": Bits Allocated (0028,0100) = " + std::to_string(alloc) +
+                     "; only 8 and 16 are supported");
+  // Decompress in place to native little-endian: JPEG lossless, JPEG-LS, RLE all land here.
+  OFCondition st = ds->chooseRepresentation(EXS_LittleEndianExplicit, nullptr);
+  if (!st.good() || !ds->canWriteXfer(EXS_LittleEndianExplicit))
+    throw ImageError(path + ": cannot decode the pixel data (transfer syntax " +
+                     std::string(DcmXfer(ff.getDataset()->getOriginalXfer()).getXferName()) +
+                     "): " + st.text());
+  const size_t per_frame = size_t(m.width) * size_t(m.height);
+  std::vector<cv::Mat> frames;
+  if (alloc == 16) {
+    const Uint16* data = nullptr;
+    unsigned long count = 0;
+    if (!ds->findAndGetUint16Array(DCM_PixelData, data, &count).good() || !data)
+      throw ImageError(path + ": Pixel Data (7FE0,0010) missing or unreadable");
+    if (count < per_frame * size_t(m.frames))
+      throw ImageError(path + ": Pixel Data holds " + std::to_string(count) +
+                       " values, fewer than rows x columns x frames");
+    for (int f = 0; f < m.frames; ++f) {
+      cv::Mat img(m.height, m.width, repr ? CV_16S : CV_16U,
+                  const_cast<Uint16*>(data + per_frame * f));
+      frames.push_back(img.clone());
+    }
+  } else {
+    const Uint8* data = nullptr;
+    unsigned long count = 0;
+    if (!ds->findAndGetUint8Array(DCM_PixelData, data, &count).good() || !data)
+      throw ImageError(path + ": Pixel Data (7FE0,0010) missing or unreadable");
+    if (count < per_frame * size_t(m.frames))
+      throw ImageError(path + ": Pixel Data holds " + std::to_string(count) +
+                       " bytes, fewer than rows x columns x frames");
+    for (int f = 0; f < m.frames; ++f) {
+      cv::Mat img(m.height, m.width, CV_8U, const_cast<Uint8*>(data + per_frame * f));
+      frames.push_back(img.clone());
+    }
+  }
+  if (meta) *meta = m;
+  return frames;
+}
+
+std::vector<cv::Mat> read_image_frames(const std::string& path, ImageMeta* meta) {
+  if (is_dicom_file(path)) return read_dicom_frames(path, meta);
+  cv::Mat img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  if (img.empty())
+    throw ImageError(path +
+                     ": cannot read the image (not DICOM with a preamble, and not a "
+                     "format OpenCV reads: PNG, TIFF, ...)");
+  if (img.channels() == 3)
+    cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+  else if (img.channels() == 4)
+    cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+  if (meta) {
+    *meta = ImageMeta();
+    meta->width = img.cols;
+    meta->height = img.rows;
+    meta->bits_stored = img.depth() == CV_8U ? 8 : 16;
+  }
+  return {img};
+}
+
+GeometryOverride::GeometryOverride()
+    : alpha_deg(std::numeric_limits<double>::quiet_NaN()),
+      beta_deg(std::numeric_limits<double>::quiet_NaN()),
+      sid_mm(std::numeric_limits<double>::quiet_NaN()) {}
+
+void require_geometry(ImageMeta* m, const std::string& path, const GeometryOverride& ov) {
+  if (!std::isnan(ov.alpha_deg)) {
+    m->alpha_deg = ov.alpha_deg;
+    m->has_alpha = true;
+  }
+  if (!std::isnan(ov.beta_deg)) {
+    m->beta_deg = ov.beta_deg;
+    m->has_beta = true;
+  }
+  if (!std::isnan(ov.sid_mm)) {
+    m->sid_mm = ov.sid_mm;
+    m->has_sid = true;
+  }
+  if (!m->has_alpha)
+    throw ImageError(path +
+                     ": Positioner Primary Angle (0018,1510) is missing; supply the "
+                     "primary angle (e.g. --alpha DEG)");
+  if (!m->has_beta)
+    throw ImageError(path +
+                     ": Positioner Secondary Angle (0018,1511) is missing; supply the "
+                     "secondary angle (e.g. --beta DEG)");
+  if (!m->has_sid || !(m->sid_mm > 0))
+    throw ImageError(path +
+                     ": Distance Source To Detector (0018,1110) is missing; supply the "
+                     "SID (e.g. --sid MM)");
+}
+
+void write_png_atomic(const std::string& path, const cv::Mat& image) {
+  if (image.empty() || image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
+    throw ImageError(path + ": internal: PNG writer needs a non-empty 8 or 16-bit grey image");
+  std::vector<unsigned char> buf;
+  if (!cv::imencode(".png", image, buf)) throw ImageError(path + ": PNG encoding failed");
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
+    if (!out.good()) {
+      std::remove(tmp.c_str());
+      throw ImageError(path + ": cannot write (check the folder exists and is writable)");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw ImageError(path + ": cannot rename the temporary file into place");
+  }
+}
+
+}  // namespace carm::fit

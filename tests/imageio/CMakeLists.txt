@@ -1,0 +1,6 @@
+find_package(GTest REQUIRED)
+add_executable(imageio_test imageio_test.cpp)
+target_link_libraries(imageio_test PRIVATE carm_imageio GTest::gtest_main)
+target_compile_definitions(imageio_test PRIVATE CARM_SHARED_DIR="${CARM_SHARED_DIR}")
+include(GoogleTest)
+gtest_discover_tests(imageio_test)

@@ -1,0 +1,186 @@
+// carm-xray-sim: renders X-ray images of a board over a simulated C-arm's views and writes
+// them with the dataset of their true crossings (noise-free projections) and the truth.
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "board/board.hpp"
+#include "dataset/dataset.hpp"
+#include "imageio/imageio.hpp"
+#include "sim/sim.hpp"
+#include "xray_sim/xray_sim.hpp"
+
+using namespace carm::fit;
+
+namespace {
+
+const char* kUsage =
+    "usage: carm-xray-sim -o OUTDIR [options]\n"
+    "Writes OUTDIR/view_NNN.png (16-bit), OUTDIR/dataset.json (the true crossings, no noise,\n"
+    "each view naming its image) and OUTDIR/truth.json (tools/sim's truth file).\n"
+    "  -o, --out DIR       output folder (created if absent)\n"
+    "  --board FILE        board JSON (default: the default board of docs/board.md)\n"
+    "  --seed N            noise seed; with --random also the C-arm's (default 1)\n"
+    "  --random            a random non-ideal C-arm (default: tools/sim's fixed one)\n"
+    "  --sid MM            SID (default 1000)\n"
+    "  --views A:B,A:B     orientations in degrees (default: the paper's 56-view grid)\n"
+    "  --photons N         quanta per unattenuated pixel, 0 = no noise (default 20000)\n"
+    "  --supersample S     samples per pixel per axis (default 3)\n"
+    "  --blur PX           detector blur sigma (default 0.5; focal spot adds 0.4)\n"
+    "  --bits B            output bits 8..16 (default 14)\n"
+    "  --intensifier       image-intensifier field: dark outside 0.48 min(W, H), pincushion\n"
+    "                      and S-distortion varying with the orientation (xray_sim.hpp);\n"
+    "                      dataset.json keeps the true undistorted projections, truth.json\n"
+    "                      gets the per-view distortion under \"intensifier\"\n";
+
+[[noreturn]] void usage_error(const std::string& m) {
+  std::fprintf(stderr, "carm-xray-sim: %s\n%s", m.c_str(), kUsage);
+  std::exit(2);
+}
+
+double number(const std::string& opt, const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !std::isfinite(v))
+    usage_error(opt + ": expected a number, got \"" + s + "\"");
+  return v;
+}
+
+std::vector<Orientation> parse_views(const std::string& s) {
+  std::vector<Orientation> out;
+  size_t at = 0;
+  while (at <= s.size()) {
+    const size_t comma = std::min(s.find(',', at), s.size());
+    const std::string item = s.substr(at, comma - at);
+    const size_t colon = item.find(':');
+    if (colon == std::string::npos) usage_error("--views: item \"" + item + "\" is not ALPHA:BETA");
+    out.push_back(
+        {number("--views", item.substr(0, colon)), number("--views", item.substr(colon + 1))});
+    at = comma + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out, board_path;
+  std::uint64_t seed = 1;
+  bool random = false, intensifier = false;
+  double sid = 1000;
+  std::vector<Orientation> views = paper_grid();
+  XrayOptions xo;
+  xo.width = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto val = [&]() -> std::string {
+      if (i + 1 >= argc) usage_error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-o" || a == "--out")
+      out = val();
+    else if (a == "--board")
+      board_path = val();
+    else if (a == "--seed")
+      seed = std::uint64_t(number(a, val()));
+    else if (a == "--random")
+      random = true;
+    else if (a == "--sid")
+      sid = number(a, val());
+    else if (a == "--views")
+      views = parse_views(val());
+    else if (a == "--photons")
+      xo.photons = number(a, val());
+    else if (a == "--supersample")
+      xo.supersample = int(number(a, val()));
+    else if (a == "--blur")
+      xo.detector_blur_px = number(a, val());
+    else if (a == "--intensifier")
+      intensifier = true;
+    else if (a == "--bits")
+      xo.bits = int(number(a, val()));
+    else if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else
+      usage_error("unknown argument \"" + a + "\"");
+  }
+  if (out.empty()) usage_error("-o OUTDIR is required");
+  try {
+    const Board board = board_path.empty() ? default_board() : read_board(board_path);
+    if (mkdir(out.c_str(), 0777) != 0 && errno != EEXIST)
+      throw std::runtime_error(out + ": cannot create the folder");
+    const SimCarm carm = random ? random_carm(seed) : default_carm();
+    SimOptions so;
+    so.seed = seed;
+    so.sids = {sid};
+    so.orientations = views;
+    so.noise_px = 0.0;
+    so.phantom = board.points;
+    so.phantom_name = board.name;
+    so.min_view_points = 6;
+    SimTruth truth;
+    Dataset d = simulate(carm, so, &truth);
+    xo.width = carm.width;
+    xo.height = carm.height;
+    std::string distortions;  // truth.json's "intensifier" array
+    for (size_t i = 0; i < d.views.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "view_%03zu.png", i);
+      xo.seed = seed * 1000003u + i;
+      if (intensifier) {
+        xo.intensifier = intensifier_for_view(d.views[i].alpha_deg, d.views[i].beta_deg,
+                                              xo.width, xo.height);
+        const Intensifier& q = xo.intensifier;
+        char buf[400];
+        std::snprintf(buf, sizeof buf,
+                      "%s\n\t\t{\"view\": %zu, \"image\": \"%s\", \"cx\": %.17g, \"cy\": %.17g, "
+                      "\"k1\": %.17g, \"k2\": %.17g, \"s_rad\": %.17g, \"scale_px\": %.17g, "
+                      "\"field_radius_px\": %.17g}",
+                      i ? "," : "", i, name, q.cx, q.cy, q.k1, q.k2, q.s, q.scale, q.field_radius);
+        distortions += buf;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      const cv::Mat img = render_xray(board, truth.views[i].P, xo);
+      write_png_atomic(out + "/" + name, img);
+      const double ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      std::printf("view %zu/%zu alpha %.1f beta %.1f: %s (%zu crossings, %.0f ms)\n", i + 1,
+                  d.views.size(), d.views[i].alpha_deg, d.views[i].beta_deg, name,
+                  d.views[i].points.size(), ms);
+      std::fflush(stdout);
+      d.views[i].image = name;
+    }
+    write_dataset(d, out + "/dataset.json");
+    std::string tj = truth_to_json(truth);
+    const std::string tmp = out + "/truth.json.tmp";
+    if (intensifier) {
+      // Appended as a last top-level key: D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2)
+      // (p - c), rho = |p - c| / scale_px, maps the true projection p to the image.
+      const size_t close = tj.rfind('}');
+      if (close == std::string::npos) throw std::runtime_error("truth.json: malformed text");
+      tj = tj.substr(0, close) +
+           ",\n\t\"intensifier_model\": \"D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) "
+           "(p - c), rho = |p - c| / scale_px; p = true projection, D(p) = image position\",\n"
+           "\t\"intensifier\": [" + distortions + "]\n}\n";
+    }
+    {
+      std::ofstream f(tmp, std::ios::trunc);
+      f << tj;
+      if (!f.good()) throw std::runtime_error(out + "/truth.json: write failed");
+    }
+    if (std::rename(tmp.c_str(), (out + "/truth.json").c_str()) != 0)
+      throw std::runtime_error(out + "/truth.json: rename failed");
+    std::printf("wrote %s/dataset.json and truth.json\n", out.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "carm-xray-sim: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,279 @@
+#include "xray_sim/xray_sim.hpp"
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+namespace carm::fit {
+
+void XrayOptions::validate() const {
+  auto bad = [](const char* what) {
+    throw std::invalid_argument(std::string("x-ray option ") + what);
+  };
+  if (width < 8 || height < 8 || width > 16384 || height > 16384)
+    bad("width/height must be 8..16384 px");
+  if (supersample < 1 || supersample > 16) bad("supersample must be 1..16");
+  if (!(photons >= 0) || !std::isfinite(photons)) bad("photons must be >= 0");
+  if (!(focal_blur_px >= 0) || !(detector_blur_px >= 0)) bad("blur sigmas must be >= 0");
+  if (bits < 8 || bits > 16) bad("bits must be 8..16");
+  if (!(full_scale > 0 && full_scale <= 1)) bad("full_scale must be in (0, 1]");
+}
+
+namespace {
+
+// Board items binned on a square grid over the board plane, so each ray tests a handful.
+// A wire with its frame precomputed: ends, unit direction e, normal n, length, radius.
+struct Rod {
+  double ax, ay, ex, ey, nx, ny, L, rho2, reach;
+};
+
+struct Scene {
+  const Board* b = nullptr;
+  std::vector<Rod> rods;
+  double bin = 5.0, x0 = 0, y0 = 0;
+  int nx = 0, ny = 0;
+  std::vector<std::vector<int>> wires, dots;  // per bin: indices
+
+  void build(const Board& board, double margin_factor) {
+    b = &board;
+    double xmin = -board.width_mm / 2, xmax = board.width_mm / 2;
+    double ymin = -board.height_mm / 2, ymax = board.height_mm / 2;
+    for (const BoardWire& w : board.wires) {
+      xmin = std::min({xmin, w.a.x(), w.b.x()});
+      xmax = std::max({xmax, w.a.x(), w.b.x()});
+      ymin = std::min({ymin, w.a.y(), w.b.y()});
+      ymax = std::max({ymax, w.a.y(), w.b.y()});
+    }
+    x0 = xmin - 5;
+    y0 = ymin - 5;
+    nx = int((xmax - xmin + 10) / bin) + 1;
+    ny = int((ymax - ymin + 10) / bin) + 1;
+    wires.assign(size_t(nx) * ny, {});
+    dots.assign(size_t(nx) * ny, {});
+    for (const BoardWire& w : board.wires) {
+      const Eigen::Vector2d e = (w.b - w.a).normalized();
+      const double rho = w.width_mm / 2;
+      rods.push_back({w.a.x(), w.a.y(), e.x(), e.y(), -e.y(), e.x(), (w.b - w.a).norm(), rho * rho,
+                      margin_factor * rho});
+    }
+    for (size_t i = 0; i < board.wires.size(); ++i) {
+      const BoardWire& w = board.wires[i];
+      const double reach = margin_factor * w.width_mm / 2;
+      const Eigen::Vector2d e = w.b - w.a;
+      const double L = e.norm();
+      // Walk along the wire, marking every bin within reach.
+      const int steps = std::max(1, int(L / (bin / 4)));
+      for (int s = 0; s <= steps; ++s) {
+        const Eigen::Vector2d p = w.a + e * (double(s) / steps);
+        mark(p, reach, int(i), &wires);
+      }
+    }
+    for (size_t i = 0; i < board.dots.size(); ++i) {
+      const BoardDot& d = board.dots[i];
+      mark(d.centre, d.diameter_mm / 2 + 0.5, int(i), &dots);
+    }
+  }
+  void mark(const Eigen::Vector2d& p, double reach, int i, std::vector<std::vector<int>>* list) {
+    const int ia = int((p.x() - reach - x0) / bin), ib = int((p.x() + reach - x0) / bin);
+    const int ja = int((p.y() - reach - y0) / bin), jb = int((p.y() + reach - y0) / bin);
+    for (int j = std::max(0, ja); j <= std::min(ny - 1, jb); ++j)
+      for (int k = std::max(0, ia); k <= std::min(nx - 1, ib); ++k) {
+        auto& v = (*list)[size_t(j) * nx + k];
+        if (v.empty() || v.back() != i) v.push_back(i);
+      }
+  }
+
+  // sum(mu * length) along the ray with unit direction d that meets the plane at (x, y).
+  double integral(double x, double y, const Eigen::Vector3d& d) const {
+    const BoardMaterial& m = b->material;
+    const double cz = std::abs(d.z());
+    double acc = 0;
+    if (std::abs(x) <= b->width_mm / 2 && std::abs(y) <= b->height_mm / 2)
+      acc += m.substrate_mu_per_mm * m.substrate_thickness_mm / cz;
+    const int k = int((x - x0) / bin), j = int((y - y0) / bin);
+    if (k < 0 || j < 0 || k >= nx || j >= ny) return acc;
+    const size_t cell = size_t(j) * nx + k;
+    for (int i : wires[cell]) {
+      const Rod& w = rods[size_t(i)];
+      const double qx = x - w.ax, qy = y - w.ay;
+      const double along = qx * w.ex + qy * w.ey;
+      if (along < 0 || along > w.L) continue;
+      const double off = std::abs(qx * w.nx + qy * w.ny);
+      if (off > w.reach) continue;
+      // In the plane normal to the rod: the ray's direction (d.n, d.z); its distance to the
+      // axis is |q.n| |d.z| / |(d.n, d.z)|; chord in that plane / |(d.n, d.z)| = 3-D length.
+      const double dn = d.x() * w.nx + d.y() * w.ny;
+      const double s2 = dn * dn + d.z() * d.z();
+      const double h2 = off * off * cz * cz / s2;
+      if (h2 < w.rho2) acc += m.wire_mu_per_mm * 2 * std::sqrt((w.rho2 - h2) / s2);
+    }
+    for (int i : dots[cell]) {
+      const BoardDot& dot = b->dots[size_t(i)];
+      const double dx = x - dot.centre.x(), dy = y - dot.centre.y(), r = dot.diameter_mm / 2;
+      if (dx * dx + dy * dy < r * r) acc += m.dot_mu_per_mm * m.dot_thickness_mm / cz;
+    }
+    return acc;
+  }
+};
+
+struct Camera {
+  Eigen::Matrix3d Minv;
+  Eigen::Vector3d C;
+  void set(const Mat34& P) {
+    const Eigen::Matrix3d M = P.leftCols<3>();
+    if (std::abs(M.determinant()) < 1e-300)
+      throw std::invalid_argument("x-ray render: P is singular");
+    Minv = M.inverse();
+    C = -Minv * P.col(3);
+  }
+  // Board-plane hit and unit direction of the ray through (u, v); false when parallel or behind.
+  bool hit(double u, double v, double* x, double* y, Eigen::Vector3d* dir) const {
+    Eigen::Vector3d d = Minv * Eigen::Vector3d(u, v, 1.0);
+    if (std::abs(d.z()) < 1e-12) return false;
+    const double t = -C.z() / d.z();
+    if (t <= 0)
+      return false;  // sign of d fixed so that it points from the source through the pixel
+    *x = C.x() + t * d.x();
+    *y = C.y() + t * d.y();
+    *dir = d.normalized();
+    return true;
+  }
+};
+
+// The ray through a pixel goes from the source along +Minv (u, v, 1) when det(M) > 0; a P of
+// the opposite overall sign describes the same camera.
+Mat34 normalise_sign(const Mat34& P) {
+  return P.leftCols<3>().determinant() < 0 ? Mat34(-P) : P;
+}
+
+}  // namespace
+
+Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, int height) {
+  const double sa = std::sin(alpha_deg * 3.14159265358979323846 / 180.0);
+  const double sb = std::sin(beta_deg * 3.14159265358979323846 / 180.0);
+  Intensifier d;
+  d.enabled = true;
+  d.k1 = 0.035 + 0.010 * sa - 0.006 * sb;
+  d.k2 = 0.004;
+  d.s = 0.012 + 0.015 * sb + 0.008 * sa;
+  d.cx = 0.5 * (width - 1) + 3 + 2 * sa;
+  d.cy = 0.5 * (height - 1) - 2 + 1.5 * sb;
+  d.scale = 0.5 * std::min(width, height);
+  d.field_radius = 0.48 * std::min(width, height);
+  return d;
+}
+
+Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d& p) {
+  const double x = p.x() - d.cx, y = p.y() - d.cy;
+  const double t = (x * x + y * y) / (d.scale * d.scale);
+  const double f = 1 + d.k1 * t + d.k2 * t * t, th = d.s * t;
+  const double c = std::cos(th), sn = std::sin(th);
+  return {d.cx + f * (c * x - sn * y), d.cy + f * (sn * x + c * y)};
+}
+
+Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2d& y) {
+  // Newton from the first-order inverse 2y - D(y); the Jacobian of D in polar form:
+  // radius r -> r f(t), angle + s t, t = r^2 / scale^2.
+  Eigen::Vector2d p = 2 * y - intensifier_distort(d, y);
+  const double S2 = d.scale * d.scale;
+  for (int it = 0; it < 30; ++it) {
+    const Eigen::Vector2d e = intensifier_distort(d, p) - y;
+    if (e.norm() < 1e-12 * d.scale) break;
+    const double x = p.x() - d.cx, yy = p.y() - d.cy, t = (x * x + yy * yy) / S2;
+    const double f = 1 + d.k1 * t + d.k2 * t * t, fp = d.k1 + 2 * d.k2 * t, th = d.s * t;
+    const double c = std::cos(th), sn = std::sin(th);
+    Eigen::Matrix2d R, J;
+    R << c, -sn, sn, c;
+    const Eigen::Vector2d v(x, yy), Rv = R * v, RJv = R * Eigen::Vector2d(-yy, x);
+    J = f * R + (fp * Rv + f * d.s * RJv) * (2.0 / S2) * v.transpose();
+    p -= J.inverse() * e;
+  }
+  return p;
+}
+
+double xray_line_integral(const Board& board, const Mat34& P_in, double u, double v) {
+  Scene sc;
+  sc.build(board, 3.0);
+  Camera cam;
+  cam.set(normalise_sign(P_in));
+  double x, y;
+  Eigen::Vector3d d;
+  return cam.hit(u, v, &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+}
+
+cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& opt) {
+  opt.validate();
+  const Mat34 P = normalise_sign(P_in);
+  Camera cam;
+  cam.set(P);
+  // A ray meets a rod at most rho / cos(incidence) from its axis in the plane: a reach of
+  // 3 rho covers incidences up to 70 degrees.
+  Scene sc;
+  sc.build(board, 3.0);
+  const int W = opt.width, H = opt.height, S = opt.supersample;
+  cv::Mat intensity(H, W, CV_32F);
+  const double inv = 1.0 / (S * S);
+  const Intensifier& ii = opt.intensifier;
+  constexpr double kDark = 0.03;  // signal outside the intensifier's field
+  // Rows in parallel: each pixel depends only on the geometry, so the result is the same
+  // for any thread count (the noise is drawn afterwards, in order).
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      float* row = intensity.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        double sum = 0;
+        for (int a = 0; a < S; ++a)
+          for (int c = 0; c < S; ++c) {
+            const double uu = u - 0.5 + (c + 0.5) / S, vv = v - 0.5 + (a + 0.5) / S;
+            double x, y;
+            Eigen::Vector3d d;
+            if (!ii.enabled) {
+              const double mu_l = cam.hit(uu, vv, &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+              sum += std::exp(-mu_l);
+              continue;
+            }
+            // Intensifier: a dark surround with a 1.5 px soft edge, and inside it the ray
+            // through the undistorted position of this output sample.
+            const double r = std::hypot(uu - 0.5 * (W - 1), vv - 0.5 * (H - 1));
+            const double f = std::clamp((ii.field_radius - r) / 1.5 + 0.5, 0.0, 1.0);
+            if (f <= 0) {
+              sum += kDark;
+              continue;
+            }
+            const Eigen::Vector2d p = intensifier_undistort(ii, Eigen::Vector2d(uu, vv));
+            const double mu_l = cam.hit(p.x(), p.y(), &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+            sum += std::exp(-mu_l) * (kDark + (1 - kDark) * f);
+          }
+        row[u] = float(sum * inv);
+      }
+    }
+  });
+  const double sigma = std::hypot(opt.focal_blur_px, opt.detector_blur_px);
+  if (sigma > 0.05)
+    cv::GaussianBlur(intensity, intensity, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  const double top = double((1 << opt.bits) - 1), scale = opt.full_scale * top;
+  cv::Mat out(H, W, opt.bits == 8 ? CV_8U : CV_16U);
+  std::mt19937_64 rng(opt.seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  for (int v = 0; v < H; ++v) {
+    const float* in = intensity.ptr<float>(v);
+    for (int u = 0; u < W; ++u) {
+      double q = in[u];
+      if (opt.photons > 0) {  // quanta: mean N q, variance N q
+        const double n = opt.photons * q;
+        q = (n + std::sqrt(std::max(n, 0.0)) * gauss(rng)) / opt.photons;
+      }
+      const double val = std::clamp(std::round(q * scale), 0.0, top);
+      if (opt.bits == 8)
+        out.at<std::uint8_t>(v, u) = std::uint8_t(val);
+      else
+        out.at<std::uint16_t>(v, u) = std::uint16_t(val);
+    }
+  }
+  return out;
+}
+
+}  // namespace carm::fit

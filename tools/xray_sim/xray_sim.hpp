@@ -1,0 +1,64 @@
+// X-ray image renderer: images of a board (board/board.hpp) under a known 3x4 projection,
+// for testing the detector against truth. Per detector sample, the ray from the source is
+// intersected with the board plane analytically; wires are round rods (exact chord length
+// through a cylinder at any incidence), dots are discs (thickness / cos of incidence), the
+// substrate a slab. Beer-Lambert attenuation, Gaussian focal-spot + detector blur, quantum
+// (Poisson-like, Gaussian approximation) noise, 8..16-bit output. Optional image-
+// intensifier field (Intensifier): circular field, pincushion and S-distortion, rendered
+// by an inverse map per sample (output position -> undistorted position -> ray), so the
+// geometry stays exact. Not modelled: scatter, heel effect, collimation, background anatomy.
+#pragma once
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <stdexcept>
+
+#include "board/board.hpp"
+#include "model/model.hpp"
+
+namespace carm::fit {
+
+// Image-intensifier distortion of one view: an undistorted (pinhole) point p is seen at
+//   D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) (p - c),  rho = |p - c| / scale,
+// and outside the circle of radius field_radius (px, about the image centre, measured in
+// the output image) the image is dark.
+struct Intensifier {
+  bool enabled = false;
+  double cx = 0, cy = 0, k1 = 0, k2 = 0, s = 0, scale = 1, field_radius = 0;
+};
+
+// The view's distortion as it varies with orientation (the Earth's field bends the
+// electrons differently as the C-arm turns):
+//   k1 = 0.035 + 0.010 sin(alpha) - 0.006 sin(beta),  k2 = 0.004,
+//   s  = 0.012 + 0.015 sin(beta) + 0.008 sin(alpha)  (rad at rho = 1),
+//   centre = image centre + (3 + 2 sin(alpha), -2 + 1.5 sin(beta)) px,
+//   scale = min(W, H) / 2, field radius 0.48 min(W, H).
+Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, int height);
+// D and its inverse (Newton) for the renderer.
+Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d& undistorted);
+Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2d& distorted);
+
+struct XrayOptions {
+  int width = 1024, height = 1024;  // px
+  int supersample = 3;              // samples per pixel along each axis (>= 1)
+  double photons = 20000.0;         // mean quanta per pixel with nothing in the beam; 0 = no noise
+  double focal_blur_px = 0.4;       // Gaussian sigma at the detector, px
+  double detector_blur_px = 0.5;    // Gaussian sigma, px
+  int bits = 14;                    // output range 0 .. 2^bits - 1 (8..16)
+  double full_scale = 0.9;          // unattenuated signal as a fraction of the range
+  std::uint64_t seed = 1;           // noise stream
+  Intensifier intensifier;          // disabled: a flat panel
+  // Throws std::invalid_argument naming the bad option.
+  void validate() const;
+};
+
+// One image (CV_16U, or CV_8U when bits == 8) of `board` seen through P (world mm ->
+// homogeneous px, pixel centre (0,0) at the top-left). The board must lie in front of the
+// source. Throws std::invalid_argument for bad options or a degenerate P.
+cv::Mat render_xray(const Board& board, const Mat34& P, const XrayOptions& opt);
+
+// The noise-free, unblurred line integral sum(mu * length) along the ray through pixel
+// (u, v) (single ray, no supersampling): for tests of the geometry.
+double xray_line_integral(const Board& board, const Mat34& P, double u, double v);
+
+}  // namespace carm::fit
