@@ -1,0 +1,311 @@
+#include "import_projtable/projtable.hpp"
+
+#include "sim/sim.hpp"
+#include "truth/truth.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace carm::fit {
+
+namespace {
+
+[[noreturn]] void fail(const std::string& path, int line, const std::string& what) {
+  throw ProjTableError(path + ":" + std::to_string(line) + ": " + what +
+                       " (expected CONRAD's \"projtable version 3\" layout: header, count, then "
+                       "\"@ n\", \"primary secondary\" and 3 rows of 4 numbers per view)");
+}
+
+bool blank_or_comment(const std::string& s) {
+  const auto p = s.find_first_not_of(" \t\r");
+  return p == std::string::npos || s[p] == '#';
+}
+
+std::vector<double> numbers(const std::string& s, const std::string& path, int line, int want) {
+  std::istringstream in(s);
+  std::vector<double> v;
+  std::string tok;
+  while (in >> tok) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(tok, &used));
+      if (used != tok.size()) throw std::invalid_argument(tok);
+    } catch (const std::exception&) {
+      fail(path, line, "\"" + tok + "\" is not a number");
+    }
+    if (!std::isfinite(v.back())) fail(path, line, "a number is not finite");
+  }
+  if (static_cast<int>(v.size()) != want)
+    fail(path, line, "expected " + std::to_string(want) + " numbers, found " +
+                         std::to_string(v.size()));
+  return v;
+}
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+
+std::string json_escaped(const std::string& s) {
+  std::string o;
+  for (const char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;  // no control characters in a path
+    o += c;
+  }
+  return o;
+}
+
+}  // namespace
+
+ProjTable read_projtable(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ProjTableError(path + ": cannot open the projTable (check the path)");
+  ProjTable t;
+  t.path = path;
+  std::vector<std::string> lines;
+  for (std::string s; std::getline(in, s);) lines.push_back(s);
+  int i = 0;
+  const int n = static_cast<int>(lines.size());
+  auto next = [&]() {  // index of the next meaningful line
+    while (i < n && blank_or_comment(lines[i])) ++i;
+    if (i >= n) fail(path, n, "unexpected end of file");
+    return i++;
+  };
+  {
+    const int l = next();
+    std::istringstream h(lines[l]);
+    std::string w1, w2;
+    h >> w1 >> w2 >> t.version;
+    if (w1 != "projtable" || w2 != "version" || !h) fail(path, l + 1, "not a projtable header");
+    if (t.version != 3) fail(path, l + 1, "projtable version " + std::to_string(t.version) +
+                                              " is not supported (only 3)");
+  }
+  t.date = lines[next()];
+  int count = 0;
+  {
+    const int l = next();
+    count = static_cast<int>(numbers(lines[l], path, l + 1, 1)[0]);
+    if (count <= 0) fail(path, l + 1, "the view count must be positive");
+  }
+  for (int k = 0; k < count; ++k) {
+    ProjTableView v;
+    int l = next();
+    std::istringstream at(lines[l]);
+    std::string mark;
+    at >> mark >> v.number;
+    if (mark != "@" || !at) fail(path, l + 1, "expected \"@ " + std::to_string(k + 1) + "\"");
+    l = next();
+    const auto ang = numbers(lines[l], path, l + 1, 2);
+    v.primary_deg = ang[0];
+    v.secondary_deg = ang[1];
+    for (int r = 0; r < 3; ++r) {
+      l = next();
+      const auto row = numbers(lines[l], path, l + 1, 4);
+      for (int c = 0; c < 4; ++c) v.P(r, c) = row[c];
+    }
+    t.views.push_back(v);
+  }
+  while (i < n && blank_or_comment(lines[i])) ++i;
+  if (i < n) fail(path, i + 1, "more views than the count " + std::to_string(count));
+  return t;
+}
+
+Mat34 flip_u(const Mat34& P, int width) {
+  Mat3 F = Mat3::Identity();
+  F(0, 0) = -1;
+  F(0, 2) = width - 1.0;
+  return F * P;
+}
+
+Decomposed decompose(const Mat34& P_in) {
+  Mat34 P = P_in;
+  const Mat3 M0 = P.leftCols<3>();
+  const double det = M0.determinant();
+  if (!(std::abs(det) > 0)) throw ProjTableError("decompose: the matrix is singular");
+  // Scale so that the depth row is a unit vector pointing into the scene; then a proper
+  // camera has det > 0.
+  const double s = M0.row(2).norm();
+  P /= s;
+  if (det < 0) throw ProjTableError("decompose: mirrored matrix (det < 0); flip it with flip_u");
+  const Mat3 M = P.leftCols<3>();
+  // RQ through a reversed Cholesky of M M^T = K K^T.
+  Mat3 J = Mat3::Zero();
+  J(0, 2) = J(1, 1) = J(2, 0) = 1;
+  const Mat3 L = (J * (M * M.transpose()) * J).llt().matrixL();
+  Decomposed d;
+  d.K = J * L * J;
+  d.R = d.K.inverse() * M;
+  d.t = d.K.inverse() * P.col(3);
+  d.K /= d.K(2, 2);
+  d.fx = d.K(0, 0);
+  d.fy = d.K(1, 1);
+  d.skew = d.K(0, 1);
+  d.u0 = d.K(0, 2);
+  d.v0 = d.K(1, 2);
+  d.source_w = -d.R.transpose() * d.t;
+  return d;
+}
+
+std::map<int, Vec3> lattice_phantom(const Vec3& centre, int n, double pitch_mm) {
+  std::map<int, Vec3> pts;
+  const double h = 0.5 * (n - 1);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        pts[n * n * i + n * j + k] = centre + pitch_mm * Vec3(i - h, j - h, k - h);
+  return pts;
+}
+
+void ImportOptions::validate() const {
+  auto bad = [](const std::string& m) { throw std::invalid_argument(m); };
+  if (phantom != "lattice" && phantom != "board")
+    bad("--phantom must be \"lattice\" or \"board\", not \"" + phantom + "\"");
+  if (lattice_n < 2 || lattice_n > 30) bad("--lattice-n must be 2..30");
+  if (!(lattice_pitch_mm > 0)) bad("--lattice-pitch must be > 0 mm");
+  if (!(pixel_spacing_mm > 0)) bad("--pixel-spacing must be > 0 mm");
+  if (width <= 0 || height <= 0) bad("--width and --height must be positive");
+  if (!(sid_mm >= 0) || !std::isfinite(sid_mm)) bad("--sid must be >= 0 (0: derived)");
+  if (stride < 1) bad("--stride must be >= 1");
+  if (offset < 0 || offset >= stride) bad("--offset must be in 0..stride-1");
+  if (secondary != "constant" && secondary != "file")
+    bad("--secondary must be \"constant\" or \"file\", not \"" + secondary + "\"");
+  if (!(noise_px >= 0) || !std::isfinite(noise_px)) bad("--noise must be >= 0 px");
+}
+
+Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
+  opt.validate();
+  if (table.views.empty()) throw ProjTableError(table.path + ": no views");
+  Imported imp;
+  imp.options = opt;
+  // Unwrap the primary angle, then centre the sweep (ImportOptions::secondary's comment).
+  std::vector<double> primary(table.views.size());
+  double secondary_sum = 0;
+  for (std::size_t i = 0; i < table.views.size(); ++i) {
+    primary[i] = table.views[i].primary_deg;
+    if (i) primary[i] += 360.0 * std::round((primary[i - 1] - primary[i]) / 360.0);
+    secondary_sum += table.views[i].secondary_deg;
+  }
+  const auto [lo, hi] = std::minmax_element(primary.begin(), primary.end());
+  const double shift = -360.0 * std::round(0.5 * (*lo + *hi) / 360.0);
+  imp.secondary_written_deg = std::round(10.0 * secondary_sum / table.views.size()) / 10.0;
+  std::vector<ImportTruthView> all;
+  std::vector<double> sids;
+  std::vector<Ray> rays;
+  for (std::size_t i = 0; i < table.views.size(); ++i) {
+    ImportTruthView tv;
+    tv.table_index = static_cast<int>(i);
+    tv.alpha_deg = primary[i] + shift;
+    tv.beta_deg =
+        opt.secondary == "file" ? table.views[i].secondary_deg : imp.secondary_written_deg;
+    Mat34 P = flip_u(table.views[i].P, opt.width);
+    try {
+      tv.dec = decompose(P);
+    } catch (const ProjTableError& e) {
+      throw ProjTableError(table.path + ": view @" + std::to_string(table.views[i].number) +
+                           ": " + e.what());
+    }
+    tv.P = P / P(2, 3);
+    if (tv.P.row(2).head<3>().dot(tv.dec.R.row(2).transpose()) < 0) tv.P = -tv.P;
+    sids.push_back(0.5 * (tv.dec.fx + tv.dec.fy) * opt.pixel_spacing_mm);
+    rays.push_back(central_ray(tv.P));
+    all.push_back(tv);
+  }
+  std::vector<double> sorted = sids;
+  std::sort(sorted.begin(), sorted.end());
+  imp.sid_median_mm = sorted[sorted.size() / 2];
+  imp.sid_min_mm = sorted.front();
+  imp.sid_max_mm = sorted.back();
+  const double sid = opt.sid_mm > 0 ? opt.sid_mm : std::round(imp.sid_median_mm);
+  imp.isocentre = rays_centre(rays);
+
+  Dataset& d = imp.data;
+  d.width = opt.width;
+  d.height = opt.height;
+  d.pixel_spacing_mm = opt.pixel_spacing_mm;
+  d.device = "CONRAD projTable (Siemens Artis-class C-arm), " + table.date;
+  if (opt.phantom == "lattice") {
+    d.phantom = lattice_phantom(imp.isocentre, opt.lattice_n, opt.lattice_pitch_mm);
+    std::ostringstream name;
+    name << "lattice-" << opt.lattice_n << "^3-" << opt.lattice_pitch_mm << "mm";
+    d.phantom_name = name.str();
+  } else {
+    d.phantom = paper_board();
+    d.phantom_name = "paper-board-27x27-10mm";
+  }
+  SimRng rng(opt.seed);
+  for (ImportTruthView& tv : all) {
+    tv.sid_mm = sid;
+    if (tv.table_index % opt.stride != opt.offset) {
+      imp.holdout.push_back(tv);
+      continue;
+    }
+    DatasetView v;
+    v.alpha_deg = tv.alpha_deg;
+    v.beta_deg = tv.beta_deg;
+    v.sid_mm = sid;
+    for (const auto& [id, X] : d.phantom) {
+      Eigen::Vector2d uv;
+      if (!project(tv.P, X, &uv)) continue;
+      if (opt.noise_px > 0) {
+        double z0, z1;
+        rng.normal_pair(&z0, &z1);
+        uv += opt.noise_px * Eigen::Vector2d(z0, z1);
+      }
+      if (uv.x() < -0.5 || uv.y() < -0.5 || uv.x() > opt.width - 0.5 ||
+          uv.y() > opt.height - 0.5)
+        continue;  // off the detector
+      v.points.push_back({id, uv.x(), uv.y()});
+    }
+    d.views.push_back(v);
+    imp.calibrated.push_back(tv);
+  }
+  if (d.views.empty())
+    throw ProjTableError(table.path + ": --offset " + std::to_string(opt.offset) +
+                         " leaves no view to calibrate");
+  return imp;
+}
+
+std::string imported_truth_json(const Imported& imp, const ProjTable& table) {
+  std::ostringstream o;
+  auto views = [&](const std::vector<ImportTruthView>& vs) {
+    o << "[";
+    for (std::size_t i = 0; i < vs.size(); ++i) {
+      const ImportTruthView& v = vs[i];
+      o << (i ? ",\n" : "\n") << "    {\"table_view\": " << table.views[v.table_index].number
+        << ", \"alpha_deg\": " << num(v.alpha_deg) << ", \"beta_deg\": " << num(v.beta_deg)
+        << ", \"sid_mm\": " << num(v.sid_mm) << ", \"setup\": \"motion\""
+        << ", \"f_px\": " << num(0.5 * (v.dec.fx + v.dec.fy)) << ", \"u0_px\": " << num(v.dec.u0)
+        << ", \"v0_px\": " << num(v.dec.v0) << ", \"P\": [";
+      for (int r = 0; r < 3; ++r) {
+        o << (r ? ", [" : "[");
+        for (int c = 0; c < 4; ++c) o << (c ? ", " : "") << num(v.P(r, c));
+        o << "]";
+      }
+      o << "]}";
+    }
+    o << "\n  ]";
+  };
+  o << "{\n  \"source\": \"CONRAD projTable " << json_escaped(table.path)
+    << "\",\n  \"note\": \"P flipped left-right (u' = W - 1 - u), as the dataset\",\n"
+    << "  \"import\": {\"phantom\": \"" << imp.options.phantom << "\", \"stride\": "
+    << imp.options.stride << ", \"offset\": " << imp.options.offset
+    << ", \"noise_px\": " << num(imp.options.noise_px) << ", \"seed\": " << imp.options.seed
+    << ", \"secondary\": \"" << imp.options.secondary << "\"},\n"
+    << "  \"isocentre_mm\": [" << num(imp.isocentre.x()) << ", " << num(imp.isocentre.y())
+    << ", " << num(imp.isocentre.z()) << "],\n  \"views\": ";
+  views(imp.calibrated);
+  o << ",\n  \"holdout\": {\"views\": ";
+  views(imp.holdout);
+  o << "}\n}\n";
+  return o.str();
+}
+
+}  // namespace carm::fit
