@@ -1,1 +1,23 @@
 # Every test runs through CTest. One folder per component under test.
+if(CARM_BUILD_FITTER)
+  find_package(GTest REQUIRED)  # GoogleTest for the C++ tests; the runtime uses its own C99 harness
+endif()
+if(CARM_BUILD_FITTER)
+  add_subdirectory(imageio)  # DICOM and PNG input
+  add_subdirectory(detect)   # board code, renderer, detection vs truth
+  add_subdirectory(init)     # initialize() and estimate_focal_law()
+  add_subdirectory(dataset)  # read_dataset / write_dataset
+  add_subdirectory(sim)      # the simulator and carm-sim
+endif()
+add_subdirectory(targets)  # cross builds under qemu, must-fail tests, sanitizer build
+if(CARM_BUILD_FITTER)
+  add_subdirectory(cli)      # carm-fit: arguments, report, truth metric, end to end
+endif()
+add_subdirectory(runtime)  # the C99 runtime: golden vectors, validation, fuzz corpus, carm-query
+add_subdirectory(blob)     # .carm writer/reader, JSON twin, Python decoder, golden files (guards itself)
+if(CARM_BUILD_FITTER)
+  add_subdirectory(solve)    # the block LM engine: values, Schur vs dense, FD checker
+  add_subdirectory(calib)    # calibrate(): gradients, values, acceptance against the simulator
+  add_subdirectory(plot)     # the SVG fit report: cells, curves, escaping, XML well-formedness
+  add_subdirectory(realdata) # the fit against a real C-arm's geometry (CONRAD projTable)
+endif()

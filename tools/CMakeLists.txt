@@ -1,1 +1,14 @@
 # Command-line front ends, the simulator and the blob decoder.
+if(CARM_BUILD_FITTER)
+  add_subdirectory(carm_fit)   # carm-fit, the calibration command line
+  add_subdirectory(sim)        # carm_sim, the simulator library
+  add_subdirectory(carm_sim)   # carm-sim, its command line
+  add_subdirectory(xray_sim)   # carm_xray_sim renderer + carm-xray-sim
+  add_subdirectory(carm_detect) # carm-detect, images -> dataset
+  add_subdirectory(board)      # carm-board, the default board JSON and SVG
+  add_subdirectory(import_projtable) # carm-import-projtable, a real C-arm's geometry (CONRAD)
+endif()
+add_subdirectory(golden)       # carm-make-golden, the golden vectors of the blob format
+if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
+  add_subdirectory(carm_query) # carm-query, evaluates a .carm model (C99, runtime only)
+endif()

@@ -113,6 +113,7 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
       f = m.f_px;
     } else {
       f = m.k_px_per_mm * (sid_mm + m.delta_mm);
+      if (!(f > 0.0)) return EvalStatus::SidNotCalibrated;  // sid <= -delta: no real C-arm
     }
     if (m.kind == ModelKind::M1) {
       double dist = 0.0;
