@@ -11,3 +11,6 @@ add_test(NAME detect_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<
 add_executable(dewarp_test dewarp_test.cpp)
 target_link_libraries(dewarp_test PRIVATE carm_detect carm_xray_sim carm_sim carm_board GTest::gtest_main)
 gtest_discover_tests(dewarp_test DISCOVERY_TIMEOUT 30)
+add_executable(clutter_test clutter_test.cpp)
+target_link_libraries(clutter_test PRIVATE carm_detect carm_xray_sim carm_sim carm_board GTest::gtest_main)
+gtest_discover_tests(clutter_test DISCOVERY_TIMEOUT 30)

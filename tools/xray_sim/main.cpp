@@ -1,11 +1,11 @@
 // carm-xray-sim: renders X-ray images of a board over a simulated C-arm's views and writes
 // them with the dataset of their true crossings (noise-free projections) and the truth.
-#include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -37,7 +37,12 @@ const char* kUsage =
     "  --intensifier       image-intensifier field: dark outside 0.48 min(W, H), pincushion\n"
     "                      and S-distortion varying with the orientation (xray_sim.hpp);\n"
     "                      dataset.json keeps the true undistorted projections, truth.json\n"
-    "                      gets the per-view distortion under \"intensifier\"\n";
+    "                      gets the per-view distortion under \"intensifier\"\n"
+    "  --collimate F       collimator: open centred rectangle of fraction F (0.05..1) of\n"
+    "                      width and height, 5 % transmission outside, 2 px penumbra\n"
+    "                      (dataset.json still lists the points behind the shutters)\n"
+    "  --clutter A         background clutter of amplitude A (mu * length, e.g. 0.5): smooth\n"
+    "                      blobs, a table gradient and 2-3 straight bars, seeded per view\n";
 
 [[noreturn]] void usage_error(const std::string& m) {
   std::fprintf(stderr, "carm-xray-sim: %s\n%s", m.c_str(), kUsage);
@@ -103,6 +108,10 @@ int main(int argc, char** argv) {
       xo.detector_blur_px = number(a, val());
     else if (a == "--intensifier")
       intensifier = true;
+    else if (a == "--collimate")
+      xo.collimate = number(a, val());
+    else if (a == "--clutter")
+      xo.clutter = number(a, val());
     else if (a == "--bits")
       xo.bits = int(number(a, val()));
     else if (a == "-h" || a == "--help") {
@@ -114,8 +123,9 @@ int main(int argc, char** argv) {
   if (out.empty()) usage_error("-o OUTDIR is required");
   try {
     const Board board = board_path.empty() ? default_board() : read_board(board_path);
-    if (mkdir(out.c_str(), 0777) != 0 && errno != EEXIST)
-      throw std::runtime_error(out + ": cannot create the folder");
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);  // parents too, like mkdir -p
+    if (ec) throw std::runtime_error(out + ": cannot create the folder: " + ec.message());
     const SimCarm carm = random ? random_carm(seed) : default_carm();
     SimOptions so;
     so.seed = seed;
@@ -135,8 +145,8 @@ int main(int argc, char** argv) {
       std::snprintf(name, sizeof name, "view_%03zu.png", i);
       xo.seed = seed * 1000003u + i;
       if (intensifier) {
-        xo.intensifier = intensifier_for_view(d.views[i].alpha_deg, d.views[i].beta_deg,
-                                              xo.width, xo.height);
+        xo.intensifier =
+            intensifier_for_view(d.views[i].alpha_deg, d.views[i].beta_deg, xo.width, xo.height);
         const Intensifier& q = xo.intensifier;
         char buf[400];
         std::snprintf(buf, sizeof buf,
@@ -168,7 +178,8 @@ int main(int argc, char** argv) {
       tj = tj.substr(0, close) +
            ",\n\t\"intensifier_model\": \"D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) "
            "(p - c), rho = |p - c| / scale_px; p = true projection, D(p) = image position\",\n"
-           "\t\"intensifier\": [" + distortions + "]\n}\n";
+           "\t\"intensifier\": [" +
+           distortions + "]\n}\n";
     }
     {
       std::ofstream f(tmp, std::ios::trunc);

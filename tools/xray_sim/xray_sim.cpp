@@ -20,6 +20,9 @@ void XrayOptions::validate() const {
   if (!(focal_blur_px >= 0) || !(detector_blur_px >= 0)) bad("blur sigmas must be >= 0");
   if (bits < 8 || bits > 16) bad("bits must be 8..16");
   if (!(full_scale > 0 && full_scale <= 1)) bad("full_scale must be in (0, 1]");
+  if (!(collimate == 0 || (collimate >= 0.05 && collimate <= 1)))
+    bad("collimate must be 0 (none) or an open fraction in 0.05..1");
+  if (!(clutter >= 0 && clutter <= 20)) bad("clutter must be an amplitude in 0..20");
 }
 
 namespace {
@@ -149,7 +152,95 @@ Mat34 normalise_sign(const Mat34& P) {
   return P.leftCols<3>().determinant() < 0 ? Mat34(-P) : P;
 }
 
+// Background clutter in detector pixels: a smooth field (blobs + table) sampled per pixel
+// (it varies over >= 20 px) and bars evaluated per supersample (their edges are sharp).
+struct Clutter {
+  struct Bar {
+    double px, py, ex, ey, half_len, radius, peak;
+  };
+  cv::Mat smooth;  // CV_32F, mu * length per pixel
+  std::vector<Bar> bars;
+
+  void build(const XrayOptions& o) {
+    const int W = o.width, H = o.height;
+    const double A = o.clutter;
+    smooth = cv::Mat::zeros(H, W, CV_32F);
+    if (A <= 0) return;
+    // Own stream, so the clutter does not repeat the noise's draws.
+    std::mt19937_64 rng(o.seed ^ 0x9e3779b97f4a7c15ull);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    cv::Mat blobs = cv::Mat::zeros(H, W, CV_32F);
+    for (int k = 0; k < XrayOptions::kClutterBlobs; ++k) {
+      const double cx = uni(rng) * W, cy = uni(rng) * H, sg = 20 + 130 * uni(rng);
+      const double w = 0.3 + 0.7 * uni(rng), inv2 = 1.0 / (2 * sg * sg);
+      const int u0 = std::max(0, int(cx - 4 * sg)), u1 = std::min(W - 1, int(cx + 4 * sg));
+      const int v0 = std::max(0, int(cy - 4 * sg)), v1 = std::min(H - 1, int(cy + 4 * sg));
+      for (int v = v0; v <= v1; ++v) {
+        float* row = blobs.ptr<float>(v);
+        for (int u = u0; u <= u1; ++u) {
+          const double du = u - cx, dv = v - cy;
+          row[u] += float(w * std::exp(-(du * du + dv * dv) * inv2));
+        }
+      }
+    }
+    double lo, hi;
+    cv::minMaxLoc(blobs, &lo, &hi);
+    if (hi > 0) blobs *= A / hi;
+    // Table slab: path length linear along a random direction, 0.25 A .. 0.75 A.
+    const double th = 2 * 3.14159265358979323846 * uni(rng);
+    const double gx = std::cos(th), gy = std::sin(th);
+    const double span = std::abs(gx) * (W - 1) + std::abs(gy) * (H - 1);
+    const double base = std::min(0.0, gx * (W - 1)) + std::min(0.0, gy * (H - 1));
+    for (int v = 0; v < H; ++v) {
+      float* row = smooth.ptr<float>(v);
+      const float* b = blobs.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        const double t = (gx * u + gy * v - base) / span;
+        row[u] = float(b[u] + A * (0.25 + 0.5 * t));
+      }
+    }
+    const int n_bars = 2 + int(uni(rng) * 2);
+    const double diag = std::hypot(W, H);
+    for (int k = 0; k < n_bars; ++k) {
+      if (!o.clutter_bars) break;  // same draws before, so the smooth part is unchanged
+      const double a = 3.14159265358979323846 * uni(rng);
+      bars.push_back({(0.15 + 0.7 * uni(rng)) * W, (0.15 + 0.7 * uni(rng)) * H, std::cos(a),
+                      std::sin(a), 0.5 * diag * (0.6 + 0.4 * uni(rng)), 0.5 * (5 + 10 * uni(rng)),
+                      2 * A});
+    }
+  }
+  // Bars' mu * length at a sample: round rods, chord sqrt(1 - (d / r)^2) times the peak.
+  double bars_at(double u, double v) const {
+    double acc = 0;
+    for (const Bar& b : bars) {
+      const double qx = u - b.px, qy = v - b.py;
+      if (std::abs(qx * b.ex + qy * b.ey) > b.half_len) continue;
+      const double d = (qx * -b.ey + qy * b.ex) / b.radius;
+      if (d * d < 1) acc += b.peak * std::sqrt(1 - d * d);
+    }
+    return acc;
+  }
+};
+
 }  // namespace
+
+double collimator_transmission(const XrayOptions& o, double u, double v) {
+  if (o.collimate <= 0 || o.collimate >= 1) return 1.0;
+  const double hw = 0.5 * o.collimate * o.width, hh = 0.5 * o.collimate * o.height;
+  const double pen = XrayOptions::kCollimatorPenumbraPx;
+  // Linear ramp across the penumbra centred on the shutter's edge, per axis.
+  const double fu = std::clamp((hw - std::abs(u - 0.5 * (o.width - 1))) / pen + 0.5, 0.0, 1.0);
+  const double fv = std::clamp((hh - std::abs(v - 0.5 * (o.height - 1))) / pen + 0.5, 0.0, 1.0);
+  const double t = XrayOptions::kCollimatorTransmission;
+  return t + (1 - t) * fu * fv;
+}
+
+bool in_open_field(const XrayOptions& o, double u, double v, double margin_px) {
+  if (o.collimate <= 0 || o.collimate >= 1) return true;
+  const double hw = 0.5 * o.collimate * o.width - margin_px;
+  const double hh = 0.5 * o.collimate * o.height - margin_px;
+  return std::abs(u - 0.5 * (o.width - 1)) <= hw && std::abs(v - 0.5 * (o.height - 1)) <= hh;
+}
 
 Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, int height) {
   const double sa = std::sin(alpha_deg * 3.14159265358979323846 / 180.0);
@@ -218,6 +309,10 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
   const double inv = 1.0 / (S * S);
   const Intensifier& ii = opt.intensifier;
   constexpr double kDark = 0.03;  // signal outside the intensifier's field
+  Clutter clutter;
+  clutter.build(opt);
+  const bool has_clutter = opt.clutter > 0;
+  const bool has_collimator = opt.collimate > 0 && opt.collimate < 1;
   // Rows in parallel: each pixel depends only on the geometry, so the result is the same
   // for any thread count (the noise is drawn afterwards, in order).
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
@@ -247,7 +342,17 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
             const double mu_l = cam.hit(p.x(), p.y(), &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
             sum += std::exp(-mu_l) * (kDark + (1 - kDark) * f);
           }
-        row[u] = float(sum * inv);
+        double q = sum * inv;
+        if (has_clutter) {
+          // Smooth part per pixel, bars per sample (their edges are sharp).
+          double bars = 0;
+          for (int a = 0; a < S; ++a)
+            for (int c = 0; c < S; ++c)
+              bars += std::exp(-clutter.bars_at(u - 0.5 + (c + 0.5) / S, v - 0.5 + (a + 0.5) / S));
+          q *= std::exp(-double(clutter.smooth.at<float>(v, u))) * bars * inv;
+        }
+        if (has_collimator) q *= collimator_transmission(opt, u, v);
+        row[u] = float(q);
       }
     }
   });

@@ -6,7 +6,9 @@
 // (Poisson-like, Gaussian approximation) noise, 8..16-bit output. Optional image-
 // intensifier field (Intensifier): circular field, pincushion and S-distortion, rendered
 // by an inverse map per sample (output position -> undistorted position -> ray), so the
-// geometry stays exact. Not modelled: scatter, heel effect, collimation, background anatomy.
+// geometry stays exact. Optional collimator (lead shutters around a centred open
+// rectangle) and background clutter (smooth anatomy-like field, a table slab, straight
+// high-contrast bars), both off by default. Not modelled: scatter, heel effect.
 #pragma once
 
 #include <cstdint>
@@ -48,6 +50,22 @@ struct XrayOptions {
   double full_scale = 0.9;          // unattenuated signal as a fraction of the range
   std::uint64_t seed = 1;           // noise stream
   Intensifier intensifier;          // disabled: a flat panel
+  // Collimator: open centred rectangle of this fraction of width and height, 0 = none.
+  // Outside it the beam keeps kCollimatorTransmission, with a linear penumbra of
+  // kCollimatorPenumbraPx.
+  double collimate = 0;
+  // Clutter amplitude A (attenuation units, mu * length), 0 = none. Multiplied into the
+  // transmission before blur and noise, from a stream seeded by `seed`:
+  //  - kClutterBlobs Gaussian blobs, sigma 20..150 px, random weights, the sum scaled so
+  //    its maximum is A;
+  //  - a table slab: A (0.25 + 0.5 t), t in 0..1 along a random direction (a gradient);
+  //  - 2..3 straight round bars (catheter / rail) 5..15 px wide, random position and
+  //    angle, at least 0.6 of the image diagonal long, peak 2 A at the axis.
+  double clutter = 0;
+  bool clutter_bars = true;  // false: blobs and table only
+  static constexpr double kCollimatorTransmission = 0.05;
+  static constexpr double kCollimatorPenumbraPx = 2.0;
+  static constexpr int kClutterBlobs = 36;
   // Throws std::invalid_argument naming the bad option.
   void validate() const;
 };
@@ -60,5 +78,12 @@ cv::Mat render_xray(const Board& board, const Mat34& P, const XrayOptions& opt);
 // The noise-free, unblurred line integral sum(mu * length) along the ray through pixel
 // (u, v) (single ray, no supersampling): for tests of the geometry.
 double xray_line_integral(const Board& board, const Mat34& P, double u, double v);
+
+// The collimator's transmission at pixel (u, v) (1 inside, kCollimatorTransmission far
+// outside; 1 everywhere when opt.collimate == 0), for tests.
+double collimator_transmission(const XrayOptions& opt, double u, double v);
+// True when (u, v) lies in the collimator's open field shrunk by `margin_px` (everywhere
+// when there is no collimator).
+bool in_open_field(const XrayOptions& opt, double u, double v, double margin_px);
 
 }  // namespace carm::fit
