@@ -68,6 +68,24 @@ std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid)
 
 }  // namespace
 
+// initialize() found no two views of one alpha with betas a degree or more apart, so it held
+// r. The solve holds it too: a drift of a fraction of a degree (the CONRAD run's secondary
+// moves 0.9 deg) otherwise places the source circle anywhere, even at a negative radius.
+void FitContext::hold_r_if_not_estimated(const InitResult& init, Fit* fit) {
+  if (!init.r_held) return;
+  ChainProblem tmp(&fit->data, fit->cfg, fit->state);
+  std::vector<bool> mk = tmp.mask({"r"});
+  if (fit->fixed.size() == mk.size())
+    for (std::size_t i = 0; i < mk.size(); ++i) mk[i] = mk[i] || fit->fixed[i];
+  fit->fixed = mk;
+  HeldParam h;
+  h.index = tmp.block("r").first;
+  h.name = "r";
+  h.why = "no two views of one alpha have betas 1 deg or more apart: r cannot be estimated; "
+          "held at the initial value " + fmt(fit->state.kin.r, 1) + " mm";
+  fit->held.push_back(h);
+}
+
 FitResult FitContext::run(ModelKind kind, double sid_main) {
   auto progress = [&](const std::string& s, double f) {
     if (opt_.progress) opt_.progress(s, f);
@@ -94,6 +112,7 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
   m1.state.kin = init.kin;
   m1.state.f = init.f_px;
   m1.state.pp = init.pp;
+  hold_r_if_not_estimated(init, &m1);
   robust_fit(&m1, {{"r", "a", "p", "Eac"}, {}}, {}, "m1", true);
 
   Fit final_fit;
@@ -204,6 +223,7 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
     mean /= std::max<std::size_t>(1, m1.state.pp.size());
     d.state.cu = {mean.x()};
     d.state.cv = {mean.y()};
+    // No hold of r here: with p = (0, 0, r) the alpha rotation places O, beta or not.
     robust_fit(&d, {{"r", "f", "u0", "v0"}, {}}, {"a", "Eac"}, "dumay", true);
     note("dumay: the ideal model (alpha axis = ref y with the sense of the data, through "
          "O = (0, 0, r); Eac = I; constant f, u0, v0); only E0, r, f, u0, v0 fitted");

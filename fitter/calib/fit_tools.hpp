@@ -6,6 +6,7 @@
 
 #include "calib/calibrate.hpp"
 #include "calib/chain_problem.hpp"
+#include "init/initialize.hpp"
 #include "solve/block_lm.hpp"
 
 #include <string>
@@ -74,6 +75,7 @@ class FitContext {
   void robust_fit(Fit* fit, const std::vector<std::vector<std::string>>& stages,
                   const std::vector<std::string>& always_fixed, const std::string& name,
                   bool check_identifiability);
+  void hold_r_if_not_estimated(const InitResult& init, Fit* fit);
   solve::SolveOptions solve_options(const Fit& fit) const;
   std::string design_words(const ChainData& d) const;
   void cross_validate(const Fit& m1, int* du, int* dv, std::vector<double>* cu,

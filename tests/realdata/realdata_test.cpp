@@ -234,8 +234,9 @@ TEST(RealData, ModelsReproduceTheRealMatrices) {
   EXPECT_GT(du.mean_px, 2.5 * m2.mean_px) << "the non-ideal model must beat the ideal one";
 }
 
-// The file's own secondary (it drifts over 0.9 deg): beta now changes, so nothing forces r
-// to be held; the model must still reproduce the held-out views.
+// The file's own secondary (it drifts over 0.9 deg): no two views of one primary are a
+// degree apart in beta, so r cannot be estimated and must be reported held (left free, it
+// went to -621 mm); the model must still reproduce the held-out views.
 TEST(RealData, WithTheFilesDriftingSecondaryM2StillReproducesTheViews) {
   SKIP_WITHOUT_DATA();
   ImportOptions io;
@@ -248,14 +249,18 @@ TEST(RealData, WithTheFilesDriftingSecondaryM2StillReproducesTheViews) {
   const FitResult res = calibrate(imp.data, fo);
   const std::vector<Vec3> lattice = lattice_around(imp.isocentre, 100.0, 5);
   const TruthSummary m2 = model_truth_error(res.model, keys(imp.holdout), real_camera(imp), lattice);
+  bool r_held = false;
   for (const ParamReport& p : res.params)
     if (p.name == "r") {
       std::printf("  r = %.1f mm (sigma %.3g), %s\n", p.value, p.sigma, p.held ? "held" : "fitted");
+      r_held = p.held && p.value > 0;
     }
+  EXPECT_TRUE(r_held) << "r must be held (at a positive value) when beta barely changes";
   std::printf("  M2 held out (432), file secondary: mean %.3f px, worst view mean %.3f, max %.3f px; "
               "degrees (%d, %d)\n", m2.mean_px, m2.worst_view_mean_px, m2.max_px,
               res.model.u0_poly.degree, res.model.v0_poly.degree);
-  // Measured: mean 0.92, max 6.2 px, degrees (2, 4) by cross-validation, r = -621 mm.
+  // Measured with r free: mean 0.92, max 6.2 px, degrees (2, 4), r = -621 mm. With r held:
+  // see the printed line (bench/RESULTS.md).
   EXPECT_LT(m2.mean_px, 1.3);
   EXPECT_LT(m2.max_px, 10.0);
 }
