@@ -206,12 +206,14 @@ int run(const CliOptions& cli) {
   const std::vector<std::uint8_t> blob = encode_blob(m);
   const std::string twin = blob_to_json(m);
   const std::string svg = fit_report_svg(fit, "carm-fit " + cli.dataset);
+  const std::string svg_path = svg_path_for(cli.report);
   // All four or none: temp files first, renamed only when every write succeeded.
   write_files_atomic({{cli.output, blob},
                       {ctx.json_path, std::vector<std::uint8_t>(twin.begin(), twin.end())},
                       {cli.report, std::vector<std::uint8_t>(report.begin(), report.end())},
-                      {svg_path_for(cli.report), std::vector<std::uint8_t>(svg.begin(), svg.end())}});
-  if (!cli.quiet) std::cout << summary_text(fit, ctx, cli.report);
+                      {svg_path, std::vector<std::uint8_t>(svg.begin(), svg.end())}});
+  if (!cli.quiet)
+    std::cout << summary_text(fit, ctx, cli.report) << "plots      " << svg_path << "\n";
   return kExitOk;
 }
 
