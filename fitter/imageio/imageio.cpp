@@ -7,8 +7,11 @@
 #include <dcmtk/dcmjpeg/djdecode.h>
 #include <dcmtk/dcmjpls/djdecode.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -212,6 +215,13 @@ void write_png_atomic(const std::string& path, const cv::Mat& image) {
     std::remove(tmp.c_str());
     throw ImageError(path + ": cannot rename the temporary file into place");
   }
+}
+
+bool has_image_file_name(const std::string& path) {
+  std::string e = std::filesystem::path(path).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  return e == ".png" || e == ".tif" || e == ".tiff" || e == ".dcm" || e == ".pgm" || e.empty();
 }
 
 }  // namespace carm::fit

@@ -33,6 +33,10 @@ struct ImageError : std::runtime_error {
 // True when `path` carries the DICOM preamble magic "DICM" at byte 128.
 bool is_dicom_file(const std::string& path);
 
+// By name only: .png, .tif, .tiff, .dcm, .pgm (any case), or no extension (consoles export
+// DICOM files without one). The one rule every folder scan of images uses.
+bool has_image_file_name(const std::string& path);
+
 // Header only (no pixel decoding). Throws ImageError.
 ImageMeta read_dicom_meta(const std::string& path);
 

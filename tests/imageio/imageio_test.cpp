@@ -148,3 +148,12 @@ TEST(Png, SixteenBitRoundTrip) {
   EXPECT_FALSE(m.has_alpha);
   std::remove(p.c_str());
 }
+
+// The folder scans of carm-detect and carm-fit take exactly these names as images.
+TEST(ImageFileName, ByExtensionAnyCaseOrNone) {
+  using carm::fit::has_image_file_name;
+  for (const char* yes : {"a.png", "b.TIF", "c.tiff", "d/IM6.dcm", "e.PGM", "IM00001"})
+    EXPECT_TRUE(has_image_file_name(yes)) << yes;
+  for (const char* no : {"dataset.json", "truth.json", "model.carm", "notes.txt", "x.jpg"})
+    EXPECT_FALSE(has_image_file_name(no)) << no;
+}

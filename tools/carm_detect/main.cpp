@@ -51,13 +51,6 @@ double number(const std::string& opt, const std::string& s) {
   return v;
 }
 
-bool image_like(const fs::path& p) {
-  std::string e = p.extension().string();
-  std::transform(e.begin(), e.end(), e.begin(),
-                 [](unsigned char c) { return char(std::tolower(c)); });
-  return e == ".png" || e == ".tif" || e == ".tiff" || e == ".dcm" || e == ".pgm" || e.empty();
-}
-
 void print_line(const std::string& s, void*) {
   std::printf("%s\n", s.c_str());
   std::fflush(stdout);
@@ -115,7 +108,7 @@ int main(int argc, char** argv) {
       if (fs::is_directory(in)) {
         std::vector<std::string> found;
         for (const auto& e : fs::directory_iterator(in))
-          if (e.is_regular_file() && image_like(e.path())) found.push_back(e.path().string());
+          if (e.is_regular_file() && has_image_file_name(e.path().string())) found.push_back(e.path().string());
         std::sort(found.begin(), found.end());
         if (found.empty())
           std::fprintf(stderr, "carm-detect: %s: no image files in the folder\n", in.c_str());

@@ -1,6 +1,7 @@
 #include "image_input.hpp"
 
 #include "board/board.hpp"
+#include "imageio/imageio.hpp"
 
 #include <cjson/cJSON.h>
 
@@ -18,13 +19,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-bool image_like(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext == ".dcm" || ext == ".dicom" || ext == ".png" || ext == ".tif" || ext == ".tiff" ||
-         ext.empty();  // consoles often export DICOM files without an extension
-}
 
 Sha256Digest digest_files(const std::vector<std::string>& files) {
   Sha256 h;
@@ -86,7 +80,7 @@ bool find_image_input(const std::string& path, ImageInput* in) {
   if (!fs::is_directory(path, ec)) return image_views(path, in);
   ImageInput out;
   for (const auto& e : fs::directory_iterator(path, ec))
-    if (e.is_regular_file() && image_like(e.path())) out.files.push_back(e.path().string());
+    if (e.is_regular_file() && has_image_file_name(e.path().string())) out.files.push_back(e.path().string());
   std::sort(out.files.begin(), out.files.end());
   if (out.files.empty())
     throw DatasetError(path + ": the folder holds no image files (.dcm, .png, .tif); pass a "
