@@ -1,0 +1,165 @@
+#include "detect/code.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace carm::fit::detail {
+
+namespace {
+
+// The 8 symmetries as signed permutations of (gi, gj).
+Eigen::Matrix2i symmetry_matrix(int s) {
+  Eigen::Matrix2i A;
+  if (s < 4)
+    A << 1, 0, 0, 1;
+  else
+    A << 0, 1, 1, 0;
+  const int sg[4][2] = {{1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+  A.row(0) *= sg[s & 3][0];
+  A.row(1) *= sg[s & 3][1];
+  return A;
+}
+
+struct Cell {
+  int gi, gj;
+  double dark;
+  int bit = -1;  // -1 unknown
+};
+
+}  // namespace
+
+CodeLabel label_from_code(const WireImage& c, const std::vector<Node>& nodes,
+                          const std::vector<int>& grid, const Board& board, int min_cells) {
+  CodeLabel out;
+  std::map<std::pair<int, int>, int> at;
+  for (int i : grid) at[{nodes[size_t(i)].gi, nodes[size_t(i)].gj}] = i;
+  // Cells with four corners: darkness at the projective centre vs the cell's background.
+  std::vector<Cell> cells;
+  for (const auto& [key, i] : at) {
+    auto c01 = at.find({key.first, key.second + 1}), c10 = at.find({key.first + 1, key.second}),
+         c11 = at.find({key.first + 1, key.second + 1});
+    if (c01 == at.end() || c10 == at.end() || c11 == at.end()) continue;
+    const Eigen::Vector2d p00 = nodes[size_t(i)].x, p11 = nodes[size_t(c11->second)].x;
+    const Eigen::Vector2d p01 = nodes[size_t(c01->second)].x, p10 = nodes[size_t(c10->second)].x;
+    Eigen::Vector2d ctr;
+    if (!intersect(p00, (p11 - p00).normalized(), p01, (p10 - p01).normalized(), &ctr)) continue;
+    const double size = std::min((p11 - p00).norm(), (p10 - p01).norm());
+    const double rd = std::max(1.0, 0.4 * c.w);
+    double dsum = 0, dn = 0;
+    for (double dy = -rd; dy <= rd + 1e-9; dy += 0.5)
+      for (double dx = -rd; dx <= rd + 1e-9; dx += 0.5)
+        if (dx * dx + dy * dy <= rd * rd) {
+          dsum += sample(c.g, ctr.x() + dx, ctr.y() + dy);
+          dn += 1;
+        }
+    std::vector<double> bg;
+    const double rb = std::max(2.5 * c.w, 0.2 * size);
+    for (int k = 0; k < 24; ++k) {
+      const double t = 2 * kPi * k / 24;
+      bg.push_back(sample(c.g, ctr.x() + rb * std::cos(t), ctr.y() + rb * std::sin(t)));
+    }
+    cells.push_back({key.first, key.second, median(bg) - dsum / dn});
+  }
+  out.n_cells_seen = int(cells.size());
+  if (int(cells.size()) < min_cells) {
+    out.reason = "too few complete cells to read the dot code (" + std::to_string(cells.size()) +
+                 " < " + std::to_string(min_cells) + ")";
+    return out;
+  }
+  // Two classes of cell darkness (dot / no dot): split by 2-means, then leave the cells
+  // near the split unknown.
+  std::vector<double> dv;
+  for (const Cell& cl : cells) dv.push_back(cl.dark);
+  std::sort(dv.begin(), dv.end());
+  double lo = dv.front(), hi = dv.back(), thr = 0.5 * (lo + hi);
+  for (int it = 0; it < 30; ++it) {
+    double s0 = 0, n0 = 0, s1s = 0, n1 = 0;
+    for (double d : dv) (d < thr ? (s0 += d, n0 += 1) : (s1s += d, n1 += 1));
+    if (n0 == 0 || n1 == 0) break;
+    lo = s0 / n0;
+    hi = s1s / n1;
+    thr = 0.5 * (lo + hi);
+  }
+  const double gap = hi - lo;
+  if (!(gap > 6 * c.sig_g)) {
+    out.reason = "the dots cannot be told from empty cells (contrast gap " + std::to_string(gap) +
+                 ", noise " + std::to_string(c.sig_g) + ")";
+    return out;
+  }
+  std::vector<Cell> known;
+  for (Cell& cl : cells) {
+    if (std::abs(cl.dark - thr) < 0.2 * gap) continue;
+    cl.bit = cl.dark > thr ? 1 : 0;
+    known.push_back(cl);
+  }
+  if (int(known.size()) < min_cells) {
+    out.reason = "too few cells read with confidence (" + std::to_string(known.size()) + ")";
+    return out;
+  }
+  // Every placement of the seen cells on the board's code: 8 symmetries x offsets.
+  const int CR = board.code.rows, CC = board.code.cols;
+  int best = 1 << 30, second = 1 << 30, best_s = -1;
+  Eigen::Vector2i best_T(0, 0);
+  for (int s = 0; s < 8; ++s) {
+    const Eigen::Matrix2i A = symmetry_matrix(s);
+    // Cell centre p = (gi + .5, gj + .5) -> board cell = A p - .5 + T; in doubled units.
+    std::vector<Eigen::Vector2i> q;
+    int rmin = 1 << 30, rmax = -(1 << 30), cmin = 1 << 30, cmax = -(1 << 30);
+    for (const Cell& cl : known) {
+      const Eigen::Vector2i p2(2 * cl.gi + 1, 2 * cl.gj + 1);
+      const Eigen::Vector2i a2 = A * p2;  // odd
+      const Eigen::Vector2i base((a2.x() - 1) / 2, (a2.y() - 1) / 2);
+      q.push_back(base);
+      rmin = std::min(rmin, base.x());
+      rmax = std::max(rmax, base.x());
+      cmin = std::min(cmin, base.y());
+      cmax = std::max(cmax, base.y());
+    }
+    for (int tr = -rmin; tr + rmax < CR; ++tr)
+      for (int tc = -cmin; tc + cmax < CC; ++tc) {
+        int e = 0;
+        for (size_t k = 0; k < known.size() && e < second; ++k)
+          e += int(board.code.at(q[k].x() + tr, q[k].y() + tc)) != known[k].bit;
+        if (e < best) {
+          second = best;
+          best = e;
+          best_s = s;
+          best_T = Eigen::Vector2i(tr, tc);
+        } else if (e < second)
+          second = e;
+      }
+  }
+  out.errors = best;
+  out.second_best = second;
+  if (best_s < 0) {
+    out.reason = "the seen cells span more than the board";
+    return out;
+  }
+  // Accept only a placement that a handful of misread dots could not have produced from
+  // another one: second >= 2 best + 2 (and a small error fraction).
+  if (!(second >= 2 * best + 2) || best > int(0.05 * double(known.size()))) {
+    out.reason = "dot code ambiguous: best placement " + std::to_string(best) +
+                 " mismatches, next " + std::to_string(second) + " over " +
+                 std::to_string(known.size()) + " cells";
+    return out;
+  }
+  out.symmetry = best_s;
+  // Labels: crossing (gi, gj) -> board (row, col) = A (gi, gj) + T, in the same units, since
+  // the map sends cell centre p to A p + T = board cell + (.5, .5).
+  const Eigen::Matrix2i A = symmetry_matrix(best_s);
+  // base = (A p2 - 1) / 2 with p2 = 2g + 1 and board cell = base + T; board crossing = A g + T'.
+  // For the cell (0,0) the board corner nearest A's image: derive T' from one cell exactly.
+  const Eigen::Vector2i g0(known[0].gi, known[0].gj);
+  const Eigen::Vector2i a2 = A * Eigen::Vector2i(2 * g0.x() + 1, 2 * g0.y() + 1);
+  const Eigen::Vector2i cell0((a2.x() - 1) / 2 + best_T.x(), (a2.y() - 1) / 2 + best_T.y());
+  // Board cell centre (cell0 + .5) = A (g0 + .5) + T'  =>  2 T' = 2 cell0 + 1 - A (2 g0 + 1).
+  const Eigen::Vector2i Tp2 = Eigen::Vector2i(2 * cell0.x() + 1, 2 * cell0.y() + 1) - a2;
+  const Eigen::Vector2i Tp(Tp2.x() / 2, Tp2.y() / 2);
+  out.A = A;
+  out.T = Tp;
+  out.ok = true;
+  return out;
+}
+
+}  // namespace carm::fit::detail

@@ -1,0 +1,78 @@
+// Wire crossings in a smoothed X-ray image: candidates from the Hessian, the ring test
+// that finds a crossing's two wire directions, and the sub-pixel position from two local
+// line fits. Internal to carm_detect (detect.cpp runs the pipeline, docs/detection.md
+// steps 2, 3 and 5).
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace carm::fit::detail {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// The image the crossing stages read: smoothed, wires dark, background near zero.
+struct WireImage {
+  cv::Mat g;                      // CV_32F
+  double w = 3;                   // projected wire width, px
+  double sig_g = 1;               // noise sigma of g
+  double min_contrast_sigma = 4;  // a wire must be this many sigmas below its background
+};
+
+// One crossing (a node of the grid once linked).
+struct Node {
+  Eigen::Vector2d x;
+  Eigen::Vector2d e[2];            // unit directions of the two wires
+  double depth = 0;                // arm darkness below the local background
+  double base = 0;                 // local background level
+  double rms = 0;                  // local line-fit residual
+  double prof_sigma = 0;           // second moment of the wire profile, px
+  int link[4] = {-1, -1, -1, -1};  // neighbour along +e0, -e0, +e1, -e1
+  bool assigned = false;
+  int gi = 0, gj = 0;
+  Eigen::Vector2d ua, ub;  // oriented frame in grid coordinates
+};
+
+// Bilinear sample of a CV_32F image; clamps at the border.
+inline float sample(const cv::Mat& g, double x, double y) {
+  x = x < 0 ? 0 : (x > g.cols - 1.001 ? g.cols - 1.001 : x);
+  y = y < 0 ? 0 : (y > g.rows - 1.001 ? g.rows - 1.001 : y);
+  const int x0 = int(x), y0 = int(y);
+  const float ax = float(x - x0), ay = float(y - y0);
+  const float* r0 = g.ptr<float>(y0);
+  const float* r1 = g.ptr<float>(y0 + 1);
+  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
+         ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
+}
+
+double median(std::vector<double> v);
+
+// Robust noise sigma of an image from horizontal pixel differences.
+double noise_sigma(const cv::Mat& f);
+
+// The ring test: the two wire directions through a candidate at `x`, or false.
+bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out);
+
+// Fits the centre line of wire `which` of `n` from cross-section centroids at distances
+// r1..r2 on both sides: point + direction, the centroids' rms about the line and the
+// profile's second moment. False if too few profiles are usable.
+bool fit_wire(const WireImage& c, const Node& n, int which, double r1, double r2,
+              Eigen::Vector2d* pt, Eigen::Vector2d* dir, double* rms, double* psig);
+
+// Intersection of two lines (point, unit direction); false when they are within ~11 degrees.
+bool intersect(const Eigen::Vector2d& p1, const Eigen::Vector2d& d1, const Eigen::Vector2d& p2,
+               const Eigen::Vector2d& d2, Eigen::Vector2d* x);
+
+// Refines a node's position and directions from two local line fits; r2_0 and r2_1 limit
+// the reach along each wire. False (node unchanged or partly moved) if a fit fails.
+bool refine(const WireImage& c, Node* n, double r2_0, double r2_1);
+
+struct Candidates {
+  std::vector<Node> nodes;  // candidates that passed the ring test
+  int count = 0;            // Hessian maxima tried
+};
+
+Candidates find_crossings(const WireImage& c);
+
+}  // namespace carm::fit::detail
