@@ -4,11 +4,11 @@
 #include <cjson/cJSON.h>
 
 #include <cstdio>
-#include <memory>
 
 #include "blob/blob_internal.hpp"
 #include "util/file_io.hpp"
 #include "util/hex.hpp"
+#include "util/json_write.hpp"
 
 namespace carm::fit {
 
@@ -16,10 +16,14 @@ using namespace blob_detail;
 
 namespace {
 
-void add_num(cJSON* obj, const char* name, double v) {
+// A double as %.17g raw text: the shortest form cJSON picks may not give the bits back.
+cJSON* exact_number(double v) {
   char text[40];
   std::snprintf(text, sizeof text, "%.17g", v);
-  cJSON_AddItemToObject(obj, name, cJSON_CreateRaw(text));
+  return cJSON_CreateRaw(text);
+}
+void add_num(cJSON* obj, const char* name, double v) {
+  cJSON_AddItemToObject(obj, name, exact_number(v));
 }
 void add_int(cJSON* obj, const char* name, double v) {
   cJSON_AddNumberToObject(obj, name, v);
@@ -27,11 +31,7 @@ void add_int(cJSON* obj, const char* name, double v) {
 
 cJSON* num_array(const double* v, int n) {
   cJSON* a = cJSON_CreateArray();
-  for (int i = 0; i < n; ++i) {
-    char text[40];
-    std::snprintf(text, sizeof text, "%.17g", v[i]);
-    cJSON_AddItemToArray(a, cJSON_CreateRaw(text));
-  }
+  for (int i = 0; i < n; ++i) cJSON_AddItemToArray(a, exact_number(v[i]));
   return a;
 }
 cJSON* mat3_array(const Mat3& m) {  // row-major, as in the blob
@@ -47,7 +47,7 @@ cJSON* vec3_array(const Vec3& x) {
 
 std::string blob_to_json(const Model& model) {
   const Model m = canonical_model(model);
-  std::unique_ptr<cJSON, void (*)(cJSON*)> root(cJSON_CreateObject(), cJSON_Delete);
+  const json::Tree root = json::new_object();
   cJSON* r = root.get();
   cJSON_AddStringToObject(r, "format", "carm-model-json");
   cJSON_AddStringToObject(r, "blob_version", "1.0");
@@ -106,11 +106,10 @@ std::string blob_to_json(const Model& model) {
   add_num(domn, "angle_tol_deg", d.angle_tol_deg);
   add_num(domn, "sid_tol_mm", d.sid_tol_mm);
   add_int(domn, "n_views", static_cast<double>(d.views.size()));
-  cJSON* views = cJSON_AddArrayToObject(domn, "views");
-  for (const ViewKey& v : d.views) {
+  json::add_array(domn, "views", d.views, [](const ViewKey& v) {
     const double row[3] = {v.alpha_deg, v.beta_deg, v.sid_mm};
-    cJSON_AddItemToArray(views, num_array(row, 3));
-  }
+    return num_array(row, 3);
+  });
 
   if (needs_view(m.kind)) {
     cJSON* view = cJSON_AddObjectToObject(r, "VIEW");
@@ -151,12 +150,7 @@ std::string blob_to_json(const Model& model) {
   cJSON_AddStringToObject(meta, "phantom", md.phantom.c_str());
   cJSON_AddStringToObject(meta, "fitter_version", md.fitter_version.c_str());
 
-  char* text = cJSON_Print(r);
-  if (!text) throw std::runtime_error("cannot print the model JSON: out of memory");
-  std::string out(text);
-  cJSON_free(text);
-  out.push_back('\n');
-  return out;
+  return json::print(r, "cannot print the model JSON: out of memory");
 }
 
 void write_model_files(const Model& m, const std::string& carm_path) {

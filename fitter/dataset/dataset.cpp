@@ -10,9 +10,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <memory>
 #include <set>
 #include <sstream>
+
+#include "dataset_json.hpp"
 
 namespace carm::fit {
 
@@ -23,7 +24,12 @@ constexpr std::size_t kMinViewPoints = 6;   // fewer cannot fix a 3x4 P (11 dof)
 constexpr std::size_t kFewViewPoints = 20;  // below this the view is accepted with a warning
 constexpr double kMaxAbsId = 2147483647.0;
 
-using JsonPtr = std::unique_ptr<cJSON, decltype(&cJSON_Delete)>;
+// %.17g: the exact value, in messages and in the file.
+std::string format_double(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
 
 // Builds error messages "<file>: <where>: <what>" and collects warnings the same way.
 class Reader {
@@ -107,17 +113,13 @@ class Reader {
     return "an invalid value";
   }
 
-  static std::string format_double(double v) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-  }
-
  private:
   std::string path_;
 };
 
-std::string slurp(const std::string& path) {
+}  // namespace
+
+std::string read_dataset_text(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw DatasetError(path + ": cannot open: " + std::strerror(errno));
   std::string s;
@@ -130,8 +132,32 @@ std::string slurp(const std::string& path) {
   return s;
 }
 
+namespace {
+
 std::string index(const std::string& base, std::size_t i) {
   return base + "[" + std::to_string(i) + "]";
+}
+
+bool is_integer_id(double v) {
+  return std::isfinite(v) && v == std::floor(v) && std::fabs(v) <= kMaxAbsId;
+}
+
+// A view point that passes Reader's checks, read without building the error location
+// strings: a large dataset has hundreds of thousands of points. false: let the Reader
+// find and name what is wrong.
+bool plain_view_point(const cJSON* p, ImagePoint* ip) {
+  if (!cJSON_IsArray(p)) return false;
+  const cJSON* id = p->child;
+  const cJSON* u = id ? id->next : nullptr;
+  const cJSON* v = u ? u->next : nullptr;
+  if (!v || v->next || !cJSON_IsNumber(id) || !cJSON_IsNumber(u) || !cJSON_IsNumber(v) ||
+      !is_integer_id(id->valuedouble) || !std::isfinite(u->valuedouble) ||
+      !std::isfinite(v->valuedouble))
+    return false;
+  ip->id = static_cast<int>(id->valuedouble);
+  ip->u = u->valuedouble;
+  ip->v = v->valuedouble;
+  return true;
 }
 
 }  // namespace
@@ -140,11 +166,9 @@ const char* setup_name(Setup s) {
   return s == Setup::PlateOnDetector ? "plate-on-detector" : "motion";
 }
 
-Dataset read_dataset(const std::string& path) {
-  const Reader rd(path);
-  const std::string text = slurp(path);
+json::Tree parse_dataset_json(const std::string& text, const std::string& path) {
   const char* end = nullptr;
-  JsonPtr root(cJSON_ParseWithLengthOpts(text.c_str(), text.size(), &end, false), &cJSON_Delete);
+  json::Tree root(cJSON_ParseWithLengthOpts(text.c_str(), text.size(), &end, false));
   if (!root) {
     const std::size_t off = end ? static_cast<std::size_t>(end - text.c_str()) : 0;
     std::size_t line = 1;
@@ -152,7 +176,20 @@ Dataset read_dataset(const std::string& path) {
     throw DatasetError(path + ": line " + std::to_string(line) + " (byte " + std::to_string(off) +
                        "): not valid JSON");
   }
-  const cJSON* top = rd.object(root.get(), "top level");
+  return root;
+}
+
+Dataset parse_dataset(const std::string& text, const std::string& path) {
+  return dataset_from_json(*parse_dataset_json(text, path), path);
+}
+
+Dataset read_dataset(const std::string& path) {
+  return parse_dataset(read_dataset_text(path), path);
+}
+
+Dataset dataset_from_json(const cJSON& root, const std::string& path) {
+  const Reader rd(path);
+  const cJSON* top = rd.object(&root, "top level");
 
   Dataset d;
   d.path = path;
@@ -177,7 +214,7 @@ Dataset read_dataset(const std::string& path) {
     d.pixel_spacing_mm = rd.number(ps, "image.pixel_spacing_mm");
     if (d.pixel_spacing_mm <= 0)
       rd.fail("image.pixel_spacing_mm",
-              "must be positive, found " + Reader::format_double(d.pixel_spacing_mm));
+              "must be positive, found " + format_double(d.pixel_spacing_mm));
   }
   rd.check_keys(image, "image", {"width", "height", "pixel_spacing_mm"}, &d.warnings);
 
@@ -216,7 +253,7 @@ Dataset read_dataset(const std::string& path) {
     view.beta_deg = rd.number_key(v, "beta_deg", where);
     view.sid_mm = rd.number_key(v, "sid_mm", where);
     if (view.sid_mm <= 0)
-      rd.fail(where + ".sid_mm", "must be positive, found " + Reader::format_double(view.sid_mm));
+      rd.fail(where + ".sid_mm", "must be positive, found " + format_double(view.sid_mm));
     if (const cJSON* s = cJSON_GetObjectItemCaseSensitive(v, "setup")) {
       const std::string setup = rd.string(s, where + ".setup");
       if (setup == "motion")
@@ -235,19 +272,22 @@ Dataset read_dataset(const std::string& path) {
     std::set<int> seen;
     std::size_t k = 0;
     for (const cJSON* p = pts->child; p; p = p->next, ++k) {
-      const std::string pwk = index(pw, k);
-      rd.array(p, pwk);
-      if (cJSON_GetArraySize(p) != 3) rd.fail(pwk, "expected [id, u, v] (3 numbers)");
       ImagePoint ip;
-      ip.id = rd.integer(cJSON_GetArrayItem(p, 0), pwk + "[0] (id)");
-      ip.u = rd.number(cJSON_GetArrayItem(p, 1), pwk + "[1] (u)");
-      ip.v = rd.number(cJSON_GetArrayItem(p, 2), pwk + "[2] (v)");
+      if (!plain_view_point(p, &ip)) {  // something is wrong: find it and name it
+        const std::string pwk = index(pw, k);
+        rd.array(p, pwk);
+        if (cJSON_GetArraySize(p) != 3) rd.fail(pwk, "expected [id, u, v] (3 numbers)");
+        ip.id = rd.integer(cJSON_GetArrayItem(p, 0), pwk + "[0] (id)");
+        ip.u = rd.number(cJSON_GetArrayItem(p, 1), pwk + "[1] (u)");
+        ip.v = rd.number(cJSON_GetArrayItem(p, 2), pwk + "[2] (v)");
+      }
       if (!d.phantom.count(ip.id))
-        rd.fail(pwk, "unknown point id " + std::to_string(ip.id) + " (not in phantom.points)");
+        rd.fail(index(pw, k),
+                "unknown point id " + std::to_string(ip.id) + " (not in phantom.points)");
       if (!seen.insert(ip.id).second)
-        rd.fail(pwk, "duplicate point id " + std::to_string(ip.id) + " in this view");
+        rd.fail(index(pw, k), "duplicate point id " + std::to_string(ip.id) + " in this view");
       if (ip.u < -0.5 || ip.u > d.width - 0.5 || ip.v < -0.5 || ip.v > d.height - 0.5)
-        rd.fail(pwk, "point (" + Reader::format_double(ip.u) + ", " + Reader::format_double(ip.v) +
+        rd.fail(index(pw, k), "point (" + format_double(ip.u) + ", " + format_double(ip.v) +
                          ") outside the image: u must be in [-0.5, " + std::to_string(d.width - 1) +
                          ".5], v in [-0.5, " + std::to_string(d.height - 1) + ".5]");
       view.points.push_back(ip);
@@ -306,9 +346,7 @@ class Writer {
   std::string num(double v, const std::string& where) const {
     if (!std::isfinite(v))
       throw DatasetError(path_ + ": " + where + ": not a finite number, cannot write");
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
+    return format_double(v);
   }
 
  private:

@@ -44,6 +44,12 @@ struct DatasetError : std::runtime_error {
 };
 
 Dataset read_dataset(const std::string& path);  // throws DatasetError
+// read_dataset in two steps, for a caller that also needs the bytes (carm-fit hashes them):
+// the file's bytes, unparsed (DatasetError "<path>: cannot open: ..."), and read_dataset on
+// text already read, `path` naming it in errors and in Dataset::path. dataset_json.hpp
+// splits the parse further for a caller that inspects the JSON tree first.
+std::string read_dataset_text(const std::string& path);
+Dataset parse_dataset(const std::string& text, const std::string& path);
 // Writes atomically (temporary file, then rename); throws DatasetError on failure.
 void write_dataset(const Dataset& d, const std::string& path);
 

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "sim/sim.hpp"
+#include "util/sha256.hpp"
 
 namespace carm::fit {
 namespace {
@@ -365,6 +366,96 @@ TEST(DatasetWrite, RoundTripIsExact) {
   for (const DatasetView& v : d.views) total += v.points.size();
   EXPECT_EQ(n, total);
   EXPECT_EQ(e.views.back().setup, Setup::PlateOnDetector);
+}
+
+// ---- parse_dataset: read_dataset on text already read (carm-fit reads the file once) ----
+
+void expect_same_dataset(const Dataset& a, const Dataset& b) {
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  EXPECT_TRUE(same_bits(a.pixel_spacing_mm, b.pixel_spacing_mm));
+  EXPECT_EQ(a.device, b.device);
+  EXPECT_EQ(a.phantom_name, b.phantom_name);
+  EXPECT_EQ(a.dewarped, b.dewarped);
+  EXPECT_EQ(a.path, b.path);
+  EXPECT_EQ(a.warnings, b.warnings);
+  ASSERT_EQ(a.phantom.size(), b.phantom.size());
+  for (const auto& [id, X] : a.phantom) {
+    ASSERT_EQ(b.phantom.count(id), 1u) << id;
+    for (int c = 0; c < 3; ++c) EXPECT_TRUE(same_bits(b.phantom.at(id)[c], X[c])) << id;
+  }
+  ASSERT_EQ(a.views.size(), b.views.size());
+  for (std::size_t j = 0; j < a.views.size(); ++j) {
+    const DatasetView &x = a.views[j], &y = b.views[j];
+    EXPECT_TRUE(same_bits(x.alpha_deg, y.alpha_deg) && same_bits(x.beta_deg, y.beta_deg) &&
+                same_bits(x.sid_mm, y.sid_mm))
+        << j;
+    EXPECT_EQ(x.setup, y.setup) << j;
+    EXPECT_EQ(x.image, y.image) << j;
+    ASSERT_EQ(x.points.size(), y.points.size()) << j;
+    for (std::size_t k = 0; k < x.points.size(); ++k)
+      EXPECT_TRUE(x.points[k].id == y.points[k].id && same_bits(x.points[k].u, y.points[k].u) &&
+                  same_bits(x.points[k].v, y.points[k].v))
+          << j << " " << k;
+  }
+}
+
+TEST(DatasetParse, SameDatasetAsReadingTheFileAndSameDigest) {
+  SimOptions opt;
+  opt.noise_px = 0.3;
+  opt.drop_fraction = 0.97;  // some views fall under 20 points: warnings to compare too
+  opt.sids = {900.0, 1100.0};
+  opt.plate_series = true;
+  Dataset d = simulate(random_carm(5), opt);
+  d.views[1].image = "v1.png";
+  d.dewarped = true;
+  std::string text = dataset_to_json(d, "memory");
+  text.insert(1, "\n  \"comment\": \"a key this reader does not know\",");
+  const std::string path = temp_path("parse.json");
+  write_file(path, text);
+
+  const Dataset from_file = read_dataset(path);
+  const Dataset from_text = parse_dataset(text, path);
+  EXPECT_EQ(read_dataset_text(path), text);
+  // The digest carm-fit takes of the bytes it parsed is the file's digest.
+  EXPECT_EQ(sha256(text.data(), text.size()), sha256_file(path));
+  std::remove(path.c_str());
+
+  ASSERT_FALSE(from_file.warnings.empty());
+  EXPECT_NE(from_file.warnings.front().find("comment"), std::string::npos)
+      << from_file.warnings.front();
+  bool few = false;
+  for (const std::string& w : from_file.warnings)
+    few = few || w.find("weakly") != std::string::npos;
+  EXPECT_TRUE(few) << "no view was under 20 points; raise drop_fraction";
+  EXPECT_EQ(from_text.path, path);
+  EXPECT_TRUE(from_text.dewarped);
+  EXPECT_EQ(from_text.views[1].image, "v1.png");
+  expect_same_dataset(from_file, from_text);
+}
+
+// Each failure of parse_dataset is read_dataset's, word for word, naming the path it is given.
+TEST(DatasetParse, ErrorsAreThoseOfReadDataset) {
+  Json missing = base_doc();
+  cJSON_DeleteItemFromObject(view(missing.get(), 2), "sid_mm");
+  Json bad_id = base_doc();
+  cJSON_SetNumberValue(cJSON_GetArrayItem(view_point(bad_id.get(), 1, 3), 0), 42);
+  std::string bad_json = print(base_doc().get());
+  bad_json.insert(bad_json.find("\"views\""), "@");
+  const std::string cases[] = {print(missing.get()), print(bad_id.get()), bad_json, "[1, 2]", ""};
+  for (const std::string& text : cases) {
+    std::string path;
+    const std::string from_file = error_of(text, "parse_error", &path);
+    std::string from_text;
+    try {
+      parse_dataset(text, path);
+      ADD_FAILURE() << "parse_dataset accepted what read_dataset refused: " << from_file;
+    } catch (const DatasetError& e) {
+      from_text = e.what();
+    }
+    EXPECT_EQ(from_text, from_file);
+    EXPECT_EQ(from_text.rfind(path + ": ", 0), 0u) << from_text;
+  }
 }
 
 TEST(DatasetWrite, AtomicReplaceAndCleanFailure) {

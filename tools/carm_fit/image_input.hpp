@@ -4,6 +4,7 @@
 #pragma once
 
 #include "dataset/dataset.hpp"
+#include "dataset_input.hpp"
 #include "detect/detect.hpp"
 #include "util/sha256.hpp"
 
@@ -18,9 +19,11 @@ struct ImageInput {
   Sha256Digest digest{};                    // over the image files, in order
 };
 
-// True (and `in` filled) when `path` is a folder, or a dataset JSON whose every view has
-// "image" and no "points". Throws DatasetError naming the file when it cannot tell.
-bool find_image_input(const std::string& path, ImageInput* in);
+// True (and `in` filled) when `path` is a folder. Throws DatasetError naming the folder
+// when it holds no image files.
+bool find_image_folder(const std::string& path, ImageInput* in);
+// The views of an image-only dataset (read_dataset_input), in order.
+ImageInput image_input_from_views(const std::vector<ImageView>& views);
 
 // Detects every image with the board (`phantom_path`, or the paper's default board when
 // empty). Prints one line per image unless quiet. Views without a usable board are left

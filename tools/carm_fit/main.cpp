@@ -130,11 +130,18 @@ int run(const CliOptions& cli) {
   check_output_dir(cli.output);
   check_output_dir(cli.report);
   ImageInput images;
-  const bool from_images = find_image_input(cli.dataset, &images);
+  DatasetInput file;  // a dataset file is read, hashed and parsed once
+  bool from_images = find_image_folder(cli.dataset, &images);
+  if (!from_images) {
+    file = read_dataset_input(cli.dataset);
+    from_images = !file.image_views.empty();
+    if (from_images) images = image_input_from_views(file.image_views);
+  }
   // DatasetError names file/view/field; detection names each image it could not use.
   const Dataset data = from_images
                            ? detect_image_input(images, cli.phantom, cli.dewarp, cli.quiet)
-                           : read_dataset(cli.dataset);
+                           : dataset_from_json(*file.json, cli.dataset);
+  file.json.reset();  // the tree of a large dataset is not needed past this point
   for (const std::string& w : data.warnings) std::cerr << "carm-fit: warning: " << w << "\n";
   if (!from_images && (!cli.phantom.empty() || cli.dewarp))
     throw UsageError("--phantom and --dewarp apply to image input only; " + cli.dataset +
@@ -143,7 +150,7 @@ int run(const CliOptions& cli) {
   std::optional<Truth> truth;
   if (!cli.truth.empty()) truth = read_truth_json(cli.truth);
 
-  const Sha256Digest digest = from_images ? images.digest : sha256_file(cli.dataset);
+  const Sha256Digest digest = from_images ? images.digest : file.file_digest;
 
   FitOptions opt;
   opt.kind = cli.kind;

@@ -1,10 +1,11 @@
 #include "report.hpp"
 
+#include "util/json_write.hpp"
+
 #include <cjson/cJSON.h>
 
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <sstream>
 
 namespace carm::fit {
@@ -26,16 +27,21 @@ void truth_json(cJSON* parent, const char* key, const TruthSummary& t, const std
   num(o, "worst_view_mean_px", t.worst_view_mean_px);
   cJSON_AddNumberToObject(o, "n_views", static_cast<double>(t.views.size()));
   if (!per_view) return;
-  cJSON* arr = cJSON_AddArrayToObject(o, "views");
-  for (const ViewTruthError& v : t.views) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "views", t.views, [](cJSON* r, const ViewTruthError& v) {
     num(r, "alpha_deg", v.alpha_deg);
     num(r, "beta_deg", v.beta_deg);
     num(r, "sid_mm", v.sid_mm);
     num(r, "mean_px", v.mean_px);
     num(r, "max_px", v.max_px);
-    cJSON_AddItemToArray(arr, r);
-  }
+  });
+}
+
+// -1 in the engine's struct: the angle was 0, so the view carries no axis.
+void axis_error(cJSON* o, const char* key, double err_deg) {
+  if (err_deg >= 0)
+    num(o, key, err_deg);
+  else
+    cJSON_AddNullToObject(o, key);
 }
 
 std::string fmt(const char* f, double v) {
@@ -47,7 +53,7 @@ std::string fmt(const char* f, double v) {
 }  // namespace
 
 std::string report_json(const FitResult& fit, const ReportContext& ctx) {
-  std::unique_ptr<cJSON, void (*)(cJSON*)> root(cJSON_CreateObject(), cJSON_Delete);
+  const json::Tree root = json::new_object();
   cJSON* o = root.get();
   cJSON_AddStringToObject(o, "format", "carm-fit-report");
   cJSON_AddNumberToObject(o, "version", 1);
@@ -59,9 +65,7 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
   cJSON_AddNumberToObject(o, "n_params", fit.n_params);
   cJSON_AddNumberToObject(o, "n_rejected", static_cast<double>(fit.rejected.size()));
 
-  cJSON* views = cJSON_AddArrayToObject(o, "views");
-  for (const ViewReport& v : fit.views) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "views", fit.views, [](cJSON* r, const ViewReport& v) {
     cJSON_AddNumberToObject(r, "dataset_index", v.dataset_index);
     num(r, "alpha_deg", v.alpha_deg);
     num(r, "beta_deg", v.beta_deg);
@@ -70,89 +74,64 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
     cJSON_AddNumberToObject(r, "n_rejected", v.n_rejected);
     num(r, "mean_px", v.mean_px);
     num(r, "max_px", v.max_px);
-    cJSON_AddItemToArray(views, r);
-  }
+  });
 
-  cJSON* log = cJSON_AddArrayToObject(o, "iterations");
-  for (const IterationLog& it : fit.log) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "iterations", fit.log, [](cJSON* r, const IterationLog& it) {
     cJSON_AddStringToObject(r, "stage", it.stage.c_str());
     cJSON_AddNumberToObject(r, "iteration", it.iteration);
     num(r, "cost", it.cost);
     num(r, "rms_px", it.rms_px);
     num(r, "lambda", it.lambda);
     num(r, "step_norm", it.step_norm);
-    cJSON_AddItemToArray(log, r);
-  }
+  });
 
-  cJSON* params = cJSON_AddArrayToObject(o, "parameters");
-  for (const ParamReport& p : fit.params) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "parameters", fit.params, [](cJSON* r, const ParamReport& p) {
     cJSON_AddStringToObject(r, "name", p.name.c_str());
     num(r, "value", p.value);
     num(r, "sigma", p.sigma);
     cJSON_AddBoolToObject(r, "held", p.held);
     cJSON_AddStringToObject(r, "why", p.why.c_str());
-    cJSON_AddItemToArray(params, r);
-  }
+  });
 
-  cJSON* rej = cJSON_AddArrayToObject(o, "rejected");
-  for (const Rejection& x : fit.rejected) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "rejected", fit.rejected, [](cJSON* r, const Rejection& x) {
     cJSON_AddNumberToObject(r, "dataset_index", x.dataset_index);
     cJSON_AddNumberToObject(r, "point_id", x.point_id);
     num(r, "residual_px", x.residual_px);
-    cJSON_AddItemToArray(rej, r);
-  }
+  });
 
-  cJSON* axis = cJSON_AddArrayToObject(o, "axis_check");
-  for (const AxisCheckRow& a : fit.axis_check) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "axis_check", fit.axis_check, [](cJSON* r, const AxisCheckRow& a) {
     cJSON_AddNumberToObject(r, "dataset_index", a.dataset_index);
     num(r, "alpha_deg", a.alpha_deg);
     num(r, "beta_deg", a.beta_deg);
     num(r, "alpha_angle_err_deg", a.alpha_angle_err_deg);
     num(r, "beta_angle_err_deg", a.beta_angle_err_deg);
-    // -1 in the engine's struct: the angle was 0, so the view carries no axis.
-    if (a.alpha_axis_err_deg >= 0) num(r, "alpha_axis_err_deg", a.alpha_axis_err_deg);
-    else cJSON_AddNullToObject(r, "alpha_axis_err_deg");
-    if (a.beta_axis_err_deg >= 0) num(r, "beta_axis_err_deg", a.beta_axis_err_deg);
-    else cJSON_AddNullToObject(r, "beta_axis_err_deg");
-    cJSON_AddItemToArray(axis, r);
-  }
+    axis_error(r, "alpha_axis_err_deg", a.alpha_axis_err_deg);
+    axis_error(r, "beta_axis_err_deg", a.beta_axis_err_deg);
+  });
 
-  cJSON* cv = cJSON_AddArrayToObject(o, "cross_validation");
-  for (const CvRow& c : fit.cv) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "cross_validation", fit.cv, [](cJSON* r, const CvRow& c) {
     cJSON_AddNumberToObject(r, "deg_u", c.deg_u);
     cJSON_AddNumberToObject(r, "deg_v", c.deg_v);
     num(r, "heldout_mean_px", c.heldout_mean_px);
     num(r, "heldout_rms_px", c.heldout_rms_px);
-    cJSON_AddItemToArray(cv, r);
-  }
+  });
 
-  cJSON* unc = cJSON_AddArrayToObject(o, "uncertainty");
-  for (const UncertaintyRow& u : fit.uncertainty) {
-    cJSON* r = cJSON_CreateObject();
+  json::add_object_array(o, "uncertainty", fit.uncertainty, [](cJSON* r, const UncertaintyRow& u) {
     num(r, "alpha_deg", u.alpha_deg);
     num(r, "beta_deg", u.beta_deg);
     num(r, "sid_mm", u.sid_mm);
     cJSON_AddBoolToObject(r, "inside_domain", u.inside_domain);
     num(r, "rms_px", u.rms_px);
     num(r, "max_px", u.max_px);
-    cJSON_AddItemToArray(unc, r);
-  }
+  });
 
-  cJSON* notes = cJSON_AddArrayToObject(o, "notes");
-  for (const std::string& n : fit.notes) cJSON_AddItemToArray(notes, cJSON_CreateString(n.c_str()));
+  json::add_string_array(o, "notes", fit.notes);
 
   cJSON_AddNumberToObject(o, "seed", ctx.seed);
   cJSON* ds = cJSON_AddObjectToObject(o, "dataset");
   cJSON_AddStringToObject(ds, "path", ctx.dataset_path.c_str());
   cJSON_AddStringToObject(ds, "sha256", ctx.dataset_sha256_hex.c_str());
-  cJSON* warn = cJSON_AddArrayToObject(ds, "warnings");
-  for (const std::string& w : ctx.dataset_warnings)
-    cJSON_AddItemToArray(warn, cJSON_CreateString(w.c_str()));
+  json::add_string_array(ds, "warnings", ctx.dataset_warnings);
   num(o, "seconds", fit.seconds);
   num(o, "total_seconds", ctx.total_seconds);
 
@@ -185,12 +164,7 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
   cJSON_AddStringToObject(files, "json", ctx.json_path.c_str());
   cJSON_AddStringToObject(o, "fitter_version", ctx.fitter_version.c_str());
 
-  char* text = cJSON_Print(o);
-  if (!text) throw std::runtime_error("report: out of memory while printing the JSON");
-  std::string s(text);
-  cJSON_free(text);
-  s += '\n';
-  return s;
+  return json::print(o, "report: out of memory while printing the JSON");
 }
 
 std::string summary_text(const FitResult& fit, const ReportContext& ctx,

@@ -1,0 +1,59 @@
+// Small cJSON helpers shared by the JSON writers (the blob's twin, carm-fit's report) and the
+// dataset reader: an owning tree, arrays built from a range, and printing. Header-only so
+// that carm_util itself needs no cJSON; include it only where cjson is linked.
+#pragma once
+
+#include <cjson/cJSON.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace carm::fit::json {
+
+struct TreeDeleter {
+  void operator()(cJSON* item) const { cJSON_Delete(item); }
+};
+using Tree = std::unique_ptr<cJSON, TreeDeleter>;
+
+inline Tree new_object() {
+  return Tree(cJSON_CreateObject());
+}
+
+// An array under `key` holding make(item) for every item of `items`; returns the array.
+template <class Items, class Make>
+cJSON* add_array(cJSON* parent, const char* key, const Items& items, Make make) {
+  cJSON* array = cJSON_AddArrayToObject(parent, key);
+  for (const auto& item : items) cJSON_AddItemToArray(array, make(item));
+  return array;
+}
+
+// An array under `key` of one object per item, each filled by fill(object, item): the shape
+// of every table in the report.
+template <class Items, class Fill>
+cJSON* add_object_array(cJSON* parent, const char* key, const Items& items, Fill fill) {
+  return add_array(parent, key, items, [&fill](const auto& item) {
+    cJSON* object = cJSON_CreateObject();
+    fill(object, item);
+    return object;
+  });
+}
+
+// An array under `key` of the strings (warnings, notes).
+template <class Strings>
+cJSON* add_string_array(cJSON* parent, const char* key, const Strings& strings) {
+  return add_array(parent, key, strings,
+                   [](const std::string& s) { return cJSON_CreateString(s.c_str()); });
+}
+
+// cJSON_Print's text plus a final newline, as every carm JSON file ends. cJSON returns
+// nothing only when out of memory: std::runtime_error(`out_of_memory_message`).
+inline std::string print(const cJSON* root, const char* out_of_memory_message) {
+  std::unique_ptr<char, decltype(&cJSON_free)> text(cJSON_Print(root), &cJSON_free);
+  if (!text) throw std::runtime_error(out_of_memory_message);
+  std::string out(text.get());
+  out.push_back('\n');
+  return out;
+}
+
+}  // namespace carm::fit::json
