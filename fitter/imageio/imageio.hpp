@@ -1,6 +1,6 @@
 // Reading X-ray images: PNG/TIFF through OpenCV, DICOM (single or multi-frame, any
 // transfer syntax DCMTK decodes, JPEG-lossless included) through DCMTK, with the
-// acquisition tags the calibration needs. Writing 16-bit PNG atomically.
+// acquisition tags the calibration needs. Writing 16-bit PNG and DICOM atomically.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -62,5 +62,23 @@ void require_geometry(ImageMeta* meta, const std::string& path, const GeometryOv
 // Writes a CV_8U or CV_16U single-channel image as PNG through a temporary file and a
 // rename. Throws ImageError.
 void write_png_atomic(const std::string& path, const cv::Mat& image);
+
+// Writes `frames` as one X-Ray Angiographic Image Storage file (SOP class
+// 1.2.840.10008.5.1.4.1.1.12.1, Modality XA), explicit VR little endian, new study, series
+// and instance UIDs from DCMTK, through a temporary file `path + ".tmp"` and a rename.
+//   frames: one or more CV_16U single-channel images of one size; more than one gives a
+//           multi-frame file (Number of Frames, Frame Increment Pointer -> Frame Time).
+//           Values are intensities (brighter = more transmitted) below 2^bits_stored.
+//   meta:   bits_stored (1..16; 0 = 16); alpha/beta/SID/spacing written to (0018,1510),
+//           (0018,1511), (0018,1110), (0018,1164) only where its has_* flag is set (so a
+//           test can leave a tag out); manufacturer (0008,0070) and model (0008,1090)
+//           where not empty; photometric "" or "MONOCHROME2" stores the values as given,
+//           "MONOCHROME1" stores 2^bits_stored - 1 - value, as a console that inverts
+//           does (the file then displays like the MONOCHROME2 one). width, height,
+//           frames and is_dicom are taken from `frames`, not from `meta`.
+// Throws ImageError naming `path` (bad frames, a value too large for bits_stored, an
+// unknown photometric, a failed write); nothing is left at `path` or its temporary then.
+void write_dicom_atomic(const std::string& path, const std::vector<cv::Mat>& frames,
+                        const ImageMeta& meta);
 
 }  // namespace carm::fit

@@ -19,8 +19,8 @@ if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET 
                      --work ${CMAKE_CURRENT_BINARY_DIR}/work)
     set_tests_properties(cli_e2e_${case} PROPERTIES LABELS cli TIMEOUT 60)
   endforeach()
-  if(TARGET carm-xray-sim)  # image input: render, detect, fit
-    foreach(case images_m1 images_bad)
+  if(TARGET carm-xray-sim)  # image input: render (PNG, DICOM), detect, fit
+    foreach(case images_m1 images_bad dicom_m1 dicom_monochrome1 dicom_missing_angle)
       add_test(NAME cli_e2e_${case}
                COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/cli_e2e.py ${case}
                        --bin $<TARGET_FILE_DIR:carm-fit>

@@ -373,6 +373,136 @@ def case_images_bad(env):
     no_outputs(d)
 
 
+# DICOM input (issue: "a folder of DICOM files with --phantom BOARD.json"): carm-xray-sim
+# --dicom renders the views as XA files carrying alpha, beta, SID and pixel spacing in their
+# tags; carm-fit gets the bare folder (no dataset), so the geometry can only come from the
+# tags. Eight views at supersample 2 keep a case near 20 s on two busy cores.
+DICOM_VIEWS = "-40:-20,-20:20,0:0,20:-20,40:20,-30:0,30:5,0:25"
+DICOM_TAG_PRIMARY = b"\x18\x00\x10\x15"   # (0018,1510), little endian group, element
+PIXEL_DATA_TAG = b"\xe0\x7f\x10\x00"
+
+
+def render_dicom(env, d, views, *extra):
+    run([env.exe("carm-xray-sim"), "-o", d, "--views", views, "--dicom"] + list(extra),
+        expect=0)
+    ds = load(os.path.join(d, "dataset.json"))
+    names = [v.get("image", "") for v in ds["views"]]
+    check(names and all(n.endswith(".dcm") for n in names),
+          "dataset.json does not reference .dcm files: %s" % names[:3])
+    check(not [n for n in os.listdir(d) if n.endswith(".png")], "--dicom also wrote PNGs")
+    # The console's export: the .dcm files alone, no dataset beside them.
+    export = os.path.join(d, "export")
+    os.makedirs(export)
+    for n in names:
+        with open(os.path.join(d, n), "rb") as f:
+            check(f.read(132)[128:] == b"DICM", "%s has no DICOM preamble" % n)
+        shutil.copy(os.path.join(d, n), export)
+    board = os.path.join(d, "board.json")
+    run([env.exe("carm-board"), "--json", board], expect=0)
+    return board, export
+
+
+def check_dicom_fit(env, d, export, board, expect_views):
+    """carm-fit on the bare folder, then the M1 error against the renderer's truth."""
+    blob = os.path.join(d, "model.carm")
+    p = run([env.exe("carm-fit"), export, "--phantom", board, "-o", blob, "--model", "m1",
+             "--no-baselines", "--truth", os.path.join(d, "truth.json")], expect=0)
+    check("view_000.dcm" in p.stderr, "no per-image progress on stderr:\n" + p.stderr[-2000:])
+    check("no pixel spacing" not in p.stdout + p.stderr,
+          "carm-fit did not take the pixel spacing from (0018,1164):\n" + p.stdout)
+    rep = load(blob[:-len(".carm")] + ".report.json")
+    check_report(rep)
+    check(len(rep["views"]) == expect_views,
+          "%d of %d DICOM views were detected" % (len(rep["views"]), expect_views))
+    # The fitted views carry the tags' geometry: the renderer's own angles and SID.
+    truth = load(os.path.join(d, "truth.json"))
+    tv = truth_views(truth)
+    want = sorted((v["alpha_deg"], v["beta_deg"], v["sid_mm"]) for v in tv)
+    got = sorted((v["alpha_deg"], v["beta_deg"], v["sid_mm"]) for v in rep["views"])
+    check(got == want, "views' geometry %s is not the rendered %s" % (got, want))
+    check(rep["truth"]["mean_px"] <= TARGET_IMAGES_M1_PX,
+          "DICOM -> M1 mean error vs truth %.4f px > %.2f px"
+          % (rep["truth"]["mean_px"], TARGET_IMAGES_M1_PX))
+    # The same figure recomputed here through carm-query, at every other view.
+    pts = lattice(rays_centre([central_ray(as34(v["P"])) for v in tv]))
+    errs = [mean_error(as34(v["P"]), env.query(blob, v["alpha_deg"], v["beta_deg"], v["sid_mm"]),
+                       pts) for v in tv[::2]]
+    mean = sum(errs) / len(errs)
+    check(mean <= TARGET_IMAGES_M1_PX,
+          "carm-query P vs truth: mean %.4f px > %.2f" % (mean, TARGET_IMAGES_M1_PX))
+    print("%s: M1 vs truth mean %.4f px (carm-fit), %.4f px (carm-query, %d views)"
+          % (os.path.basename(d), rep["truth"]["mean_px"], mean, len(errs)))
+    return rep
+
+
+def case_dicom_m1(env):
+    d = env.fresh("dicom_m1")
+    board, export = render_dicom(env, d, DICOM_VIEWS, "--supersample", "2")
+    with open(os.path.join(export, "view_000.dcm"), "rb") as f:
+        head = f.read(4096)
+    check(b"MONOCHROME2" in head and b"carm-xray-sim" in head,
+          "view_000.dcm lacks MONOCHROME2 / the model name")
+    check_dicom_fit(env, d, export, board, 8)
+
+
+def case_dicom_monochrome1(env):
+    # Stored values inverted, as some consoles store them: detection must flip polarity.
+    d = env.fresh("dicom_mono1")
+    board, export = render_dicom(env, d, DICOM_VIEWS, "--supersample", "2", "--monochrome1")
+    first = os.path.join(export, "view_000.dcm")
+    with open(first, "rb") as f:
+        raw = f.read()
+    check(b"MONOCHROME1" in raw[:4096], "view_000.dcm is not MONOCHROME1")
+    check_dicom_fit(env, d, export, board, 8)
+    # Control: the same pixels labelled MONOCHROME2 read with the wrong polarity, so the
+    # fit above did depend on the photometric tag.
+    liar = os.path.join(d, "liar.dcm")
+    with open(liar, "wb") as f:
+        f.write(raw.replace(b"MONOCHROME1", b"MONOCHROME2", 1))
+    p = run([env.exe("carm-detect"), liar, "--phantom", board, "-o",
+             os.path.join(os.path.dirname(liar), "det.json")])
+    check(p.returncode == 1 and "no usable board" in p.stdout,
+          "inverted pixels labelled MONOCHROME2 were still detected: exit %d\n%s"
+          % (p.returncode, p.stdout[-1000:]))
+
+
+def drop_dicom_element(path, tag):
+    """Removes one explicit-VR element of the main dataset, in place (byte splice)."""
+    with open(path, "rb") as f:
+        b = f.read()
+    at = b.find(tag)
+    check(132 < at < b.find(PIXEL_DATA_TAG), "%s: tag not found before the pixel data" % path)
+    n = int.from_bytes(b[at + 6:at + 8], "little")
+    with open(path, "wb") as f:
+        f.write(b[:at] + b[at + 8 + n:])
+
+
+def case_dicom_missing_angle(env):
+    # One file of the folder lacks (0018,1510). carm-fit's documented behaviour (usage.md,
+    # detection.md): the file is refused by name and tag, the run stops, nothing is written.
+    d = env.fresh("dicom_missing")
+    board, export = render_dicom(env, d, "0:0,20:-10,-20:15", "--supersample", "1")
+    bad = os.path.join(export, "view_001.dcm")
+    drop_dicom_element(bad, DICOM_TAG_PRIMARY)
+    blob = os.path.join(d, "model.carm")
+    p = run([env.exe("carm-fit"), export, "--phantom", board, "-o", blob, "--model", "m1",
+             "--no-baselines"])
+    check(p.returncode == 1, "exit %d for a file without (0018,1510), expected 1\n%s"
+          % (p.returncode, p.stderr[-2000:]))
+    check("view_001.dcm" in p.stderr and "(0018,1510)" in p.stderr,
+          "the message does not name the file and the tag:\n" + p.stderr[-2000:])
+    no_outputs(d)
+    # The message's remedy works: carm-detect with the angle supplied reads the file.
+    det_path = os.path.join(d, "detected.json")
+    run([env.exe("carm-detect"), bad, "--phantom", board, "--alpha", "20", "-o", det_path],
+        expect=0)
+    det = load(det_path)
+    check(len(det["views"]) == 1 and det["views"][0]["alpha_deg"] == 20 and
+          det["views"][0]["beta_deg"] == -10 and det["views"][0]["sid_mm"] == 1000,
+          "carm-detect --alpha: views %s" % [(v["alpha_deg"], v["beta_deg"], v["sid_mm"])
+                                              for v in det["views"]])
+
+
 CASES = {n[5:]: f for n, f in globals().items() if n.startswith("case_")}
 
 

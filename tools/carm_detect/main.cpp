@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "board/board.hpp"
+#include "cli_options/cli_options.hpp"
 #include "dataset/dataset.hpp"
 #include "detect/detect.hpp"
 #include "imageio/imageio.hpp"
@@ -38,18 +39,7 @@ const char* kUsage =
     "  -h, --help           this text\n"
     "Exit status: 0 = dataset written, 1 = no view usable or an input error, 2 = usage.\n";
 
-[[noreturn]] void usage_error(const std::string& m) {
-  std::fprintf(stderr, "carm-detect: %s\n%s", m.c_str(), kUsage);
-  std::exit(2);
-}
-
-double number(const std::string& opt, const std::string& s) {
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0' || !std::isfinite(v))
-    usage_error(opt + ": expected a number, got \"" + s + "\"");
-  return v;
-}
+const carm::cli::Program kCli{"carm-detect", kUsage};
 
 void print_line(const std::string& s, void*) {
   std::printf("%s\n", s.c_str());
@@ -67,22 +57,19 @@ int main(int argc, char** argv) {
   DetectOptions opt;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto val = [&]() -> std::string {
-      if (i + 1 >= argc) usage_error(a + " needs a value");
-      return argv[++i];
-    };
+    auto val = [&]() -> std::string { return kCli.value(argc, argv, &i); };
     if (a == "-o" || a == "--out")
       out = val();
     else if (a == "--phantom")
       phantom = val();
     else if (a == "--alpha")
-      geo.alpha_deg = number(a, val());
+      geo.alpha_deg = kCli.number(a, val());
     else if (a == "--beta")
-      geo.beta_deg = number(a, val());
+      geo.beta_deg = kCli.number(a, val());
     else if (a == "--sid")
-      geo.sid_mm = number(a, val());
+      geo.sid_mm = kCli.number(a, val());
     else if (a == "--wire-width")
-      opt.wire_width_px = number(a, val());
+      opt.wire_width_px = kCli.number(a, val());
     else if (a == "--wires-bright")
       opt.wires_dark = false;
     else if (a == "--dewarp")
@@ -95,12 +82,12 @@ int main(int argc, char** argv) {
       std::fputs(kUsage, stdout);
       return 0;
     } else if (!a.empty() && a[0] == '-')
-      usage_error("unknown option \"" + a + "\"");
+      kCli.usage_error("unknown option \"" + a + "\"");
     else
       inputs.push_back(a);
   }
-  if (out.empty()) usage_error("-o DATASET.json is required");
-  if (inputs.empty()) usage_error("no image given");
+  if (out.empty()) kCli.usage_error("-o DATASET.json is required");
+  if (inputs.empty()) kCli.usage_error("no image given");
   try {
     opt.validate();
     std::vector<std::string> files;
@@ -108,7 +95,8 @@ int main(int argc, char** argv) {
       if (fs::is_directory(in)) {
         std::vector<std::string> found;
         for (const auto& e : fs::directory_iterator(in))
-          if (e.is_regular_file() && has_image_file_name(e.path().string())) found.push_back(e.path().string());
+          if (e.is_regular_file() && has_image_file_name(e.path().string()))
+            found.push_back(e.path().string());
         std::sort(found.begin(), found.end());
         if (found.empty())
           std::fprintf(stderr, "carm-detect: %s: no image files in the folder\n", in.c_str());

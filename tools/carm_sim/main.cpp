@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_options/cli_options.hpp"
 #include "sim/sim.hpp"
 
 namespace {
@@ -33,27 +34,15 @@ const char* kUsage =
     "  --holdout-sid S,...  SIDs of the held-out views (default: those of --sid)\n"
     "  -h, --help           this text\n";
 
-[[noreturn]] void usage_error(const std::string& msg) {
-  std::fprintf(stderr, "carm-sim: %s\n%s", msg.c_str(), kUsage);
-  std::exit(2);
-}
-
-double parse_double(const std::string& opt, const char* s) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(s, &end);
-  if (end == s || *end != '\0' || errno != 0 || !std::isfinite(v))
-    usage_error(opt + ": expected a number, got \"" + s + "\"");
-  return v;
-}
+const carm::cli::Program kCli{"carm-sim", kUsage};
 
 std::vector<double> parse_list(const std::string& opt, const char* s) {
   std::vector<double> out;
   std::string item;
   for (const char* c = s;; ++c) {
     if (*c == ',' || *c == '\0') {
-      if (item.empty()) usage_error(opt + ": empty item in \"" + s + "\"");
-      out.push_back(parse_double(opt, item.c_str()));
+      if (item.empty()) kCli.usage_error(opt + ": empty item in \"" + s + "\"");
+      out.push_back(kCli.number(opt, item.c_str()));
       item.clear();
       if (*c == '\0') break;
     } else {
@@ -93,10 +82,7 @@ int main(int argc, char** argv) {
   std::vector<double> holdout_sids;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) usage_error(a + " needs a value");
-      return argv[++i];
-    };
+    auto value = [&]() -> const char* { return kCli.value(argc, argv, &i); };
     if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;
@@ -108,16 +94,16 @@ int main(int argc, char** argv) {
       errno = 0;
       const unsigned long long v = std::strtoull(s, &end, 10);
       if (end == s || *end != '\0' || errno != 0 || s[0] == '-')
-        usage_error("--seed: expected a non-negative integer, got \"" + std::string(s) + "\"");
+        kCli.usage_error("--seed: expected a non-negative integer, got \"" + std::string(s) + "\"");
       seed = v;
     } else if (a == "--random") {
       random = true;
     } else if (a == "--noise") {
-      opt.noise_px = parse_double(a, value());
+      opt.noise_px = kCli.number(a, value());
     } else if (a == "--drop") {
-      opt.drop_fraction = parse_double(a, value());
+      opt.drop_fraction = kCli.number(a, value());
     } else if (a == "--outliers") {
-      opt.outlier_fraction = parse_double(a, value());
+      opt.outlier_fraction = kCli.number(a, value());
     } else if (a == "--sid") {
       opt.sids = parse_list(a, value());
     } else if (a == "--roll90") {
@@ -132,11 +118,11 @@ int main(int argc, char** argv) {
       holdout_sids = parse_list(a, value());
       holdout_sid_given = true;
     } else {
-      usage_error("unknown option \"" + a + "\"");
+      kCli.usage_error("unknown option \"" + a + "\"");
     }
   }
-  if (out.empty()) usage_error("-o OUTDIR is required");
-  if (holdout_sid_given && !holdout) usage_error("--holdout-sid needs --holdout");
+  if (out.empty()) kCli.usage_error("-o OUTDIR is required");
+  if (holdout_sid_given && !holdout) kCli.usage_error("--holdout-sid needs --holdout");
 
   SimCarm carm = random ? random_carm(seed, ropt) : default_carm(ropt.roll90);
   if (!random && ropt.flip_alpha_sense) carm.kin.a = -carm.kin.a;
@@ -144,7 +130,7 @@ int main(int argc, char** argv) {
   try {
     opt.validate();
   } catch (const std::exception& e) {
-    usage_error(e.what());
+    kCli.usage_error(e.what());
   }
 
   try {

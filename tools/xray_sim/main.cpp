@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "board/board.hpp"
+#include "cli_options/cli_options.hpp"
 #include "dataset/dataset.hpp"
 #include "imageio/imageio.hpp"
 #include "sim/sim.hpp"
@@ -22,8 +23,9 @@ namespace {
 
 const char* kUsage =
     "usage: carm-xray-sim -o OUTDIR [options]\n"
-    "Writes OUTDIR/view_NNN.png (16-bit), OUTDIR/dataset.json (the true crossings, no noise,\n"
-    "each view naming its image) and OUTDIR/truth.json (tools/sim's truth file).\n"
+    "Writes OUTDIR/view_NNN.png (16-bit; view_NNN.dcm with --dicom), OUTDIR/dataset.json\n"
+    "(the true crossings, no noise, each view naming its image) and OUTDIR/truth.json\n"
+    "(tools/sim's truth file).\n"
     "  -o, --out DIR       output folder (created if absent)\n"
     "  --board FILE        board JSON (default: the default board of docs/board.md)\n"
     "  --seed N            noise seed; with --random also the C-arm's (default 1)\n"
@@ -42,20 +44,16 @@ const char* kUsage =
     "                      width and height, 5 % transmission outside, 2 px penumbra\n"
     "                      (dataset.json still lists the points behind the shutters)\n"
     "  --clutter A         background clutter of amplitude A (mu * length, e.g. 0.5): smooth\n"
-    "                      blobs, a table gradient and 2-3 straight bars, seeded per view\n";
+    "                      blobs, a table gradient and 2-3 straight bars, seeded per view\n"
+    "  --dicom             write each view as view_NNN.dcm instead of a PNG: XA image\n"
+    "                      storage, 16 bits allocated, --bits stored, with the view's\n"
+    "                      (0018,1510) alpha, (0018,1511) beta, (0018,1110) SID, (0018,1164)\n"
+    "                      detector pixel pitch, Manufacturer \"carm\", Model \"carm-xray-sim\";\n"
+    "                      the folder then fits as it is: carm-fit OUTDIR --phantom BOARD.json\n"
+    "  --monochrome1       with --dicom: MONOCHROME1, the values stored inverted\n"
+    "                      (2^bits - 1 - v) as some consoles store them; displays the same\n";
 
-[[noreturn]] void usage_error(const std::string& m) {
-  std::fprintf(stderr, "carm-xray-sim: %s\n%s", m.c_str(), kUsage);
-  std::exit(2);
-}
-
-double number(const std::string& opt, const std::string& s) {
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0' || !std::isfinite(v))
-    usage_error(opt + ": expected a number, got \"" + s + "\"");
-  return v;
-}
+const carm::cli::Program kCli{"carm-xray-sim", kUsage};
 
 std::vector<Orientation> parse_views(const std::string& s) {
   std::vector<Orientation> out;
@@ -64,9 +62,10 @@ std::vector<Orientation> parse_views(const std::string& s) {
     const size_t comma = std::min(s.find(',', at), s.size());
     const std::string item = s.substr(at, comma - at);
     const size_t colon = item.find(':');
-    if (colon == std::string::npos) usage_error("--views: item \"" + item + "\" is not ALPHA:BETA");
-    out.push_back(
-        {number("--views", item.substr(0, colon)), number("--views", item.substr(colon + 1))});
+    if (colon == std::string::npos)
+      kCli.usage_error("--views: item \"" + item + "\" is not ALPHA:BETA");
+    out.push_back({kCli.number("--views", item.substr(0, colon)),
+                   kCli.number("--views", item.substr(colon + 1))});
     at = comma + 1;
   }
   return out;
@@ -77,50 +76,52 @@ std::vector<Orientation> parse_views(const std::string& s) {
 int main(int argc, char** argv) {
   std::string out, board_path;
   std::uint64_t seed = 1;
-  bool random = false, intensifier = false;
+  bool random = false, intensifier = false, dicom = false, monochrome1 = false;
   double sid = 1000;
   std::vector<Orientation> views = paper_grid();
   XrayOptions xo;
   xo.width = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto val = [&]() -> std::string {
-      if (i + 1 >= argc) usage_error(a + " needs a value");
-      return argv[++i];
-    };
+    auto val = [&]() -> std::string { return kCli.value(argc, argv, &i); };
     if (a == "-o" || a == "--out")
       out = val();
     else if (a == "--board")
       board_path = val();
     else if (a == "--seed")
-      seed = std::uint64_t(number(a, val()));
+      seed = std::uint64_t(kCli.number(a, val()));
     else if (a == "--random")
       random = true;
     else if (a == "--sid")
-      sid = number(a, val());
+      sid = kCli.number(a, val());
     else if (a == "--views")
       views = parse_views(val());
     else if (a == "--photons")
-      xo.photons = number(a, val());
+      xo.photons = kCli.number(a, val());
     else if (a == "--supersample")
-      xo.supersample = int(number(a, val()));
+      xo.supersample = int(kCli.number(a, val()));
     else if (a == "--blur")
-      xo.detector_blur_px = number(a, val());
+      xo.detector_blur_px = kCli.number(a, val());
     else if (a == "--intensifier")
       intensifier = true;
     else if (a == "--collimate")
-      xo.collimate = number(a, val());
+      xo.collimate = kCli.number(a, val());
     else if (a == "--clutter")
-      xo.clutter = number(a, val());
+      xo.clutter = kCli.number(a, val());
     else if (a == "--bits")
-      xo.bits = int(number(a, val()));
+      xo.bits = int(kCli.number(a, val()));
+    else if (a == "--dicom")
+      dicom = true;
+    else if (a == "--monochrome1")
+      monochrome1 = true;
     else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;
     } else
-      usage_error("unknown argument \"" + a + "\"");
+      kCli.usage_error("unknown argument \"" + a + "\"");
   }
-  if (out.empty()) usage_error("-o OUTDIR is required");
+  if (out.empty()) kCli.usage_error("-o OUTDIR is required");
+  if (monochrome1 && !dicom) kCli.usage_error("--monochrome1 needs --dicom");
   try {
     const Board board = board_path.empty() ? default_board() : read_board(board_path);
     std::error_code ec;
@@ -142,7 +143,7 @@ int main(int argc, char** argv) {
     std::string distortions;  // truth.json's "intensifier" array
     for (size_t i = 0; i < d.views.size(); ++i) {
       char name[32];
-      std::snprintf(name, sizeof name, "view_%03zu.png", i);
+      std::snprintf(name, sizeof name, dicom ? "view_%03zu.dcm" : "view_%03zu.png", i);
       xo.seed = seed * 1000003u + i;
       if (intensifier) {
         xo.intensifier =
@@ -158,7 +159,23 @@ int main(int argc, char** argv) {
       }
       const auto t0 = std::chrono::steady_clock::now();
       const cv::Mat img = render_xray(board, truth.views[i].P, xo);
-      write_png_atomic(out + "/" + name, img);
+      if (dicom) {
+        ImageMeta meta;
+        meta.bits_stored = xo.bits;
+        meta.has_alpha = meta.has_beta = meta.has_sid = meta.has_spacing = true;
+        meta.alpha_deg = d.views[i].alpha_deg;
+        meta.beta_deg = d.views[i].beta_deg;
+        meta.sid_mm = d.views[i].sid_mm;
+        meta.pixel_spacing_mm = carm.pixel_pitch_mm;
+        meta.manufacturer = "carm";
+        meta.model = "carm-xray-sim";
+        meta.photometric = monochrome1 ? "MONOCHROME1" : "MONOCHROME2";
+        cv::Mat img16;
+        img.convertTo(img16, CV_16U);  // --bits 8 renders CV_8U; the values stay
+        write_dicom_atomic(out + "/" + name, {img16}, meta);
+      } else {
+        write_png_atomic(out + "/" + name, img);
+      }
       const double ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       std::printf("view %zu/%zu alpha %.1f beta %.1f: %s (%zu crossings, %.0f ms)\n", i + 1,

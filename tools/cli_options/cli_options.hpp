@@ -1,0 +1,43 @@
+// The small option helpers that carm-detect, carm-xray-sim and carm-sim share, so their
+// usage errors read alike: "PROGRAM: MESSAGE", the usage text, exit status 2.
+#pragma once
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+namespace carm::cli {
+
+// One command line: its name (the message prefix) and the usage text printed after a
+// usage error. Both must outlive the Program (string literals in practice).
+struct Program {
+  const char* name;
+  const char* usage;
+
+  // Prints "NAME: MESSAGE\n" and the usage text to stderr, then exits with status 2.
+  [[noreturn]] void usage_error(const std::string& message) const {
+    std::fprintf(stderr, "%s: %s\n%s", name, message.c_str(), usage);
+    std::exit(2);
+  }
+
+  // `text` as a finite decimal number; anything else (empty, trailing characters, out of
+  // range, inf, nan) is the usage error `OPTION: expected a number, got "TEXT"`.
+  double number(const std::string& option, const std::string& text) const {
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || errno != 0 || !std::isfinite(v))
+      usage_error(option + ": expected a number, got \"" + text + "\"");
+    return v;
+  }
+
+  // The value after argv[*i] (advancing *i), or the usage error "OPTION needs a value".
+  const char* value(int argc, char** argv, int* i) const {
+    if (*i + 1 >= argc) usage_error(std::string(argv[*i]) + " needs a value");
+    return argv[++*i];
+  }
+};
+
+}  // namespace carm::cli
