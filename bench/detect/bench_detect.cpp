@@ -1,6 +1,9 @@
 // Detection speed against cv::findChessboardCorners on a chessboard image of the same size,
 // in the same run, and detection accuracy against the renderer's truth over views of the
 // paper's grid. Also the renderer's speed.
+//   carm_bench_detect [--views N] [--reps N] [--clutter A [--no-bars]] [--collimate F]
+// --clutter and --collimate render the accuracy views (and the timed one) with
+// carm-xray-sim's options of the same names; each view draws its own clutter.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -60,19 +63,34 @@ cv::Mat chessboard_image(int W) {
 
 int main(int argc, char** argv) {
   int reps = 5, views = 12;
-  for (int i = 1; i + 1 < argc; ++i) {
-    if (std::string(argv[i]) == "--reps")
+  XrayOptions xo;  // defaults: supersample 3, 20000 quanta, blur 0.4 + 0.5 px, 14 bit
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--reps" && has_value)
       reps = std::atoi(argv[++i]);
-    else if (std::string(argv[i]) == "--views")
+    else if (a == "--views" && has_value)
       views = std::atoi(argv[++i]);
+    else if (a == "--clutter" && has_value)
+      xo.clutter = std::atof(argv[++i]);
+    else if (a == "--collimate" && has_value)
+      xo.collimate = std::atof(argv[++i]);
+    else if (a == "--no-bars")
+      xo.clutter_bars = false;
+    else {
+      std::fprintf(stderr,
+                   "usage: carm_bench_detect [--views N] [--reps N] [--clutter A [--no-bars]] "
+                   "[--collimate F]\n");
+      return 2;
+    }
   }
+  xo.validate();
   const Board b = default_board();
   const SimCarm carm = default_carm();
-  XrayOptions xo;  // defaults: supersample 3, 20000 quanta, blur 0.4 + 0.5 px, 14 bit
   // Accuracy over an even subset of the paper's 56 orientations.
   const std::vector<Orientation> grid = paper_grid();
   std::vector<double> render_ms, render_cpu, detect_ms, du_all, dv_all;
-  int wrong = 0, refused = 0, found = 0, visible = 0;
+  int wrong = 0, off = 0, refused = 0, found = 0, visible = 0;
   const int step = std::max(1, int(grid.size()) / std::max(1, views));
   cv::Mat first;
   for (size_t k = 0; k < grid.size(); k += size_t(step)) {
@@ -89,7 +107,8 @@ int main(int argc, char** argv) {
     detect_ms.push_back(ms_since(t0));
     for (const auto& [id, X] : b.points) {
       Eigen::Vector2d uv;
-      if (project(P, X, &uv) && uv.x() >= 0 && uv.y() >= 0 && uv.x() <= 1023 && uv.y() <= 1023)
+      if (project(P, X, &uv) && uv.x() >= 0 && uv.y() >= 0 && uv.x() <= 1023 && uv.y() <= 1023 &&
+          in_open_field(xo, uv.x(), uv.y(), 0.0))
         ++visible;
     }
     if (!d.ok) {
@@ -102,10 +121,11 @@ int main(int argc, char** argv) {
       Eigen::Vector2d uv;
       project(P, b.points.at(p.id), &uv);
       const double du = p.u - uv.x(), dv = p.v - uv.y();
-      if (std::hypot(du, dv) > 2.0) {
+      if (std::hypot(du, dv) > 2.0) {  // another crossing's id
         ++wrong;
         continue;
       }
+      if (std::hypot(du, dv) > 0.5) ++off;
       du_all.push_back(du);
       dv_all.push_back(dv);
       ++found;
@@ -120,10 +140,15 @@ int main(int argc, char** argv) {
     mx = std::max(mx, std::sqrt(e2));
   }
   const double n = double(std::max<size_t>(1, du_all.size()));
-  std::printf("accuracy over %zu views (default C-arm, SID 1000, 20000 quanta, supersample 3):\n",
+  std::printf("accuracy over %zu views (default C-arm, SID 1000, 20000 quanta, supersample 3",
               render_ms.size());
+  if (xo.clutter > 0)
+    std::printf(", clutter %g%s", xo.clutter, xo.clutter_bars ? " with bars" : "");
+  if (xo.collimate > 0) std::printf(", collimate %g", xo.collimate);
+  std::printf("):\n");
   std::printf("  points %d of %d visible crossings (%.1f%%), wrong labels %d, views refused %d\n",
               found, visible, 100.0 * found / std::max(1, visible), wrong, refused);
+  std::printf("  points more than 0.5 px off (right id) %d\n", off);
   std::printf("  bias u %+.4f px, v %+.4f px; rms %.4f px; max %.3f px\n", su / n, sv / n,
               std::sqrt(ss / n), mx);
   // Speed: the same X-ray image repeatedly vs cv::findChessboardCorners + cornerSubPix.

@@ -24,7 +24,9 @@ Eigen::Matrix2i symmetry_matrix(int s) {
 struct Cell {
   int gi, gj;
   double dark;
-  int bit = -1;  // -1 unknown
+  double spread;  // darkness range just outside a dot's reach
+  double level;   // divides both (1, or the cell's intensity in an image of quanta)
+  int bit = -1;   // -1 unknown
 };
 
 }  // namespace
@@ -50,16 +52,38 @@ CodeLabel label_from_code(const WireImage& c, const std::vector<Node>& nodes,
     for (double dy = -rd; dy <= rd + 1e-9; dy += 0.5)
       for (double dx = -rd; dx <= rd + 1e-9; dx += 0.5)
         if (dx * dx + dy * dy <= rd * rd) {
-          dsum += sample(c.g, ctr.x() + dx, ctr.y() + dy);
+          dsum += sample(c.flat, ctr.x() + dx, ctr.y() + dy);
           dn += 1;
         }
     std::vector<double> bg;
     const double rb = std::max(2.5 * c.w, 0.2 * size);
     for (int k = 0; k < 24; ++k) {
       const double t = 2 * kPi * k / 24;
-      bg.push_back(sample(c.g, ctr.x() + rb * std::cos(t), ctr.y() + rb * std::sin(t)));
+      bg.push_back(sample(c.flat, ctr.x() + rb * std::cos(t), ctr.y() + rb * std::sin(t)));
     }
-    cells.push_back({key.first, key.second, median(bg) - dsum / dn});
+    // A dot is small and round: just outside it the cell is background all round. A bar
+    // (a catheter, a rail) through the centre is dark along its length there.
+    double vmin = 1e30, vmax = -1e30;
+    for (int k = 0; k < 12; ++k) {
+      const double t = 2 * kPi * k / 12, r = std::max(2.5 * rd, 1.7 * c.w);
+      const double v = sample(c.flat, ctr.x() + r * std::cos(t), ctr.y() + r * std::sin(t));
+      vmin = std::min(vmin, v);
+      vmax = std::max(vmax, v);
+    }
+    // In an image of transmitted quanta a dot's darkness scales with what lies in front of
+    // it (anatomy, the table): read it relative to the cell's own level.
+    double level = 1;
+    if (c.quanta) {
+      std::vector<double> lv;
+      for (int k = 0; k < 24; k += 2) {
+        const double t = 2 * kPi * k / 24;
+        lv.push_back(sample(c.g, ctr.x() + rb * std::cos(t), ctr.y() + rb * std::sin(t)));
+      }
+      level = median(lv);
+      if (!(level > 0)) continue;
+    }
+    cells.push_back(
+        {key.first, key.second, (median(bg) - dsum / dn) / level, (vmax - vmin) / level, level});
   }
   out.n_cells_seen = int(cells.size());
   if (int(cells.size()) < min_cells) {
@@ -68,28 +92,55 @@ CodeLabel label_from_code(const WireImage& c, const std::vector<Node>& nodes,
     return out;
   }
   // Two classes of cell darkness (dot / no dot): split by 2-means, then leave the cells
-  // near the split unknown.
-  std::vector<double> dv;
-  for (const Cell& cl : cells) dv.push_back(cl.dark);
-  std::sort(dv.begin(), dv.end());
-  double lo = dv.front(), hi = dv.back(), thr = 0.5 * (lo + hi);
-  for (int it = 0; it < 30; ++it) {
-    double s0 = 0, n0 = 0, s1s = 0, n1 = 0;
-    for (double d : dv) (d < thr ? (s0 += d, n0 += 1) : (s1s += d, n1 += 1));
-    if (n0 == 0 || n1 == 0) break;
-    lo = s0 / n0;
-    hi = s1s / n1;
+  // near the split unknown. Cells whose surround varies by half the dot contrast have
+  // clutter through them: they are left out, and the split is made again without them.
+  std::vector<double> levels;
+  for (const Cell& cl : cells) levels.push_back(cl.level);
+  const double noise = c.sig_g / median(levels);  // in the units of `dark`
+  double lo = 0, hi = 0, thr = 0;
+  std::vector<char> disturbed(cells.size(), 0);
+  for (int round = 0; round < 2; ++round) {
+    std::vector<double> dv;
+    for (size_t k = 0; k < cells.size(); ++k)
+      if (!disturbed[k]) dv.push_back(cells[k].dark);
+    if (int(dv.size()) < min_cells) {
+      out.reason = "too few cells free of clutter to read the dot code (" +
+                   std::to_string(dv.size()) + " < " + std::to_string(min_cells) + ")";
+      return out;
+    }
+    std::sort(dv.begin(), dv.end());
+    lo = dv.front();
+    hi = dv.back();
     thr = 0.5 * (lo + hi);
+    for (int it = 0; it < 30; ++it) {
+      double s0 = 0, n0 = 0, s1s = 0, n1 = 0;
+      for (double d : dv) (d < thr ? (s0 += d, n0 += 1) : (s1s += d, n1 += 1));
+      if (n0 == 0 || n1 == 0) break;
+      lo = s0 / n0;
+      hi = s1s / n1;
+      thr = 0.5 * (lo + hi);
+    }
+    if (round == 0) {
+      size_t n_disturbed = 0;
+      for (size_t k = 0; k < cells.size(); ++k) {
+        disturbed[k] = cells[k].spread > std::max(6 * noise, 0.5 * (hi - lo));
+        n_disturbed += size_t(disturbed[k]);
+      }
+      // Clutter crosses a minority of cells. When most "are disturbed", the wires are too
+      // wide for the cells to have a clean surround and the test says nothing.
+      if (2 * n_disturbed > cells.size()) std::fill(disturbed.begin(), disturbed.end(), 0);
+    }
   }
   const double gap = hi - lo;
-  if (!(gap > 6 * c.sig_g)) {
+  if (!(gap > 6 * noise)) {
     out.reason = "the dots cannot be told from empty cells (contrast gap " + std::to_string(gap) +
-                 ", noise " + std::to_string(c.sig_g) + ")";
+                 ", noise " + std::to_string(noise) + ")";
     return out;
   }
   std::vector<Cell> known;
-  for (Cell& cl : cells) {
-    if (std::abs(cl.dark - thr) < 0.2 * gap) continue;
+  for (size_t k = 0; k < cells.size(); ++k) {
+    Cell& cl = cells[k];
+    if (disturbed[k] || std::abs(cl.dark - thr) < 0.2 * gap) continue;
     cl.bit = cl.dark > thr ? 1 : 0;
     known.push_back(cl);
   }

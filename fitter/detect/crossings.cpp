@@ -1,5 +1,6 @@
 #include "detect/crossings.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -27,10 +28,11 @@ bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out) {
   const double r = std::max(5.0, 2.5 * c.w);
   if (x.x() < r + 1 || x.y() < r + 1 || x.x() > c.g.cols - 2 - r || x.y() > c.g.rows - 2 - r)
     return false;
+  if (!c.exposed.at<unsigned char>(int(x.y()), int(x.x()))) return false;
   double p[N];
   for (int k = 0; k < N; ++k) {
     const double t = 2 * kPi * k / N;
-    p[k] = sample(c.g, x.x() + r * std::cos(t), x.y() + r * std::sin(t));
+    p[k] = sample(c.flat, x.x() + r * std::cos(t), x.y() + r * std::sin(t));
   }
   std::vector<double> pv(p, p + N);
   const double base = median(pv);
@@ -64,6 +66,9 @@ bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out) {
     const double off = den > 0 ? 0.5 * (y0 - y2) / den : 0.0;
     ang[i] = (k + std::clamp(off, -0.5, 0.5)) * 2 * kPi / N;
   }
+  // The board's wires are alike (obliquity changes their depths by < 1.5x): a catheter or a
+  // rail across a wire is a crossing of unequal lines.
+  if (std::max(depth[0], depth[1]) > 2.0 * std::min(depth[0], depth[1])) return false;
   // Between the arms the ring must come back up to the background: not a blob.
   for (int i = 0; i < 2; ++i) {
     const int k0 = std::min(a, b), k1 = std::max(a, b);
@@ -79,31 +84,65 @@ bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out) {
 }
 
 bool fit_wire(const WireImage& c, const Node& n, int which, double r1, double r2,
-              Eigen::Vector2d* pt, Eigen::Vector2d* dir, double* rms, double* psig) {
+              Eigen::Vector2d* pt, Eigen::Vector2d* dir, double* rms, double* psig, int sides) {
   const Eigen::Vector2d e = n.e[which];
   const Eigen::Vector2d nn(-e.y(), e.x());
   const double h = std::max(3.0, 1.5 * c.w), ds = 0.5;
+  // Profiles that leave the image would be read from clamped pixels: skip them.
+  const double m = h + 2.0;
+  auto usable = [&](double t) {
+    if (std::abs(t) < r1 || (sides > 0 && t < 0) || (sides < 0 && t > 0)) return false;
+    const Eigen::Vector2d mid = n.x + t * e;
+    if (mid.x() < m || mid.y() < m || mid.x() > c.g.cols - 1 - m || mid.y() > c.g.rows - 1 - m)
+      return false;
+    for (double s : {-m, 0.0, m}) {  // the whole profile in the open beam
+      const Eigen::Vector2d q = mid + s * nn;
+      if (!c.exposed.at<unsigned char>(int(q.y() + 0.5), int(q.x() + 0.5))) return false;
+    }
+    return true;
+  };
+  // The background level under a profile sample: the node's plane, else its `base`.
+  auto background = [&](const Eigen::Vector2d& q) {
+    if (!n.has_bg_plane) return n.base;
+    return n.bg_plane(0) + n.bg_plane(1) * (q.x() - n.x.x()) + n.bg_plane(2) * (q.y() - n.x.y());
+  };
   std::vector<double> ts, ss;
   double m2 = 0, m0 = 0;
   for (double t = -r2; t <= r2; t += 1.0) {
-    if (std::abs(t) < r1) continue;
-    // Profiles that leave the image would be read from clamped pixels: skip them.
-    const Eigen::Vector2d mid = n.x + t * e;
-    const double m = h + 2.0;
-    if (mid.x() < m || mid.y() < m || mid.x() > c.g.cols - 1 - m || mid.y() > c.g.rows - 1 - m)
-      continue;
+    if (!usable(t)) continue;
     double s0 = 0;
     bool good = true;
     double cen = 0;
     for (int it = 0; it < 2 && good; ++it) {
-      double sw = 0, sws = 0, sws2 = 0;
-      for (double s = -h; s <= h + 1e-9; s += ds) {
+      // Darkness below the background across the wire; its centroid above half its peak,
+      // where the wire, not the noise of its tails, carries the weight.
+      double dd[64], peak = 0;
+      int ns = 0;
+      for (double s = -h; s <= h + 1e-9 && ns < 64; s += ds, ++ns) {
         const Eigen::Vector2d q = n.x + t * e + (s0 + s) * nn;
-        const double d = n.base - sample(c.g, q.x(), q.y());
+        dd[ns] = background(q) - sample(c.g, q.x(), q.y());
+        peak = std::max(peak, dd[ns]);
+      }
+      // Both ends on the background plane (with lax_ends: at the same darkness), or the
+      // profile crosses an edge (a bar, a shutter) that the plane cannot follow.
+      const double tol = std::max(4 * c.sig_g, 0.2 * peak);
+      if (c.lax_ends ? std::abs(dd[0] - dd[ns - 1]) > tol
+                     : std::abs(dd[0]) > tol || std::abs(dd[ns - 1]) > tol) {
+        good = false;
+        break;
+      }
+      double sw = 0, sws = 0;
+      double fw = 0, fws = 0, fws2 = 0;  // the whole dark profile: its width (psig)
+      for (int k = 0; k < ns; ++k) {
+        const double s = -h + k * ds, d = dd[k] - 0.5 * peak;
         if (d > 0) {
           sw += d;
           sws += d * s;
-          sws2 += d * s * s;
+        }
+        if (dd[k] > 0) {
+          fw += dd[k];
+          fws += dd[k] * s;
+          fws2 += dd[k] * s * s;
         }
       }
       if (sw <= 0) {
@@ -111,12 +150,14 @@ bool fit_wire(const WireImage& c, const Node& n, int which, double r1, double r2
         break;
       }
       cen = sws / sw;
-      if (it == 1) {
-        m2 += sws2 - sws * sws / sw;
-        m0 += sw;
-      }
       s0 += cen;
       if (std::abs(s0) > h) good = false;
+      // Re-centred once, unless the window was already centred to 0.05 px.
+      if (good && (it == 1 || std::abs(cen) < 0.05)) {
+        m2 += fws2 - fws * fws / fw;
+        m0 += fw;
+        break;
+      }
     }
     if (!good) continue;
     ts.push_back(t);
@@ -150,6 +191,38 @@ bool fit_wire(const WireImage& c, const Node& n, int which, double r1, double r2
   return true;
 }
 
+double wire_diameter(const WireImage& c, const Eigen::Vector2d& mid, const Eigen::Vector2d& dir,
+                     double half) {
+  const Eigen::Vector2d nn(-dir.y(), dir.x());
+  const double ds = 0.25;
+  std::vector<double> d;
+  for (double s = -half; s <= half + 1e-9; s += ds) {
+    const Eigen::Vector2d q = mid + s * nn;
+    if (q.x() < 1 || q.y() < 1 || q.x() > c.g.cols - 2 || q.y() > c.g.rows - 2) return NAN;
+    // Averaged over 3 px along the wire against the noise.
+    double v = 0;
+    for (double a = -1; a <= 1; a += 1)
+      v += sample(c.flat, q.x() + a * dir.x(), q.y() + a * dir.y());
+    d.push_back(-v / 3);
+  }
+  const int n = int(d.size());
+  const int k = int(std::max_element(d.begin(), d.end()) - d.begin());
+  const double base = 0.5 * (d.front() + d.back()), peak = d[size_t(k)] - base;
+  if (!(peak > 8 * c.sig_g) || k == 0 || k == n - 1) return NAN;
+  // Half-maximum crossings on both sides, interpolated.
+  const double level = base + 0.5 * peak;
+  int l = k, r = k;
+  while (l > 0 && d[size_t(l)] > level) --l;
+  while (r < n - 1 && d[size_t(r)] > level) ++r;
+  if (l == 0 || r == n - 1) return NAN;
+  const double xl = l + (level - d[size_t(l)]) / (d[size_t(l + 1)] - d[size_t(l)]);
+  const double xr = r - (level - d[size_t(r)]) / (d[size_t(r - 1)] - d[size_t(r)]);
+  const double fwhm = (xr - xl) * ds;
+  // A round wire of diameter D alone: FWHM 0.866 D; a Gaussian blur alone: 2.355 sigma.
+  const double blur = 2.355 * c.blur_sigma;
+  return std::sqrt(std::max(0.0, fwhm * fwhm - blur * blur)) / 0.866;
+}
+
 bool intersect(const Eigen::Vector2d& p1, const Eigen::Vector2d& d1, const Eigen::Vector2d& p2,
                const Eigen::Vector2d& d2, Eigen::Vector2d* x) {
   const double den = d1.x() * d2.y() - d1.y() * d2.x();
@@ -157,6 +230,52 @@ bool intersect(const Eigen::Vector2d& p1, const Eigen::Vector2d& d1, const Eigen
   const Eigen::Vector2d w = p2 - p1;
   const double t = (w.x() * d2.y() - w.y() * d2.x()) / den;
   *x = p1 + t * d1;
+  return true;
+}
+
+bool fit_background(const WireImage& c, Node* n, double extent) {
+  n->has_bg_plane = false;
+  const double sin_ang = std::abs(n->e[0].x() * n->e[1].y() - n->e[0].y() * n->e[1].x());
+  if (sin_ang < 0.2) return false;
+  const double clear = (std::max(3.0, 1.5 * c.w) + 1.0) / sin_ang;  // off both wires
+  std::vector<Eigen::Vector3d> at;                                  // (dx, dy, value)
+  for (double a = -extent; a <= extent; a += 1.0) {
+    if (std::abs(a) < clear) continue;
+    for (double b = -extent; b <= extent; b += 1.0) {
+      if (std::abs(b) < clear) continue;
+      const Eigen::Vector2d d = a * n->e[0] + b * n->e[1];
+      const Eigen::Vector2d q = n->x + d;
+      if (q.x() < 1 || q.y() < 1 || q.x() > c.g.cols - 2 || q.y() > c.g.rows - 2 ||
+          !c.exposed.at<unsigned char>(int(q.y() + 0.5), int(q.x() + 0.5)))
+        continue;
+      at.emplace_back(d.x(), d.y(), sample(c.g, q.x(), q.y()));
+    }
+  }
+  // Least squares, then once more without the samples beyond 3 sigma (a dot, a bar's edge).
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  double sig = 1e30;
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& s : at) {
+      const Eigen::Vector3d a(1.0, s.x(), s.y());
+      if (std::abs(s.z() - a.dot(p)) > 3 * sig) continue;
+      AtA += a * a.transpose();
+      Atb += a * s.z();
+    }
+    if (AtA(0, 0) < 8) return false;
+    if (AtA(0, 0) >= 40) {
+      p = AtA.ldlt().solve(Atb);
+    } else {  // narrow cells (a steep view): the level alone
+      p = Eigen::Vector3d(Atb(0) / AtA(0, 0), 0.0, 0.0);
+    }
+    double ss = 0;
+    for (const Eigen::Vector3d& s : at)
+      ss += std::pow(s.z() - Eigen::Vector3d(1.0, s.x(), s.y()).dot(p), 2);
+    sig = std::max(std::sqrt(ss / double(at.size())), 1e-3 * c.sig_g);
+  }
+  n->bg_plane = p;
+  n->has_bg_plane = true;
   return true;
 }
 
@@ -169,6 +288,8 @@ bool refine(const WireImage& c, Node* n, double r2_0, double r2_1) {
     Eigen::Vector2d p[2], d[2];
     double rms[2], ps[2];
     const double r2[2] = {r2_0, r2_1};
+    // The cells' interiors out to 0.4 of the spacing (short of their dots): r2 is 0.7 of it.
+    if (!fit_background(c, n, 0.4 / 0.7 * std::min(r2_0, r2_1))) return false;
     for (int i = 0; i < 2; ++i) {
       if (r2[i] < r1 + 4) return false;
       if (!fit_wire(c, *n, i, r1, r2[i], &p[i], &d[i], &rms[i], &ps[i])) return false;
@@ -185,29 +306,63 @@ bool refine(const WireImage& c, Node* n, double r2_0, double r2_1) {
   return true;
 }
 
-Candidates find_crossings(const WireImage& c) {
-  Candidates out;
+namespace {
+
+// The smaller Hessian eigenvalue of a smoothed image: large only where it is dark in
+// every direction (crossings and dots, not single wires).
+cv::Mat dark_spot_response(const cv::Mat& g) {
   cv::Mat gxx, gyy, gxy;
-  cv::Sobel(c.g, gxx, CV_32F, 2, 0, 3);
-  cv::Sobel(c.g, gyy, CV_32F, 0, 2, 3);
-  cv::Sobel(c.g, gxy, CV_32F, 1, 1, 3);
-  cv::Mat R(c.g.size(), CV_32F);
+  cv::Sobel(g, gxx, CV_32F, 2, 0, 3);
+  cv::Sobel(g, gyy, CV_32F, 0, 2, 3);
+  cv::Sobel(g, gxy, CV_32F, 1, 1, 3);
+  cv::Mat R(g.size(), CV_32F);
   for (int y = 0; y < R.rows; ++y) {
     const float *a = gxx.ptr<float>(y), *b = gyy.ptr<float>(y), *d = gxy.ptr<float>(y);
     float* r = R.ptr<float>(y);
     for (int x = 0; x < R.cols; ++x) {
       const float m = 0.5f * (a[x] + b[x]),
                   q = std::sqrt(0.25f * (a[x] - b[x]) * (a[x] - b[x]) + d[x] * d[x]);
-      r[x] = m - q;  // smaller eigenvalue: large only where dark in every direction
+      r[x] = m - q;
     }
   }
+  return R;
+}
+
+// Robust sigma of the response to white noise of the image's level (fixed seed).
+double response_noise(const WireImage& c) {
+  cv::Mat noise(128, 128, CV_32F);
+  cv::RNG rng(12345);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, c.sig_g / c.blur_gain);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), c.blur_sigma, c.blur_sigma, cv::BORDER_REPLICATE);
+  const cv::Mat R = dark_spot_response(noise);
+  std::vector<double> v;
+  for (int y = 8; y < R.rows - 8; ++y)
+    for (int x = 8; x < R.cols - 8; ++x) v.push_back(std::abs(R.at<float>(y, x)));
+  return 1.4826 * median(v);
+}
+
+// The response's 99.5th percentile over the image.
+double top_response(const cv::Mat& R) {
+  std::vector<float> all;
+  for (int y = 0; y < R.rows; y += 5)
+    for (int x = 0; x < R.cols; x += 4) all.push_back(R.at<float>(y, x));
+  std::nth_element(all.begin(), all.begin() + all.size() * 995 / 1000, all.end());
+  return all[all.size() * 995 / 1000];
+}
+
+}  // namespace
+
+Candidates find_crossings(const WireImage& c) {
+  Candidates out;
+  const cv::Mat R = dark_spot_response(c.flat);
   cv::Mat dil;
   const int k = 2 * int(std::max(2.0, c.w)) + 1;
   cv::dilate(R, dil, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)));
-  std::vector<double> rv;
-  for (int y = 0; y < R.rows; y += 5)
-    for (int x = 0; x < R.cols; x += 4) rv.push_back(std::abs(R.at<float>(y, x)));
-  const double thr = 6.0 * 1.4826 * median(rv) + 1e-12;
+  // Threshold: 6 robust sigmas of the response to the image's noise alone (measured on
+  // white noise of the same level through the same filters: a dense oblique grid leaves
+  // too little background to measure it on), and at least a tenth of the strongest
+  // responses (crossings), for images with next to no noise.
+  const double thr = std::max(6.0 * response_noise(c), 0.1 * top_response(R)) + 1e-12;
   const int border = int(std::max(6.0, 3 * c.w));
   for (int y = border; y < R.rows - border; ++y) {
     const float* r = R.ptr<float>(y);

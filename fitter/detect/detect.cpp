@@ -6,8 +6,10 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "detect/border.hpp"
 #include "detect/code.hpp"
 #include "detect/crossings.hpp"
+#include "detect/flatten.hpp"
 #include "detect/grid.hpp"
 #include "imageio/imageio.hpp"
 
@@ -24,6 +26,28 @@ void DetectOptions::validate() const {
 
 using namespace detail;
 
+namespace {
+
+// How far node i's arms may reach along each wire: the distance to its linked neighbours
+// (a wire without one borrows the other's). False if it has no assigned neighbour.
+bool arm_reach(const std::vector<Node>& nodes, int i, double reach[2]) {
+  const Node& n = nodes[size_t(i)];
+  reach[0] = reach[1] = 1e30;
+  for (int sl = 0; sl < 4; ++sl) {
+    const int j = n.link[sl];
+    if (j < 0 || !nodes[size_t(j)].assigned) continue;
+    const Eigen::Vector2d st = nodes[size_t(j)].x - n.x;
+    const int k =
+        std::abs(st.normalized().dot(n.e[0])) > std::abs(st.normalized().dot(n.e[1])) ? 0 : 1;
+    reach[k] = std::min(reach[k], st.norm());
+  }
+  if (reach[0] > 1e29) reach[0] = reach[1];
+  if (reach[1] > 1e29) reach[1] = reach[0];
+  return reach[0] < 1e29;
+}
+
+}  // namespace
+
 ViewDetection detect_view(const cv::Mat& image, const Board& board, const DetectOptions& opt) {
   opt.validate();
   ViewDetection det;
@@ -36,7 +60,6 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
   if (!opt.wires_dark) f = -f;
   WireImage c;
   c.min_contrast_sigma = opt.min_contrast_sigma;
-  const double sf = noise_sigma(f);
   double w = opt.wire_width_px > 0 ? opt.wire_width_px : 3.0;
   Candidates s1;
   std::vector<int> comp;
@@ -44,7 +67,13 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
     c.w = w;
     const double sigma = std::max(0.8, 0.5 * w);
     cv::GaussianBlur(f, c.g, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
-    c.sig_g = std::max(1e-6, sf / (2 * std::sqrt(kPi) * sigma));
+    const Flattened fl = flatten_background(f, c.g, w, sigma);
+    c.flat = fl.flat;
+    c.exposed = fl.exposed;
+    c.sig_g = fl.sigma;
+    c.blur_sigma = sigma;
+    c.blur_gain = fl.blur_gain;
+    c.quanta = fl.quanta;
     s1 = find_crossings(c);
     det.n_candidates = s1.count;
     std::vector<Node>& nodes = s1.nodes;
@@ -59,28 +88,38 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
       det.n_crossings = int(nodes.size());
       return det;
     }
+    // Wire width, when not given: the half-maximum width of wire profiles half way between
+    // linked crossings (on up to 60 links). Only a clearly different width (1.4x) is acted
+    // on: everything is then redone once at that width.
+    if (opt.wire_width_px == 0 && attempt == 0) {
+      std::vector<double> widths;
+      const size_t stride = std::max<size_t>(1, comp.size() / 60);
+      for (size_t k = 0; k < comp.size(); k += stride) {
+        const Node& a = nodes[size_t(comp[k])];
+        for (int sl : {0, 2}) {
+          if (a.link[sl] < 0) continue;
+          const Eigen::Vector2d step = nodes[size_t(a.link[sl])].x - a.x;
+          const double D = wire_diameter(c, a.x + 0.5 * step, step.normalized(), 0.3 * step.norm());
+          if (std::isfinite(D)) widths.push_back(D);
+        }
+      }
+      if (widths.size() >= 10) {
+        const double w_est = std::max(1.5, median(widths));
+        if (w_est >= 1.4 * w || w_est <= w / 1.4) {
+          w = w_est;
+          continue;
+        }
+      }
+    }
     // Refine every grid node with arms reaching 70% of the way to its neighbours.
     std::vector<int> kept;
-    std::vector<double> psig;
     for (int i : comp) {
       Node& n = nodes[size_t(i)];
-      double reach[2] = {1e30, 1e30};
-      for (int sl = 0; sl < 4; ++sl) {
-        const int j = n.link[sl];
-        if (j < 0 || !nodes[size_t(j)].assigned) continue;
-        const Eigen::Vector2d st = nodes[size_t(j)].x - n.x;
-        const int k =
-            std::abs(st.normalized().dot(n.e[0])) > std::abs(st.normalized().dot(n.e[1])) ? 0 : 1;
-        reach[k] = std::min(reach[k], st.norm());
-      }
-      // A node with no neighbour along a wire borrows the other wire's spacing.
-      if (reach[0] > 1e29) reach[0] = reach[1];
-      if (reach[1] > 1e29) reach[1] = reach[0];
-      if (reach[0] > 1e29) continue;
+      double reach[2];
+      if (!arm_reach(nodes, i, reach)) continue;
       const Eigen::Vector2d keep_e0 = n.e[0], keep_e1 = n.e[1], keep_x = n.x;
       if (refine(c, &n, 0.7 * reach[0], 0.7 * reach[1])) {
         kept.push_back(i);
-        psig.push_back(n.prof_sigma);
       } else {
         n.x = keep_x;
         n.e[0] = keep_e0;
@@ -91,15 +130,12 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
     comp = kept;
     det.n_crossings = int(nodes.size());
     det.wire_width_px = w;
-    if (opt.wire_width_px > 0 || comp.size() < 9) break;
-    // The blurred profile's second moment gives the width; redo once if far off.
-    const double sd = median(psig);
-    const double w_est = std::max(1.5, 2.355 * std::sqrt(std::max(0.0, sd * sd - sigma * sigma)));
-    // Only a clearly wider wire is acted on: the estimate is biased low for thin wires.
-    if (w_est < 1.6 * w) break;
-    w = w_est;
+    break;
   }
   std::vector<Node>& nodes = s1.nodes;
+  // An image intensifier's distortion (up to about a third of a cell at the edge) stays
+  // inside a looser bound; one cell off never does.
+  comp = drop_off_grid(nodes, comp, opt.dewarp ? 0.4 : 0.25);
   det.n_grid = int(comp.size());
   if (comp.size() < 9) {
     det.reason = "no wire grid found (" + std::to_string(s1.nodes.size()) +
@@ -137,6 +173,17 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
     src.emplace_back(float(X.x()), float(X.y()));
     dst.emplace_back(float(p.u), float(p.v));
   }
+  {  // Points the ring test cannot or did not find: the outer ring's T- and L-junctions,
+     // missed crossings (border.hpp). The homography check below covers them too.
+    const std::vector<DetectedPoint> more = recover_points(c, board, det.points, A, Tp);
+    det.n_recovered = int(more.size());
+    for (const DetectedPoint& p : more) {
+      const Eigen::Vector3d X = board.points.at(p.id);
+      det.points.push_back(p);
+      src.emplace_back(float(X.x()), float(X.y()));
+      dst.emplace_back(float(p.u), float(p.v));
+    }
+  }
   if (opt.dewarp) {
     // Fit D(H(X)) to the labelled points, keep its inliers, undistort them; the homography
     // check below then runs on the undistorted points.
@@ -168,17 +215,30 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
   }
   // One homography must carry the board onto every labelled point (a planar board, no
   // distortion assumed, or dewarped above): points beyond max_homography_px are dropped.
-  for (int pass = 0; pass < 3 && src.size() >= 4; ++pass) {
-    const cv::Mat Hm = cv::findHomography(src, dst, 0);
+  // The first pass is RANSAC: a part of the grid linked one cell off across an occluder
+  // (labels shifted by one) must not drag a least-squares fit off the true part.
+  for (int pass = 0; pass < 4 && src.size() >= 4; ++pass) {
+    const bool robust = pass == 0 && src.size() >= 8;
+    const cv::Mat Hm = robust ? cv::findHomography(src, dst, cv::RANSAC, opt.max_homography_px,
+                                                   cv::noArray(), 2000, 0.999)
+                              : cv::findHomography(src, dst, 0);
     if (Hm.empty()) break;
     std::vector<cv::Point2f> proj;
     cv::perspectiveTransform(src, proj, Hm);
+    std::vector<double> err(src.size());
+    for (size_t k = 0; k < src.size(); ++k)
+      err[k] = std::hypot(proj[k].x - dst[k].x, proj[k].y - dst[k].y);
+    // After the robust pass, also 5 robust sigmas of the residuals (a radial median is
+    // 1.18 sigma), at least 0.25 px: a crossing pulled by clutter is dropped, not kept.
+    const double cut =
+        robust ? opt.max_homography_px
+               : std::min(opt.max_homography_px, std::max(0.25, 5 * median(err) / 1.1774));
     std::vector<cv::Point2f> s2, d2;
     std::vector<DetectedPoint> p2;
     double ss = 0;
     for (size_t k = 0; k < src.size(); ++k) {
-      const double e = std::hypot(proj[k].x - dst[k].x, proj[k].y - dst[k].y);
-      if (e <= opt.max_homography_px) {
+      const double e = err[k];
+      if (e <= cut) {
         s2.push_back(src[k]);
         d2.push_back(dst[k]);
         p2.push_back(det.points[k]);
@@ -306,4 +366,3 @@ cv::Mat draw_detection(const cv::Mat& image, const ViewDetection& det) {
 }
 
 }  // namespace carm::fit
-

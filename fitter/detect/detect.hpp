@@ -46,6 +46,7 @@ struct ViewDetection {
   std::string reason;                 // why the view was rejected ("" when ok)
   std::vector<DetectedPoint> points;  // labelled points (ok), or unlabelled crossings
   int n_candidates = 0, n_crossings = 0, n_grid = 0, n_cells_seen = 0;
+  int n_recovered = 0;  // points added by predict-and-refine (border.hpp), not the ring test
   int code_errors = 0, code_second_best = 0;  // mismatches of the best and second-best placement
   int symmetry = 0;                           // which of the 8 square symmetries the label took
   double local_fit_rms_px = 0;                // mean over points

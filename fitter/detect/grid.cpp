@@ -5,6 +5,7 @@
 #include <cmath>
 #include <deque>
 #include <map>
+#include <opencv2/calib3d.hpp>
 
 namespace carm::fit::detail {
 
@@ -185,6 +186,29 @@ std::vector<int> consistent_grid(std::vector<Node>* nodes, int* contradictions) 
   }
   if (comp.size() >= 9) comp = assign_grid(nodes, comp[0], contradictions);
   return comp;
+}
+
+std::vector<int> drop_off_grid(const std::vector<Node>& nodes, const std::vector<int>& grid,
+                               double tol) {
+  if (grid.size() < 8) return grid;
+  std::vector<double> steps;
+  std::vector<cv::Point2f> from, to;
+  for (int i : grid) {
+    const Node& n = nodes[size_t(i)];
+    from.emplace_back(float(n.gi), float(n.gj));
+    to.emplace_back(float(n.x.x()), float(n.x.y()));
+    for (int j : n.link)
+      if (j >= 0 && nodes[size_t(j)].assigned) steps.push_back((nodes[size_t(j)].x - n.x).norm());
+  }
+  if (steps.empty()) return grid;
+  std::vector<unsigned char> inlier;
+  const cv::Mat H =
+      cv::findHomography(from, to, cv::RANSAC, tol * median(steps), inlier, 2000, 0.999);
+  if (H.empty()) return grid;
+  std::vector<int> kept;
+  for (size_t k = 0; k < grid.size(); ++k)
+    if (inlier[k]) kept.push_back(grid[k]);
+  return kept;
 }
 
 }  // namespace carm::fit::detail

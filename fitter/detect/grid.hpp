@@ -24,4 +24,11 @@ std::vector<int> assign_grid(std::vector<Node>* nodes, int start, int* contradic
 // `contradictions` is what is left; a caller must refuse the view when it is > 0.
 std::vector<int> consistent_grid(std::vector<Node>* nodes, int* contradictions);
 
+// The nodes of `grid` that one homography from grid coordinates (gi, gj) to the image
+// carries to within `tol` times the median link length (RANSAC). A part of the grid linked
+// one cell off across an occluder is consistent in itself but not with the rest: it is
+// dropped here, before its cells could confuse the dot code or its labels be shifted.
+std::vector<int> drop_off_grid(const std::vector<Node>& nodes, const std::vector<int>& grid,
+                               double tol);
+
 }  // namespace carm::fit::detail

@@ -18,14 +18,9 @@ namespace {
 
 // A returned point farther than this from the truth of its id counts as a wrong label.
 constexpr double kWrongLabelPx = 0.5;
-constexpr double kMaxRmsPx = 0.1;
-// Measured 0.082 - 0.105 px under a 0.8 collimator (0.021 - 0.030 px on the same pixels
-// without it: the detector's whole-image noise estimate, not the open field, changes):
-// the brief's 0.1 px is not met there; this bound catches anything worse.
-constexpr double kMaxRmsCollimatedPx = 0.15;
+constexpr double kMaxRmsPx = 0.1;    // the brief's bound; measured 0.019 - 0.034 px below
 constexpr double kMislabelPx = 2.0;  // farther than this: a wrong id, not an inaccurate one
-constexpr double kInnerPx = 10.0;
-constexpr int kSize = 512;  // the centre 512 x 512 of the 1024 x 1024 detector
+constexpr int kSize = 512;           // the centre 512 x 512 of the 1024 x 1024 detector
 
 // P of the centre crop: pixel (u, v) of the full detector is (u - 256, v - 256) here.
 Mat34 centre_crop(const Mat34& P) {
@@ -44,8 +39,7 @@ XrayOptions options(std::uint64_t seed) {
 
 struct Score {
   int n = 0, wrong = 0, outside = 0, mislabelled = 0;  // outside: behind the shutters
-  double rms = 0, max = 0, rms_inner = 0;              // inner: >= kInnerPx inside the open field
-  int n_inner = 0;
+  double rms = 0, max = 0;
 };
 
 Score score(const ViewDetection& d, const Board& b, const Mat34& P, const XrayOptions& o) {
@@ -57,10 +51,6 @@ Score score(const ViewDetection& d, const Board& b, const Mat34& P, const XrayOp
     const double e = std::hypot(p.u - uv.x(), p.v - uv.y());
     if (!in_open_field(o, uv.x(), uv.y(), 0.0)) ++s.outside;
     if (e > kMislabelPx) ++s.mislabelled;
-    if (e <= kWrongLabelPx && in_open_field(o, uv.x(), uv.y(), kInnerPx)) {
-      ++s.n_inner;
-      s.rms_inner += e * e;
-    }
     if (e > kWrongLabelPx) {
       ++s.wrong;
       continue;
@@ -70,7 +60,6 @@ Score score(const ViewDetection& d, const Board& b, const Mat34& P, const XrayOp
     s.max = std::max(s.max, e);
   }
   if (s.n) s.rms = std::sqrt(ss / s.n);
-  if (s.n_inner) s.rms_inner = std::sqrt(s.rms_inner / s.n_inner);
   return s;
 }
 
@@ -141,9 +130,9 @@ TEST(Render, ClutterIsSeededAndAttenuates) {
   EXPECT_LT(lo / hi, std::exp(-0.5 * 0.5));
 }
 
-// (alpha, beta, clutter amplitude). Blobs and table only: measured rms 0.030 - 0.039 px
-// at A = 0.1 and 0.060 - 0.066 px at 0.25, 0 wrong; at 0.5 one point per view is 0.5 - 2 px
-// off and rms 0.13 px, and one view is refused (docs/detection.md).
+// (alpha, beta, clutter amplitude). Blobs and table only: measured rms 0.020 - 0.030 px at
+// A = 0.1, 0.022 - 0.032 px at 0.25 and 0.026 - 0.035 px at 0.5, 0 wrong, at least 0.82 of
+// the visible points (docs/detection.md).
 class DetectUnderSmoothClutter
     : public ::testing::TestWithParam<std::tuple<double, double, double>> {};
 
@@ -179,41 +168,42 @@ TEST_P(DetectUnderSmoothClutter, NoWrongLabelsAndAccurate) {
   ASSERT_TRUE(d.ok) << d.reason;
   EXPECT_EQ(s.wrong, 0);
   EXPECT_LE(s.rms, kMaxRmsPx);
-  EXPECT_GE(s.n, vis / 3);  // measured >= 0.39 of the visible points
+  EXPECT_GE(s.n, vis * 3 / 4);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Views, DetectUnderSmoothClutter,
     ::testing::Values(std::make_tuple(0.0, 0.0, 0.1), std::make_tuple(30.0, 20.0, 0.1),
                       std::make_tuple(-20.0, -15.0, 0.1), std::make_tuple(0.0, 0.0, 0.25),
-                      std::make_tuple(30.0, 20.0, 0.25), std::make_tuple(-20.0, -15.0, 0.25)));
+                      std::make_tuple(30.0, 20.0, 0.25), std::make_tuple(-20.0, -15.0, 0.25),
+                      std::make_tuple(30.0, 20.0, 0.5), std::make_tuple(-20.0, -15.0, 0.5)));
 
-// With the straight bars the detector does not meet the brief at any tested amplitude
-// (0.1 .. 0.5: some views refused, labelled views have 1 - 12 points 0.5 - 2 px off near
-// the bars). What still holds, and is tested: a view is refused with a reason or no
-// point carries a wrong id.
-TEST(DetectUnderBars, RefusedOrNoWrongIds) {
+// Straight high-contrast bars (catheters, table rails, 5 - 15 px wide, 2 A deep) on top:
+// measured 0.62 - 0.79 of the visible points, rms 0.024 - 0.034 px, 0 wrong. Over many
+// seeds and steeper views see carm_bench_detect --clutter (docs/detection.md).
+class DetectUnderBars : public ::testing::TestWithParam<std::tuple<double, double, double>> {};
+
+TEST_P(DetectUnderBars, NoWrongLabelsAndAccurate) {
+  const auto [alpha, beta, amp] = GetParam();
   const Board b = default_board();
-  int labelled = 0;
-  for (double amp : {0.1, 0.25}) {
-    for (const auto& [alpha, beta] : {std::pair{0.0, 0.0}, {30.0, 20.0}, {-20.0, -15.0}}) {
-      const Mat34 P = centre_crop(default_carm().P(alpha, beta, 1000));
-      XrayOptions o = options(21);
-      o.clutter = amp;
-      const ViewDetection d = detect(b, P, o);
-      const Score s = score(d, b, P, o);
-      print("bars", o, alpha, beta, d, s, visible(b, P, o));
-      if (!d.ok) {
-        EXPECT_FALSE(d.reason.empty());
-        continue;
-      }
-      ++labelled;
-      EXPECT_EQ(s.mislabelled, 0) << amp << " " << alpha << ":" << beta;
-      EXPECT_LE(s.rms, 0.15);
-    }
-  }
-  EXPECT_GE(labelled, 3);  // measured 4 of 6
+  const Mat34 P = centre_crop(default_carm().P(alpha, beta, 1000));
+  XrayOptions o = options(21);
+  o.clutter = amp;
+  const ViewDetection d = detect(b, P, o);
+  const Score s = score(d, b, P, o);
+  const int vis = visible(b, P, o);
+  print("bars", o, alpha, beta, d, s, vis);
+  ASSERT_TRUE(d.ok) << d.reason;
+  EXPECT_EQ(s.wrong, 0);
+  EXPECT_LE(s.rms, kMaxRmsPx);
+  EXPECT_GE(s.n, vis / 2);
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    Views, DetectUnderBars,
+    ::testing::Values(std::make_tuple(0.0, 0.0, 0.1), std::make_tuple(30.0, 20.0, 0.1),
+                      std::make_tuple(-20.0, -15.0, 0.1), std::make_tuple(0.0, 0.0, 0.25),
+                      std::make_tuple(30.0, 20.0, 0.25), std::make_tuple(-20.0, -15.0, 0.25)));
 
 // (alpha, beta, smooth clutter amplitude) under a 0.8 collimator.
 class DetectUnderCollimation : public ::testing::TestWithParam<std::tuple<double, double, double>> {
@@ -234,8 +224,8 @@ TEST_P(DetectUnderCollimation, PointsBehindTheShuttersAreAbsent) {
   ASSERT_TRUE(d.ok) << d.reason;
   EXPECT_EQ(s.wrong, 0);
   EXPECT_EQ(s.outside, 0);
-  EXPECT_LE(s.rms, kMaxRmsCollimatedPx);
-  EXPECT_GE(s.n, vis * 8 / 10);  // measured >= 0.87 of the points in the open field
+  EXPECT_LE(s.rms, kMaxRmsPx);
+  EXPECT_GE(s.n, vis * 8 / 10);  // measured >= 0.88 of the points in the open field
 }
 
 INSTANTIATE_TEST_SUITE_P(Views, DetectUnderCollimation,

@@ -180,6 +180,29 @@ TEST(Detect, MirroredRotatedAndCroppedViewsAreLabelledOrRefused) {
   EXPECT_GE(labelled, 2);
 }
 
+// The wire width the detector works at, estimated from the image: against the projected
+// diameter of the board's wires (truth from the geometry), for 1 mm wires and for a board
+// with 2 mm wires, which a first pass at the default 3 px must notice. (Labelling 2 mm
+// wires with 1 mm dots is not asked for: the blur the wide wires need blurs the dots away.)
+TEST(Detect, WireWidthIsEstimatedFromTheImage) {
+  const Mat34 P = default_carm().P(20, 10, 1000);
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = T(1, 2) = -256;  // the centre 512 x 512 of the detector
+  const Mat34 Pc = T * P;
+  XrayOptions o = test_options(5);
+  o.width = o.height = 512;
+  Eigen::Vector2d a, c;
+  ASSERT_TRUE(project(Pc, Eigen::Vector3d(-5, 0, 0), &a));
+  ASSERT_TRUE(project(Pc, Eigen::Vector3d(5, 0, 0), &c));
+  const double px_per_mm = (c - a).norm() / 10.0;
+  for (double wire_mm : {1.0, 2.0}) {
+    Board b = default_board();
+    derive_regular_board(&b, wire_mm, 3.0);
+    const ViewDetection d = detect_view(render_xray(b, Pc, o), b, DetectOptions());
+    EXPECT_NEAR(d.wire_width_px, wire_mm * px_per_mm, 0.2 * wire_mm * px_per_mm) << wire_mm;
+  }
+}
+
 TEST(Detect, TooSmallAPatchIsRefusedNotGuessed) {
   const Board b = default_board();
   const Mat34 P = default_carm().P(0, 0, 1000);
