@@ -281,6 +281,7 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
   auto say = [&](const std::string& s) {
     if (progress) progress(s, user);
   };
+  std::string spacing_from;  // the file the dataset's pixel spacing came from
   for (size_t i = 0; i < images.size(); ++i) {
     const std::string& path = images[i];
     ImageMeta meta;
@@ -303,7 +304,17 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        std::to_string(d.width) + "x" + std::to_string(d.height) +
                        "; one dataset needs one detector size");
     }
-    if (meta.has_spacing && d.pixel_spacing_mm == 0) d.pixel_spacing_mm = meta.pixel_spacing_mm;
+    if (meta.has_spacing) {
+      if (d.pixel_spacing_mm == 0) {
+        d.pixel_spacing_mm = meta.pixel_spacing_mm;
+        spacing_from = path;
+      } else if (std::abs(meta.pixel_spacing_mm - d.pixel_spacing_mm) > 1e-6 * d.pixel_spacing_mm) {
+        throw ImageError(path + ": Imager Pixel Spacing (0018,1164) " +
+                         std::to_string(meta.pixel_spacing_mm) + " mm differs from " +
+                         spacing_from + "'s " + std::to_string(d.pixel_spacing_mm) +
+                         " mm; one dataset needs one detector (binning or zoom changed?)");
+      }
+    }
     DetectOptions o = opt;
     if (opt.auto_polarity && meta.photometric == "MONOCHROME1") o.wires_dark = !opt.wires_dark;
     for (size_t fr = 0; fr < frames.size(); ++fr) {

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "board/board.hpp"
+#include "imageio/imageio.hpp"
 #include "sim/sim.hpp"
 #include "xray_sim/xray_sim.hpp"
 
@@ -258,4 +259,41 @@ TEST(Detect, PngWithoutGeometryIsRefusedByName) {
     EXPECT_NE(std::string(e.what()).find("(0018,1510)"), std::string::npos);
   }
   std::remove(p.c_str());
+}
+
+// One dataset is one detector: a file whose Imager Pixel Spacing differs from the files
+// before it (binning or zoom changed) is refused by name, not silently given the first
+// file's spacing.
+TEST(Detect, MixedPixelSpacingIsRefusedByName) {
+  const Board b = default_board();
+  XrayOptions o = test_options(3);
+  o.width = o.height = 64;
+  const cv::Mat img = render_xray(b, default_carm().P(0, 0, 1000), o);
+  ImageMeta meta;
+  meta.has_alpha = meta.has_beta = meta.has_sid = meta.has_spacing = true;
+  meta.sid_mm = 1000;
+  meta.bits_stored = 16;
+  const std::string p1 = testing::TempDir() + "carm_spacing_a.dcm";
+  const std::string p2 = testing::TempDir() + "carm_spacing_b.dcm";
+  meta.pixel_spacing_mm = 0.2;
+  write_dicom_atomic(p1, {img}, meta);
+  meta.pixel_spacing_mm = 0.4;
+  write_dicom_atomic(p2, {img}, meta);
+  try {
+    detect_dataset({p1, p2}, b, DetectOptions());
+    FAIL() << "expected a refusal";
+  } catch (const ImageError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind(p2, 0), 0u) << m;  // starts with the second file
+    EXPECT_NE(m.find("(0018,1164)"), std::string::npos) << m;
+    EXPECT_NE(m.find(p1), std::string::npos) << m;
+  }
+  // The same spacing twice goes through (both views are refused for want of a board).
+  write_dicom_atomic(p2, {img}, meta);
+  meta.pixel_spacing_mm = 0.4;
+  write_dicom_atomic(p1, {img}, meta);
+  const Dataset d = detect_dataset({p1, p2}, b, DetectOptions());
+  EXPECT_EQ(d.pixel_spacing_mm, 0.4);
+  std::remove(p1.c_str());
+  std::remove(p2.c_str());
 }
