@@ -10,11 +10,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "board/board.hpp"
+#include "crop_views.hpp"
 #include "detect/detect.hpp"
 #include "sim/sim.hpp"
 #include "xray_sim/xray_sim.hpp"
 
 using namespace carm::fit;
+using carm::fit::test::crop;
 
 namespace {
 
@@ -23,16 +25,8 @@ constexpr double kMaxRingRmsPx = 0.1;
 constexpr double kMaxRingRmsDewarpedPx = 0.15;  // image intensifier + dewarp
 constexpr double kMaxRingBiasPx = 0.03;
 constexpr double kMaxInteriorRmsPx = 0.1;
-constexpr int kSize = 512;
+constexpr int kSize = test::kCropSize;
 constexpr double kMarginPx = 30;  // ring points this far inside the crop must be found
-
-// P of the kSize crop whose pixel (0, 0) is the detector's (ox, oy).
-Mat34 crop(const Mat34& P, double ox, double oy) {
-  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
-  T(0, 2) = -ox;
-  T(1, 2) = -oy;
-  return T * P;
-}
 
 // The crop that puts board crossing (row, col) about 90 px inside it, on the board's side.
 Mat34 crop_at_corner(const Board& b, const Mat34& P, int row, int col) {
@@ -45,11 +39,7 @@ Mat34 crop_at_corner(const Board& b, const Mat34& P, int row, int col) {
 }
 
 XrayOptions options(std::uint64_t seed) {
-  XrayOptions o;
-  o.width = o.height = kSize;
-  o.supersample = 2;
-  o.seed = seed;
-  return o;
+  return test::crop_options(seed);
 }
 
 bool on_ring(const Board& b, int id) {

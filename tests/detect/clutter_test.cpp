@@ -8,33 +8,24 @@
 #include <opencv2/core.hpp>
 
 #include "board/board.hpp"
+#include "crop_views.hpp"
 #include "detect/detect.hpp"
 #include "sim/sim.hpp"
 #include "xray_sim/xray_sim.hpp"
 
 using namespace carm::fit;
+using carm::fit::test::centre_crop;
 
 namespace {
 
 // A returned point farther than this from the truth of its id counts as a wrong label.
 constexpr double kWrongLabelPx = 0.5;
-constexpr double kMaxRmsPx = 0.1;    // the brief's bound; measured 0.019 - 0.034 px below
-constexpr double kMislabelPx = 2.0;  // farther than this: a wrong id, not an inaccurate one
-constexpr int kSize = 512;           // the centre 512 x 512 of the 1024 x 1024 detector
-
-// P of the centre crop: pixel (u, v) of the full detector is (u - 256, v - 256) here.
-Mat34 centre_crop(const Mat34& P) {
-  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
-  T(0, 2) = T(1, 2) = -256;
-  return T * P;
-}
+constexpr double kMaxRmsPx = 0.1;       // the brief's bound; measured 0.019 - 0.034 px below
+constexpr double kMislabelPx = 2.0;     // farther than this: a wrong id, not an inaccurate one
+constexpr int kSize = test::kCropSize;  // the centre crop
 
 XrayOptions options(std::uint64_t seed) {
-  XrayOptions o;
-  o.width = o.height = kSize;
-  o.supersample = 2;
-  o.seed = seed;
-  return o;
+  return test::crop_options(seed);
 }
 
 struct Score {
@@ -130,12 +121,6 @@ TEST(Render, ClutterIsSeededAndAttenuates) {
   EXPECT_LT(lo / hi, std::exp(-0.5 * 0.5));
 }
 
-// (alpha, beta, clutter amplitude). Blobs and table only: measured rms 0.020 - 0.030 px at
-// A = 0.1, 0.022 - 0.032 px at 0.25 and 0.026 - 0.035 px at 0.5, 0 wrong, at least 0.82 of
-// the visible points (docs/detection.md).
-class DetectUnderSmoothClutter
-    : public ::testing::TestWithParam<std::tuple<double, double, double>> {};
-
 ViewDetection detect(const Board& b, const Mat34& P, const XrayOptions& o) {
   return detect_view(render_xray(b, P, o), b, DetectOptions());
 }
@@ -154,56 +139,42 @@ void print(const char* what, const XrayOptions& o, double alpha, double beta,
       s.max);
 }
 
-TEST_P(DetectUnderSmoothClutter, NoWrongLabelsAndAccurate) {
-  const auto [alpha, beta, amp] = GetParam();
+// (alpha, beta, clutter amplitude, with bars). Blobs and table only: measured rms 0.020 -
+// 0.030 px at A = 0.1, 0.022 - 0.032 px at 0.25 and 0.026 - 0.035 px at 0.5, 0 wrong, at
+// least 0.82 of the visible points. Straight high-contrast bars (catheters, table rails,
+// 5 - 15 px wide, 2 A deep) on top: 0.62 - 0.79 of the visible points, rms 0.024 - 0.034
+// px, 0 wrong. Over many seeds and steeper views see carm_bench_detect --clutter
+// (docs/detection.md).
+class DetectUnderClutter
+    : public ::testing::TestWithParam<std::tuple<double, double, double, bool>> {};
+
+TEST_P(DetectUnderClutter, NoWrongLabelsAndAccurate) {
+  const auto [alpha, beta, amp, bars] = GetParam();
   const Board b = default_board();
   const Mat34 P = centre_crop(default_carm().P(alpha, beta, 1000));
   XrayOptions o = options(21);
   o.clutter = amp;
-  o.clutter_bars = false;
+  o.clutter_bars = bars;
   const ViewDetection d = detect(b, P, o);
   const Score s = score(d, b, P, o);
   const int vis = visible(b, P, o);
-  print("smooth", o, alpha, beta, d, s, vis);
+  print(bars ? "bars" : "smooth", o, alpha, beta, d, s, vis);
   ASSERT_TRUE(d.ok) << d.reason;
   EXPECT_EQ(s.wrong, 0);
   EXPECT_LE(s.rms, kMaxRmsPx);
-  EXPECT_GE(s.n, vis * 3 / 4);
+  EXPECT_GE(s.n, bars ? vis / 2 : vis * 3 / 4);  // the bars hide crossings next to them
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    Views, DetectUnderSmoothClutter,
-    ::testing::Values(std::make_tuple(0.0, 0.0, 0.1), std::make_tuple(30.0, 20.0, 0.1),
-                      std::make_tuple(-20.0, -15.0, 0.1), std::make_tuple(0.0, 0.0, 0.25),
-                      std::make_tuple(30.0, 20.0, 0.25), std::make_tuple(-20.0, -15.0, 0.25),
-                      std::make_tuple(30.0, 20.0, 0.5), std::make_tuple(-20.0, -15.0, 0.5)));
-
-// Straight high-contrast bars (catheters, table rails, 5 - 15 px wide, 2 A deep) on top:
-// measured 0.62 - 0.79 of the visible points, rms 0.024 - 0.034 px, 0 wrong. Over many
-// seeds and steeper views see carm_bench_detect --clutter (docs/detection.md).
-class DetectUnderBars : public ::testing::TestWithParam<std::tuple<double, double, double>> {};
-
-TEST_P(DetectUnderBars, NoWrongLabelsAndAccurate) {
-  const auto [alpha, beta, amp] = GetParam();
-  const Board b = default_board();
-  const Mat34 P = centre_crop(default_carm().P(alpha, beta, 1000));
-  XrayOptions o = options(21);
-  o.clutter = amp;
-  const ViewDetection d = detect(b, P, o);
-  const Score s = score(d, b, P, o);
-  const int vis = visible(b, P, o);
-  print("bars", o, alpha, beta, d, s, vis);
-  ASSERT_TRUE(d.ok) << d.reason;
-  EXPECT_EQ(s.wrong, 0);
-  EXPECT_LE(s.rms, kMaxRmsPx);
-  EXPECT_GE(s.n, vis / 2);
-}
-
-INSTANTIATE_TEST_SUITE_P(
-    Views, DetectUnderBars,
-    ::testing::Values(std::make_tuple(0.0, 0.0, 0.1), std::make_tuple(30.0, 20.0, 0.1),
-                      std::make_tuple(-20.0, -15.0, 0.1), std::make_tuple(0.0, 0.0, 0.25),
-                      std::make_tuple(30.0, 20.0, 0.25), std::make_tuple(-20.0, -15.0, 0.25)));
+    Views, DetectUnderClutter,
+    ::testing::Values(
+        std::make_tuple(0.0, 0.0, 0.1, false), std::make_tuple(30.0, 20.0, 0.1, false),
+        std::make_tuple(-20.0, -15.0, 0.1, false), std::make_tuple(0.0, 0.0, 0.25, false),
+        std::make_tuple(30.0, 20.0, 0.25, false), std::make_tuple(-20.0, -15.0, 0.25, false),
+        std::make_tuple(30.0, 20.0, 0.5, false), std::make_tuple(-20.0, -15.0, 0.5, false),
+        std::make_tuple(0.0, 0.0, 0.1, true), std::make_tuple(30.0, 20.0, 0.1, true),
+        std::make_tuple(-20.0, -15.0, 0.1, true), std::make_tuple(0.0, 0.0, 0.25, true),
+        std::make_tuple(30.0, 20.0, 0.25, true), std::make_tuple(-20.0, -15.0, 0.25, true)));
 
 // (alpha, beta, smooth clutter amplitude) under a 0.8 collimator.
 class DetectUnderCollimation : public ::testing::TestWithParam<std::tuple<double, double, double>> {
