@@ -13,16 +13,6 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-double noise_sigma(const cv::Mat& f) {
-  std::vector<double> d;
-  d.reserve(size_t(f.rows) * f.cols / 4 + 1);
-  for (int y = 0; y < f.rows; y += 4) {
-    const float* r = f.ptr<float>(y);
-    for (int x = 0; x + 1 < f.cols; x += 3) d.push_back(std::abs(double(r[x + 1]) - r[x]));
-  }
-  return 1.4826 * median(d) / std::sqrt(2.0);
-}
-
 bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out) {
   const int N = 72;
   const double r = std::max(5.0, 2.5 * c.w);

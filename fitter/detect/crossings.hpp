@@ -58,9 +58,6 @@ inline float sample(const cv::Mat& g, double x, double y) {
 
 double median(std::vector<double> v);
 
-// Robust noise sigma of an image from horizontal pixel differences.
-double noise_sigma(const cv::Mat& f);
-
 // The ring test: the two wire directions through a candidate at `x`, or false.
 bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out);
 
