@@ -94,7 +94,8 @@ bool fit_wire(const WireImage& c, const Node& n, int which, double r1, double r2
   // The background level under a profile sample: the node's plane, else its `base`.
   auto background = [&](const Eigen::Vector2d& q) {
     if (!n.has_bg_plane) return n.base;
-    return n.bg_plane(0) + n.bg_plane(1) * (q.x() - n.x.x()) + n.bg_plane(2) * (q.y() - n.x.y());
+    const Eigen::Vector2d d = q - n.bg_origin;
+    return n.bg_plane(0) + n.bg_plane(1) * d.x() + n.bg_plane(2) * d.y();
   };
   std::vector<double> ts, ss;
   double m2 = 0, m0 = 0;
@@ -265,6 +266,7 @@ bool fit_background(const WireImage& c, Node* n, double extent) {
     sig = std::max(std::sqrt(ss / double(at.size())), 1e-3 * c.sig_g);
   }
   n->bg_plane = p;
+  n->bg_origin = n->x;
   n->has_bg_plane = true;
   return true;
 }
@@ -274,12 +276,13 @@ bool refine(const WireImage& c, Node* n, double r2_0, double r2_1) {
   if (sin_ang < 0.2) return false;
   const double h = std::max(3.0, 1.5 * c.w);
   const double r1 = (h + c.w) / sin_ang + 1.0;
+  // The cells' interiors out to 0.4 of the spacing (short of their dots): r2 is 0.7 of it.
+  // Once: the passes move the node by a pixel at most, and the plane keeps its origin.
+  if (!fit_background(c, n, 0.4 / 0.7 * std::min(r2_0, r2_1))) return false;
   for (int pass = 0; pass < 2; ++pass) {
     Eigen::Vector2d p[2], d[2];
     double rms[2], ps[2];
     const double r2[2] = {r2_0, r2_1};
-    // The cells' interiors out to 0.4 of the spacing (short of their dots): r2 is 0.7 of it.
-    if (!fit_background(c, n, 0.4 / 0.7 * std::min(r2_0, r2_1))) return false;
     for (int i = 0; i < 2; ++i) {
       if (r2[i] < r1 + 4) return false;
       if (!fit_wire(c, *n, i, r1, r2[i], &p[i], &d[i], &rms[i], &ps[i])) return false;

@@ -31,10 +31,11 @@ struct Node {
   Eigen::Vector2d x;
   Eigen::Vector2d e[2];  // unit directions of the two wires
   double depth = 0;      // arm darkness below the local background
-  double base = 0;       // ring level in `flat` (ring_test); a caller that fits
-                         // without a plane sets it to a level of g
-  // The background of g around the node as level + gradient . (q - x), once fitted.
+  double base = 0;       // the background level around the node in the image its fits read
+                         // (ring_test: `flat`); fit_wire uses it when there is no plane
+  // The background of g around `bg_origin` as level + gradient . (q - bg_origin).
   Eigen::Vector3d bg_plane = Eigen::Vector3d::Zero();
+  Eigen::Vector2d bg_origin = Eigen::Vector2d::Zero();
   bool has_bg_plane = false;
   double rms = 0;                  // local line-fit residual
   double prof_sigma = 0;           // second moment of the wire profile, px
