@@ -48,7 +48,9 @@ Mat3 canonical_rotation(const std::string& field, const Mat3& R) {
   if (err > kRotationTol || !(R.determinant() > 0))
     reject(field, "is not a rotation (max |R^T R - I| = " + num(err) +
                       ", det = " + num(R.determinant()) + "); it must be orthonormal with det +1");
-  if (err <= 1e-15) return R;
+  // An SVD projection leaves a few 1e-16: anything that close is kept as it is, so that
+  // canonicalising a canonical model (a decoded blob) changes no bit.
+  if (err <= 1e-14) return R;
   Eigen::JacobiSVD<Mat3> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   return svd.matrixU() * svd.matrixV().transpose();
 }

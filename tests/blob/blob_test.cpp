@@ -277,6 +277,35 @@ TEST(RoundTrip, EveryKindIsBitExactAfterCanonicalisation) {
   }
 }
 
+// Idempotence over many rotations as a fit leaves them (off SO(3) by 1e-16 .. 1e-10):
+// a blob decoded and written again gives the same bytes. carm-fit's per-view blobs once
+// did not: an SVD projection can leave R a few 1e-16 short of orthonormal, and a second
+// canonicalisation projected it again, moving its last bits.
+TEST(RoundTrip, ReencodingIsIdempotentForManyRotations) {
+  Model m = make_model(ModelKind::PerView);
+  m.domain.views.clear();
+  m.view_cams.clear();
+  std::uint64_t state = 12345;
+  auto uniform = [&state]() {  // a small LCG: the same rotations on every platform
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / double(1ull << 53);
+  };
+  for (int i = 0; i < 1000; ++i) {
+    PerViewCamera c;
+    c.f = 3200;
+    c.u0 = 620;
+    c.v0 = 480;
+    c.R = rot(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5, 360 * uniform());
+    const double off = std::pow(10.0, -16 + 6 * uniform());
+    for (int k = 0; k < 9; ++k) c.R.data()[k] += off * (uniform() - 0.5);
+    c.t = Vec3(0, 0, 780);
+    m.view_cams.push_back(c);
+    m.domain.views.push_back({-40 + 0.08 * i, 0, 1000});
+  }
+  const std::vector<std::uint8_t> blob = encode_blob(m);
+  EXPECT_EQ(encode_blob(decode_blob(blob)), blob);
+}
+
 TEST(RoundTrip, GoldenBlobsReencodeToTheSameBytes) {
   for (const char* name : kGoldenNames) {
     SCOPED_TRACE(name);
