@@ -27,7 +27,6 @@ std::string fmt(double v, int prec) {
 
 namespace {
 
-
 std::string fmt_e(double v) {
   std::ostringstream s;
   s.precision(2);
@@ -42,26 +41,6 @@ class ResidualCollector final : public solve::ResidualSink {
     r[point] = Eigen::Vector2d(res[0], res[1]);
   }
   std::vector<Eigen::Vector2d> r;
-};
-
-// Collects the Jacobian rows of every point (for the projection uncertainty).
-class JacobianCollector final : public solve::ResidualSink {
- public:
-  JacobianCollector(int ng, int nl) : ng_(ng), nl_(nl) {}
-  void add(int, int, const double*, const double* Jg, const double* Jl) override {
-    Eigen::MatrixXd g(2, ng_), l(2, std::max(nl_, 1));
-    l.setZero();
-    for (int r = 0; r < 2; ++r) {
-      for (int c = 0; c < ng_; ++c) g(r, c) = Jg[r * ng_ + c];
-      for (int c = 0; c < nl_; ++c) l(r, c) = Jl[r * nl_ + c];
-    }
-    G.push_back(g);
-    L.push_back(l);
-  }
-  std::vector<Eigen::MatrixXd> G, L;
-
- private:
-  int ng_, nl_;
 };
 
 double median(std::vector<double> v) {
