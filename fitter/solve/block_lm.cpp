@@ -123,6 +123,18 @@ void apply_mask(Eigen::MatrixXd& A, Eigen::VectorXd& g, const std::vector<bool>&
   }
 }
 
+// Group j's local block V and coupling W with the fixed locals masked out (V gets identity
+// rows, W zero columns), as the Schur complement and the covariance both need them.
+void masked_local_block(const NormalEquations& ne, int j, const SolveOptions& opt,
+                        Eigen::MatrixXd* V, Eigen::MatrixXd* W) {
+  *V = ne.V[static_cast<std::size_t>(j)];
+  *W = ne.W[static_cast<std::size_t>(j)];
+  Eigen::VectorXd unused = Eigen::VectorXd::Zero(V->rows());
+  apply_mask(*V, unused, opt.local_fixed);
+  for (int i = 0; i < V->rows(); ++i)
+    if (is_fixed(opt.local_fixed, i)) W->col(i).setZero();
+}
+
 struct Step {
   Eigen::VectorXd dg, dl;
   bool ok = false;
@@ -209,12 +221,8 @@ Eigen::MatrixXd schur_complement(const NormalEquations& ne, const SolveOptions& 
   const int groups = static_cast<int>(ne.W.size());
   const int nl = groups > 0 ? static_cast<int>(ne.V[0].rows()) : 0;
   for (int j = 0; j < groups && nl > 0; ++j) {
-    Eigen::MatrixXd V = ne.V[j];
-    Eigen::MatrixXd W = ne.W[j];
-    Eigen::VectorXd dummy = Eigen::VectorXd::Zero(nl);
-    apply_mask(V, dummy, opt.local_fixed);
-    for (int i = 0; i < nl; ++i)
-      if (is_fixed(opt.local_fixed, i)) W.col(i).setZero();
+    Eigen::MatrixXd V, W;
+    masked_local_block(ne, j, opt, &V, &W);
     Eigen::LDLT<Eigen::MatrixXd> ldlt(V);
     S.noalias() -= W * ldlt.solve(W.transpose());
   }
@@ -326,12 +334,8 @@ Covariance covariance(const BlockProblem& problem, const SolveOptions& opt) {
     c.local.resize(groups);
     c.cross.resize(groups);
     for (int j = 0; j < groups; ++j) {
-      Eigen::MatrixXd V = ne.V[j];
-      Eigen::MatrixXd W = ne.W[j];
-      Eigen::VectorXd dummy = Eigen::VectorXd::Zero(nl);
-      apply_mask(V, dummy, opt.local_fixed);
-      for (int i = 0; i < nl; ++i)
-        if (is_fixed(opt.local_fixed, i)) W.col(i).setZero();
+      Eigen::MatrixXd V, W;
+      masked_local_block(ne, j, opt, &V, &W);
       for (int i = 0; i < ng; ++i)
         if (is_fixed(opt.global_fixed, i)) W.row(i).setZero();
       const Eigen::MatrixXd Vinv = V.ldlt().solve(Eigen::MatrixXd::Identity(nl, nl));
