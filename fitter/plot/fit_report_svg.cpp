@@ -140,17 +140,6 @@ std::string sig(double v) {
   return fixed(v, std::min(6, std::max(2, d)));
 }
 
-const char* kind_name(ModelKind k) {
-  switch (k) {
-    case ModelKind::M1: return "m1";
-    case ModelKind::M2: return "m2";
-    case ModelKind::M3: return "m3";
-    case ModelKind::Dumay: return "dumay";
-    case ModelKind::PerView: return "per-view";
-  }
-  return "unknown";
-}
-
 // Colour-blind-safe categorical colours (Okabe and Ito) for curves.
 const char* const kPalette[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7",
                                 "#E69F00", "#56B4E9", "#000000"};
@@ -601,7 +590,7 @@ void iteration_log(Page& pg, const FitResult& fit) {
   }
   if (fit.log.empty() || hi <= 0) {
     pg.omitted(fit.log.empty()
-                   ? std::string("no iteration log: model ") + kind_name(fit.model.kind) +
+                   ? std::string("no iteration log: model ") + model_kind_name(fit.model.kind) +
                          " recorded no Levenberg-Marquardt iterations"
                    : "no iteration log: no iteration has a positive finite rms");
     return;
@@ -743,7 +732,7 @@ void axis_check(Page& pg, const FitResult& fit) {
     pg.omitted(fit.model.kind == ModelKind::PerView
                    ? "no axis check: model per-view has no rotation axes"
                    : std::string("no axis check: the fit result of model ") +
-                         kind_name(fit.model.kind) + " has no axis-check rows");
+                         model_kind_name(fit.model.kind) + " has no axis-check rows");
     return;
   }
   const int n = static_cast<int>(fit.axis_check.size());
@@ -793,7 +782,7 @@ bool has_poly(ModelKind k) { return k == ModelKind::M2 || k == ModelKind::M3; }
 
 void cross_validation(Page& pg, const FitResult& fit) {
   pg.heading("4. Cross-validation of the principal-point polynomial degrees");
-  const char* kn = kind_name(fit.model.kind);
+  const char* kn = model_kind_name(fit.model.kind);
   if (fit.cv.empty()) {
     if (has_poly(fit.model.kind))
       pg.omitted(std::string("no cross-validation: model ") + kn + " used degrees (" +
@@ -1004,9 +993,9 @@ std::string fit_report_svg(const FitResult& fit, const std::string& title) {
   pg.y += 10;
   pg.svg.text(kMargin, pg.y, title, 18, "start", "font-weight=\"bold\" class=\"title\"");
   pg.y += 8;
-  pg.say("model " + std::string(kind_name(fit.model.kind)) + ": residual rms " + fixed(fit.rms_px, 3) +
-             " px, mean " + fixed(fit.mean_px, 3) + " px, max " + fixed(fit.max_px, 3) + " px over " +
-             std::to_string(fit.n_points) + " inlier points",
+  pg.say("model " + std::string(model_kind_name(fit.model.kind)) + ": residual rms " +
+             fixed(fit.rms_px, 3) + " px, mean " + fixed(fit.mean_px, 3) + " px, max " +
+             fixed(fit.max_px, 3) + " px over " + std::to_string(fit.n_points) + " inlier points",
          11);
   pg.say(std::to_string(fit.n_params) + " parameters; " + std::to_string(fit.views.size()) +
              " views; " + std::to_string(fit.rejected.size()) + " points rejected as outliers; fit " +
