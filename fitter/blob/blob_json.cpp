@@ -16,31 +16,20 @@ using namespace blob_detail;
 
 namespace {
 
-// A double as %.17g raw text: the shortest form cJSON picks may not give the bits back.
-cJSON* exact_number(double v) {
-  char text[40];
-  std::snprintf(text, sizeof text, "%.17g", v);
-  return cJSON_CreateRaw(text);
-}
-void add_num(cJSON* obj, const char* name, double v) {
-  cJSON_AddItemToObject(obj, name, exact_number(v));
-}
+using json::add_exact;
+using json::exact_array;
+
 void add_int(cJSON* obj, const char* name, double v) {
   cJSON_AddNumberToObject(obj, name, v);
 }
 
-cJSON* num_array(const double* v, int n) {
-  cJSON* a = cJSON_CreateArray();
-  for (int i = 0; i < n; ++i) cJSON_AddItemToArray(a, exact_number(v[i]));
-  return a;
-}
 cJSON* mat3_array(const Mat3& m) {  // row-major, as in the blob
   double v[9];
   for (int i = 0; i < 9; ++i) v[i] = m(i / 3, i % 3);
-  return num_array(v, 9);
+  return exact_array(v, 9);
 }
 cJSON* vec3_array(const Vec3& x) {
-  return num_array(x.data(), 3);
+  return exact_array(x.data(), 3);
 }
 
 }  // namespace
@@ -58,13 +47,13 @@ std::string blob_to_json(const Model& model) {
   add_int(modl, "flags", m.flags);
   add_int(modl, "image_width", m.image_width);
   add_int(modl, "image_height", m.image_height);
-  add_num(modl, "pixel_pitch_mm", m.pixel_pitch_mm);
+  add_exact(modl, "pixel_pitch_mm", m.pixel_pitch_mm);
 
   if (needs_kine(m.kind)) {
     cJSON* kine = cJSON_AddObjectToObject(r, "KINE");
     cJSON_AddItemToObject(kine, "E0_R", mat3_array(m.kin.E0_R));
     cJSON_AddItemToObject(kine, "E0_t", vec3_array(m.kin.E0_t));
-    add_num(kine, "r", m.kin.r);
+    add_exact(kine, "r", m.kin.r);
     cJSON_AddItemToObject(kine, "a", vec3_array(m.kin.a));
     cJSON_AddItemToObject(kine, "p", vec3_array(m.kin.p));
     cJSON_AddItemToObject(kine, "Eac_R", mat3_array(m.kin.Eac));
@@ -72,12 +61,12 @@ std::string blob_to_json(const Model& model) {
     add_int(intr, "focal_kind", static_cast<double>(m.focal_kind));
     if (m.focal_kind == FocalKind::Fixed) {
       cJSON_AddStringToObject(intr, "focal_kind_name", "FIXED");
-      add_num(intr, "f_px", m.f_px);
-      add_num(intr, "sid_cal_mm", m.sid_cal_mm);
+      add_exact(intr, "f_px", m.f_px);
+      add_exact(intr, "sid_cal_mm", m.sid_cal_mm);
     } else {
       cJSON_AddStringToObject(intr, "focal_kind_name", "LINEAR_SID");
-      add_num(intr, "k_px_per_mm", m.k_px_per_mm);
-      add_num(intr, "delta_mm", m.delta_mm);
+      add_exact(intr, "k_px_per_mm", m.k_px_per_mm);
+      add_exact(intr, "delta_mm", m.delta_mm);
     }
   }
 
@@ -85,30 +74,30 @@ std::string blob_to_json(const Model& model) {
     cJSON* ppol = cJSON_AddObjectToObject(r, "PPOL");
     add_int(ppol, "deg_u", m.u0_poly.degree);
     add_int(ppol, "deg_v", m.v0_poly.degree);
-    add_num(ppol, "alpha_c", m.u0_poly.alpha_c);
-    add_num(ppol, "alpha_s", m.u0_poly.alpha_s);
-    add_num(ppol, "beta_c", m.u0_poly.beta_c);
-    add_num(ppol, "beta_s", m.u0_poly.beta_s);
+    add_exact(ppol, "alpha_c", m.u0_poly.alpha_c);
+    add_exact(ppol, "alpha_s", m.u0_poly.alpha_s);
+    add_exact(ppol, "beta_c", m.u0_poly.beta_c);
+    add_exact(ppol, "beta_s", m.u0_poly.beta_s);
     cJSON_AddItemToObject(
-        ppol, "a_j", num_array(m.u0_poly.coef.data(), static_cast<int>(m.u0_poly.coef.size())));
+        ppol, "a_j", exact_array(m.u0_poly.coef.data(), static_cast<int>(m.u0_poly.coef.size())));
     cJSON_AddItemToObject(
-        ppol, "b_j", num_array(m.v0_poly.coef.data(), static_cast<int>(m.v0_poly.coef.size())));
+        ppol, "b_j", exact_array(m.v0_poly.coef.data(), static_cast<int>(m.v0_poly.coef.size())));
   }
 
   const Domain& d = m.domain;
   cJSON* domn = cJSON_AddObjectToObject(r, "DOMN");
-  add_num(domn, "alpha_min_deg", d.alpha_min_deg);
-  add_num(domn, "alpha_max_deg", d.alpha_max_deg);
-  add_num(domn, "beta_min_deg", d.beta_min_deg);
-  add_num(domn, "beta_max_deg", d.beta_max_deg);
-  add_num(domn, "sid_min_mm", d.sid_min_mm);
-  add_num(domn, "sid_max_mm", d.sid_max_mm);
-  add_num(domn, "angle_tol_deg", d.angle_tol_deg);
-  add_num(domn, "sid_tol_mm", d.sid_tol_mm);
+  add_exact(domn, "alpha_min_deg", d.alpha_min_deg);
+  add_exact(domn, "alpha_max_deg", d.alpha_max_deg);
+  add_exact(domn, "beta_min_deg", d.beta_min_deg);
+  add_exact(domn, "beta_max_deg", d.beta_max_deg);
+  add_exact(domn, "sid_min_mm", d.sid_min_mm);
+  add_exact(domn, "sid_max_mm", d.sid_max_mm);
+  add_exact(domn, "angle_tol_deg", d.angle_tol_deg);
+  add_exact(domn, "sid_tol_mm", d.sid_tol_mm);
   add_int(domn, "n_views", static_cast<double>(d.views.size()));
   json::add_array(domn, "views", d.views, [](const ViewKey& v) {
     const double row[3] = {v.alpha_deg, v.beta_deg, v.sid_mm};
-    return num_array(row, 3);
+    return exact_array(row, 3);
   });
 
   if (needs_view(m.kind)) {
@@ -120,13 +109,13 @@ std::string blob_to_json(const Model& model) {
     for (std::size_t i = 0; i < d.views.size(); ++i) {
       cJSON* row = cJSON_CreateObject();
       if (m1) {
-        add_num(row, "u0", m.view_pp[i].x());
-        add_num(row, "v0", m.view_pp[i].y());
+        add_exact(row, "u0", m.view_pp[i].x());
+        add_exact(row, "v0", m.view_pp[i].y());
       } else {
         const PerViewCamera& c = m.view_cams[i];
-        add_num(row, "f", c.f);
-        add_num(row, "u0", c.u0);
-        add_num(row, "v0", c.v0);
+        add_exact(row, "f", c.f);
+        add_exact(row, "u0", c.u0);
+        add_exact(row, "v0", c.v0);
         cJSON_AddItemToObject(row, "R", mat3_array(c.R));
         cJSON_AddItemToObject(row, "t", vec3_array(c.t));
       }
@@ -140,9 +129,9 @@ std::string blob_to_json(const Model& model) {
   cJSON_AddItemToObject(meta, "created_unix_s",
                         cJSON_CreateRaw(std::to_string(md.created_unix_s).c_str()));
   cJSON_AddStringToObject(meta, "dataset_sha256", to_hex(md.dataset_sha256.data(), 32).c_str());
-  add_num(meta, "rms_px", md.rms_px);
-  add_num(meta, "mean_px", md.mean_px);
-  add_num(meta, "max_px", md.max_px);
+  add_exact(meta, "rms_px", md.rms_px);
+  add_exact(meta, "mean_px", md.mean_px);
+  add_exact(meta, "max_px", md.max_px);
   add_int(meta, "n_points", md.n_points);
   add_int(meta, "n_rejected", md.n_rejected);
   add_int(meta, "seed", md.seed);

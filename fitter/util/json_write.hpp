@@ -5,6 +5,8 @@
 
 #include <cjson/cJSON.h>
 
+#include <cmath>
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -18,6 +20,26 @@ using Tree = std::unique_ptr<cJSON, TreeDeleter>;
 
 inline Tree new_object() {
   return Tree(cJSON_CreateObject());
+}
+
+// A number as raw %.17g text: cJSON would print 15 digits where they come back "close
+// enough", and the blob's twin and the truth file must be exact. Non-finite: null.
+inline cJSON* exact_number(double v) {
+  if (!std::isfinite(v)) return cJSON_CreateNull();
+  char text[40];
+  std::snprintf(text, sizeof text, "%.17g", v);
+  return cJSON_CreateRaw(text);
+}
+
+inline void add_exact(cJSON* object, const char* key, double v) {
+  cJSON_AddItemToObject(object, key, exact_number(v));
+}
+
+// v[0 .. n) as an array of exact numbers.
+inline cJSON* exact_array(const double* v, int n) {
+  cJSON* a = cJSON_CreateArray();
+  for (int i = 0; i < n; ++i) cJSON_AddItemToArray(a, exact_number(v[i]));
+  return a;
 }
 
 // An array under `key` holding make(item) for every item of `items`; returns the array.

@@ -7,6 +7,8 @@
 #include <memory>
 #include <stdexcept>
 
+#include "util/json_write.hpp"
+
 namespace carm::fit {
 
 namespace {
@@ -346,44 +348,30 @@ Dataset simulate(const SimCarm& carm, const SimOptions& opt, SimTruth* truth) {
 
 namespace {
 
-// cJSON prints doubles with 15 digits when they come back "close enough"; the truth must be
-// exact, so numbers go in as raw %.17g text.
-cJSON* jnum(double v) {
-  char buf[40];
-  if (!std::isfinite(v)) return cJSON_CreateNull();
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return cJSON_CreateRaw(buf);
-}
-
-void add_num(cJSON* obj, const char* key, double v) {
-  cJSON_AddItemToObject(obj, key, jnum(v));
-}
-
-cJSON* vec_json(const double* v, int n) {
-  cJSON* a = cJSON_CreateArray();
-  for (int i = 0; i < n; ++i) cJSON_AddItemToArray(a, jnum(v[i]));
-  return a;
-}
+// The truth must be exact: every number goes in as raw %.17g text (util/json_write.hpp).
+using json::add_exact;
+using json::exact_array;
+using json::exact_number;
 
 template <typename M>
 cJSON* mat_json(const M& m) {
   cJSON* a = cJSON_CreateArray();
   for (int i = 0; i < m.rows(); ++i) {
     cJSON* row = cJSON_CreateArray();
-    for (int j = 0; j < m.cols(); ++j) cJSON_AddItemToArray(row, jnum(m(i, j)));
+    for (int j = 0; j < m.cols(); ++j) cJSON_AddItemToArray(row, exact_number(m(i, j)));
     cJSON_AddItemToArray(a, row);
   }
   return a;
 }
 
 cJSON* vec3_json(const Vec3& v) {
-  return vec_json(v.data(), 3);
+  return exact_array(v.data(), 3);
 }
 
 // Seeds are 64-bit; JSON numbers are exact only below 2^53, so larger seeds go out as text.
 void add_seed(cJSON* obj, const char* key, std::uint64_t seed) {
   if (seed < (std::uint64_t{1} << 53))
-    add_num(obj, key, static_cast<double>(seed));
+    add_exact(obj, key, static_cast<double>(seed));
   else
     cJSON_AddStringToObject(obj, key, std::to_string(seed).c_str());
 }
@@ -393,21 +381,21 @@ cJSON* views_json(const std::vector<SimViewTruth>& views) {
   for (std::size_t j = 0; j < views.size(); ++j) {
     const SimViewTruth& v = views[j];
     cJSON* o = cJSON_CreateObject();
-    add_num(o, "index", static_cast<double>(j));
-    add_num(o, "alpha_deg", v.alpha_deg);
-    add_num(o, "beta_deg", v.beta_deg);
-    add_num(o, "sid_mm", v.sid_mm);
+    add_exact(o, "index", static_cast<double>(j));
+    add_exact(o, "alpha_deg", v.alpha_deg);
+    add_exact(o, "beta_deg", v.beta_deg);
+    add_exact(o, "sid_mm", v.sid_mm);
     cJSON_AddStringToObject(o, "setup", setup_name(v.setup));
     cJSON_AddItemToObject(o, "P", mat_json(v.P));
-    add_num(o, "f_px", v.f);
-    add_num(o, "u0_px", v.u0);
-    add_num(o, "v0_px", v.v0);
+    add_exact(o, "f_px", v.f);
+    add_exact(o, "u0_px", v.u0);
+    add_exact(o, "v0_px", v.v0);
     cJSON* ids = cJSON_CreateArray();
-    for (int id : v.outlier_ids) cJSON_AddItemToArray(ids, jnum(id));
+    for (int id : v.outlier_ids) cJSON_AddItemToArray(ids, exact_number(id));
     cJSON_AddItemToObject(o, "outlier_ids", ids);
-    add_num(o, "n_behind", v.n_behind);
-    add_num(o, "n_outside", v.n_outside);
-    add_num(o, "n_dropped", v.n_dropped);
+    add_exact(o, "n_behind", v.n_behind);
+    add_exact(o, "n_outside", v.n_outside);
+    add_exact(o, "n_dropped", v.n_dropped);
     cJSON_AddItemToArray(arr, o);
   }
   return arr;
@@ -421,22 +409,22 @@ std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout) {
   std::unique_ptr<cJSON, decltype(&cJSON_Delete)> root(cJSON_CreateObject(), &cJSON_Delete);
   cJSON* r = root.get();
   cJSON_AddStringToObject(r, "format", "carm-sim-truth");
-  add_num(r, "version", 1);
+  add_exact(r, "version", 1);
 
   cJSON* carm = cJSON_AddObjectToObject(r, "carm");
   cJSON_AddStringToObject(carm, "name", c.name.c_str());
   add_seed(carm, "seed", c.seed);
   cJSON_AddBoolToObject(carm, "randomised", c.randomised);
   cJSON_AddBoolToObject(carm, "roll90", c.roll90);
-  add_num(carm, "width", c.width);
-  add_num(carm, "height", c.height);
-  add_num(carm, "pixel_pitch_mm", c.pixel_pitch_mm);
-  add_num(carm, "k_px_per_mm", c.k_px_per_mm());
-  add_num(carm, "delta_mm", c.delta_mm);
+  add_exact(carm, "width", c.width);
+  add_exact(carm, "height", c.height);
+  add_exact(carm, "pixel_pitch_mm", c.pixel_pitch_mm);
+  add_exact(carm, "k_px_per_mm", c.k_px_per_mm());
+  add_exact(carm, "delta_mm", c.delta_mm);
   cJSON_AddStringToObject(carm, "chain", "T_w_cam = E0 * Ealpha(a, p) * Ebeta(r) * Eac (MODEL.md)");
   cJSON_AddItemToObject(carm, "E0_R", mat_json(c.kin.E0_R));
   cJSON_AddItemToObject(carm, "E0_t_mm", vec3_json(c.kin.E0_t));
-  add_num(carm, "r_mm", c.kin.r);
+  add_exact(carm, "r_mm", c.kin.r);
   cJSON_AddItemToObject(carm, "a", vec3_json(c.kin.a));
   cJSON_AddItemToObject(carm, "p_mm", vec3_json(c.kin.p));
   cJSON_AddItemToObject(carm, "Eac", mat_json(c.kin.Eac));
@@ -445,32 +433,33 @@ std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout) {
       pp, "model",
       "u0 = cu + su0 sin a cos b + su1 sin b + su2 sin a sin b + su3 (1 - cos a cos b); "
       "v0 = cv + sv0 sin b + sv1 sin a cos b + sv2 sin a sin b + sv3 (1 - cos a cos b)");
-  add_num(pp, "cu", c.sag.cu);
-  add_num(pp, "cv", c.sag.cv);
-  cJSON_AddItemToObject(pp, "su", vec_json(c.sag.su, 4));
-  cJSON_AddItemToObject(pp, "sv", vec_json(c.sag.sv, 4));
+  add_exact(pp, "cu", c.sag.cu);
+  add_exact(pp, "cv", c.sag.cv);
+  cJSON_AddItemToObject(pp, "su", exact_array(c.sag.su, 4));
+  cJSON_AddItemToObject(pp, "sv", exact_array(c.sag.sv, 4));
   cJSON* pl = cJSON_AddObjectToObject(carm, "plate");
-  add_num(pl, "gap_mm", c.plate.gap_mm);
-  add_num(pl, "eps_mm", c.plate_eps_mm());
-  add_num(pl, "theta_deg", c.plate.theta_deg);
-  add_num(pl, "t1_mm", c.plate.t1_mm);
-  add_num(pl, "t2_mm", c.plate.t2_mm);
-  add_num(pl, "alpha_deg", c.plate.alpha_deg);
-  add_num(pl, "beta_deg", c.plate.beta_deg);
+  add_exact(pl, "gap_mm", c.plate.gap_mm);
+  add_exact(pl, "eps_mm", c.plate_eps_mm());
+  add_exact(pl, "theta_deg", c.plate.theta_deg);
+  add_exact(pl, "t1_mm", c.plate.t1_mm);
+  add_exact(pl, "t2_mm", c.plate.t2_mm);
+  add_exact(pl, "alpha_deg", c.plate.alpha_deg);
+  add_exact(pl, "beta_deg", c.plate.beta_deg);
 
   cJSON* o = cJSON_AddObjectToObject(r, "options");
   add_seed(o, "seed", op.seed);
-  cJSON_AddItemToObject(o, "sids_mm", vec_json(op.sids.data(), static_cast<int>(op.sids.size())));
-  add_num(o, "n_orientations", static_cast<double>(op.orientations.size()));
-  add_num(o, "noise_px", op.noise_px);
-  add_num(o, "drop_fraction", op.drop_fraction);
-  add_num(o, "outlier_fraction", op.outlier_fraction);
-  add_num(o, "outlier_min_px", op.outlier_min_px);
-  add_num(o, "outlier_max_px", op.outlier_max_px);
+  cJSON_AddItemToObject(o, "sids_mm",
+                        exact_array(op.sids.data(), static_cast<int>(op.sids.size())));
+  add_exact(o, "n_orientations", static_cast<double>(op.orientations.size()));
+  add_exact(o, "noise_px", op.noise_px);
+  add_exact(o, "drop_fraction", op.drop_fraction);
+  add_exact(o, "outlier_fraction", op.outlier_fraction);
+  add_exact(o, "outlier_min_px", op.outlier_min_px);
+  add_exact(o, "outlier_max_px", op.outlier_max_px);
   cJSON_AddBoolToObject(o, "plate_series", op.plate_series);
   cJSON_AddItemToObject(o, "plate_sids_mm",
-                        vec_json(op.plate_sids.data(), static_cast<int>(op.plate_sids.size())));
-  add_num(o, "min_view_points", static_cast<double>(op.min_view_points));
+                        exact_array(op.plate_sids.data(), static_cast<int>(op.plate_sids.size())));
+  add_exact(o, "min_view_points", static_cast<double>(op.min_view_points));
 
   cJSON_AddItemToObject(r, "views", views_json(truth.views));
   cJSON_AddItemToObject(r, "omitted_views", views_json(truth.omitted));
