@@ -1,8 +1,9 @@
 # Image input: PNG/TIFF through OpenCV, DICOM through DCMTK.
 find_package(DCMTK REQUIRED CONFIG)
-add_library(carm_imageio STATIC imageio.cpp)
+find_package(ZLIB REQUIRED)  # CRC-32 of a PNG header
+add_library(carm_imageio STATIC imageio.cpp image_header.cpp image_folder.cpp)
 add_library(carm::imageio ALIAS carm_imageio)
 target_include_directories(carm_imageio PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_imageio PUBLIC cxx_std_17)
-target_link_libraries(carm_imageio PUBLIC opencv_core PRIVATE opencv_imgcodecs opencv_imgproc
+target_link_libraries(carm_imageio PUBLIC opencv_core PRIVATE opencv_imgcodecs opencv_imgproc ZLIB::ZLIB carm_util
                       DCMTK::dcmdata DCMTK::dcmjpeg DCMTK::dcmjpls DCMTK::dcmimgle)

@@ -10,6 +10,11 @@ if(TARGET carm_fit_cli AND TARGET carm_sim)
   gtest_discover_tests(carm_fit_unit_test PROPERTIES LABELS cli)
 endif()
 
+# The output-set helper every tool writes through (fitter/util/output_set.hpp).
+add_executable(output_set_test output_set_test.cpp)
+target_link_libraries(output_set_test PRIVATE carm_util GTest::gtest_main)
+gtest_discover_tests(output_set_test PROPERTIES LABELS cli)
+
 if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET carm-query)
   foreach(case usage m1_truth auto_m3 bad_missing bad_json bad_point_id bad_truth
                fit_failure_keeps_old)
@@ -30,4 +35,20 @@ if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET 
   endif()
 else()
   message(STATUS "tests/cli: end-to-end tests need python3, carm-fit, carm-sim and carm-query")
+endif()
+
+# Outputs of every tool (docs/usage.md, "Outputs"): refused output paths change nothing;
+# under strace's fault injection a signal or an error at each rename and fsync leaves the
+# old set or the new set. The strace cases are skipped (exit 77) without strace.
+if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET carm-detect
+   AND TARGET carm-board AND TARGET carm-xray-sim)
+  foreach(case fit_refused fit_folder_output detect_refused board_refused sim_refused fit_lock
+               fit_signal_each_rename fit_signal_each_fsync fit_error_each_rename
+               fit_error_each_fsync fit_interrupt_during_fit fit_concurrent sim_together)
+    add_test(NAME outputs_${case}
+             COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/outputs_e2e.py ${case}
+                     --bin $<TARGET_FILE_DIR:carm-fit>
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/outputs_work)
+    set_tests_properties(outputs_${case} PROPERTIES LABELS cli TIMEOUT 120 SKIP_RETURN_CODE 77)
+  endforeach()
 endif()

@@ -173,8 +173,8 @@ def case_usage(env):
     run([env.exe("carm-fit"), "x.json", "-o", "m.carm", "--model", "m9"], expect=2)
     run([env.exe("carm-fit"), "x.json", "-o", "m.txt"], expect=2)
     run([env.exe("carm-fit"), "x.json", "-o", "m.carm", "--deg", "2"], expect=2)
-    # An output folder that does not exist fails before any work, naming it.
-    p = run([env.exe("carm-fit"), "x.json", "-o", "/nonexistent-carm-dir/m.carm"], expect=1)
+    # An output folder that does not exist is refused before any work (exit 2), naming it.
+    p = run([env.exe("carm-fit"), "x.json", "-o", "/nonexistent-carm-dir/m.carm"], expect=2)
     check("/nonexistent-carm-dir" in p.stderr, "the message does not name the folder:\n" + p.stderr)
 
 
@@ -506,18 +506,26 @@ def case_dicom_missing_angle(env):
 CASES = {n[5:]: f for n, f in globals().items() if n.startswith("case_")}
 
 
-def main():
+def main(cases=None, env_type=None, skip=None, skip_code=77):
+    """Runs the CASE named on the command line with an `env_type` (default Env); `skip`, an
+    exception type, exits with skip_code (CTest's SKIP_RETURN_CODE)."""
+    cases = cases or CASES
     ap = argparse.ArgumentParser()
-    ap.add_argument("case", choices=sorted(CASES))
+    ap.add_argument("case", choices=sorted(cases))
     ap.add_argument("--bin", required=True)
     ap.add_argument("--work", required=True)
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
     try:
-        CASES[a.case](Env(a.bin, a.work))
+        cases[a.case]((env_type or Env)(a.bin, a.work))
     except Failure as e:
         print("FAIL %s: %s" % (a.case, e))
         return 1
+    except Exception as e:
+        if skip is None or not isinstance(e, skip):
+            raise
+        print("SKIP %s: %s" % (a.case, e))
+        return skip_code
     print("PASS " + a.case)
     return 0
 

@@ -2,10 +2,10 @@
 // as JSON, and the SVG drawing for manufacture of a board file.
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <string>
 
 #include "board/board.hpp"
+#include "util/output_set.hpp"
 
 using namespace carm::fit;
 
@@ -16,7 +16,10 @@ void usage() {
       "usage: carm-board [--in BOARD.json] [--json OUT.json] [--svg OUT.svg]\n"
       "  Without --in, uses the default board (docs/board.md: 266 mm, 27 x 27 wire\n"
       "  crossings at 10 mm, 1 mm wires, a 3 mm centre dot, 1 mm code dots).\n"
-      "  --json writes the board file, --svg its drawing (1 unit = 1 mm).");
+      "  --json writes the board file, --svg its drawing (1 unit = 1 mm); both appear\n"
+      "  together or not at all, and neither may replace --in (docs/usage.md, Outputs).\n"
+      "Exit status: 0 written, 1 bad board file or a failed write, 2 usage or a refused\n"
+      "output path.");
 }
 
 }  // namespace
@@ -50,27 +53,28 @@ int main(int argc, char** argv) {
     usage();
     return 2;
   }
+  OutputSet out("carm-board");
   try {
+    out.input(in, "the board file (--in)");
+    if (!json.empty()) out.output(json, "the new board file", "--json");
+    if (!svg.empty()) out.output(svg, "the drawing", "--svg");
+    out.lock();
     const Board b = in.empty() ? default_board() : read_board(in);
     if (!json.empty()) {
-      write_board(b, json);
-      std::printf("wrote %s (%zu control points, %zu dots)\n", json.c_str(), b.points.size(),
+      validate_board(b, json);
+      out.write(json, board_to_json(b));
+    }
+    if (!svg.empty()) out.write(svg, board_svg(b));
+    out.commit();
+    if (!json.empty())
+      std::printf("%s: %zu control points, %zu dots\n", json.c_str(), b.points.size(),
                   b.dots.size());
-    }
-    if (!svg.empty()) {
-      const std::string tmp = svg + ".tmp";
-      std::ofstream out(tmp, std::ios::trunc);
-      out << board_svg(b);
-      out.close();
-      if (!out.good() || std::rename(tmp.c_str(), svg.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        std::fprintf(stderr, "carm-board: cannot write %s\n", svg.c_str());
-        return 1;
-      }
-      std::printf("wrote %s\n", svg.c_str());
-    }
+    std::printf("%s\n", out.written_line().c_str());
+  } catch (const OutputPathError& e) {
+    std::fprintf(stderr, "carm-board: %s\n%s\n", e.what(), out.written_line().c_str());
+    return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "carm-board: %s\n", e.what());
+    std::fprintf(stderr, "carm-board: %s\n%s\n", e.what(), out.written_line().c_str());
     return 1;
   }
   return 0;

@@ -10,7 +10,10 @@
 #include <vector>
 
 #include "cli_options/cli_options.hpp"
+#include "dataset/physical_ranges.hpp"
 #include "sim/sim.hpp"
+#include "util/option_range.hpp"
+#include "util/output_set.hpp"
 
 namespace {
 
@@ -18,7 +21,8 @@ using namespace carm::fit;
 
 const char* kUsage =
     "usage: carm-sim -o OUTDIR [options]\n"
-    "Writes OUTDIR/dataset.json (docs/dataset-format.md) and OUTDIR/truth.json.\n"
+    "Writes OUTDIR/dataset.json (docs/dataset-format.md) and OUTDIR/truth.json, together\n"
+    "or not at all (docs/usage.md, Outputs).\n"
     "  -o, --out DIR        output folder (created if absent)\n"
     "  --seed N             seed of the noise stream, and of the C-arm with --random (default 1)\n"
     "  --random             draw a random non-ideal C-arm from the seed (default: the fixed one)\n"
@@ -32,7 +36,8 @@ const char* kUsage =
     "  --holdout            also write OUTDIR/holdout.json: the paper's held-out orientations\n"
     "                       (alpha {-25,-15,0,15,25} x beta {-25,-15,15,25}) at each SID\n"
     "  --holdout-sid S,...  SIDs of the held-out views (default: those of --sid)\n"
-    "  -h, --help           this text\n";
+    "  -h, --help           this text\n"
+    "Exit status: 0 written, 1 a failed write, 2 usage or a refused output path.\n";
 
 const carm::cli::Program kCli{"carm-sim", kUsage};
 
@@ -50,13 +55,6 @@ std::vector<double> parse_list(const std::string& opt, const char* s) {
     }
   }
   return out;
-}
-
-void make_dir(const std::string& dir) {
-  if (::mkdir(dir.c_str(), 0777) != 0 && errno != EEXIST) {
-    std::fprintf(stderr, "carm-sim: cannot create %s: %s\n", dir.c_str(), std::strerror(errno));
-    std::exit(1);
-  }
 }
 
 std::size_t count_points(const Dataset& d) {
@@ -123,6 +121,15 @@ int main(int argc, char** argv) {
   }
   if (out.empty()) kCli.usage_error("-o OUTDIR is required");
   if (holdout_sid_given && !holdout) kCli.usage_error("--holdout-sid needs --holdout");
+  // Each option by name, in the units its help gives (SIDs: the C-arm's physical range).
+  std::vector<std::string> bad = {range_error("--noise", opt.noise_px, 0, 1e3, "px"),
+                                  range_error("--drop", opt.drop_fraction, 0, 0.99),
+                                  range_error("--outliers", opt.outlier_fraction, 0, 1)};
+  for (double s : opt.sids) bad.push_back(range_error("--sid", s, kSidMinMm, kSidMaxMm, "mm"));
+  for (double s : holdout_sids)
+    bad.push_back(range_error("--holdout-sid", s, kSidMinMm, kSidMaxMm, "mm"));
+  for (const std::string& b : bad)
+    if (!b.empty()) kCli.usage_error(b);
 
   SimCarm carm = random ? random_carm(seed, ropt) : default_carm(ropt.roll90);
   if (!random && ropt.flip_alpha_sense) carm.kin.a = -carm.kin.a;
@@ -133,8 +140,15 @@ int main(int argc, char** argv) {
     kCli.usage_error(e.what());
   }
 
+  OutputSet output("carm-sim");
+  const std::string ds_path = out + "/dataset.json", truth_path = out + "/truth.json",
+                    holdout_path = out + "/holdout.json";
   try {
-    make_dir(out);
+    output.folder(out);
+    output.output(ds_path, "the dataset", "-o");
+    output.output(truth_path, "the truth file", "-o");
+    if (holdout) output.output(holdout_path, "the held-out dataset", "-o");
+    output.lock();
     SimTruth truth;
     const Dataset d = simulate(carm, opt, &truth);
     SimTruth htruth;
@@ -145,11 +159,12 @@ int main(int argc, char** argv) {
       hopt.sids = holdout_sid_given ? holdout_sids : opt.sids;
       hopt.plate_series = false;
       const Dataset h = simulate(carm, hopt, &htruth);
-      write_dataset(h, out + "/holdout.json");
+      output.write(holdout_path, dataset_to_json(h, holdout_path));
       std::printf("holdout.json: %zu views, %zu points\n", h.views.size(), count_points(h));
     }
-    write_dataset(d, out + "/dataset.json");
-    write_text_atomically(truth_to_json(truth, holdout ? &htruth : nullptr), out + "/truth.json");
+    output.write(ds_path, dataset_to_json(d, ds_path));
+    output.write(truth_path, truth_to_json(truth, holdout ? &htruth : nullptr));
+    output.commit();  // the dataset and its truth appear together
     std::printf("carm-sim: %s C-arm%s, seed %llu\n", carm.name.c_str(),
                 carm.roll90 ? " (detector rolled 90 deg)" : "",
                 static_cast<unsigned long long>(seed));
@@ -158,8 +173,12 @@ int main(int argc, char** argv) {
     std::printf("truth: r %.3f mm, k %.6g px/mm, delta %.3f mm, plate eps %.3f mm\n", carm.kin.r,
                 carm.k_px_per_mm(), carm.delta_mm, carm.plate_eps_mm());
     for (const std::string& w : d.warnings) std::printf("warning: %s\n", w.c_str());
+    std::printf("%s\n", output.written_line().c_str());
+  } catch (const OutputPathError& e) {
+    std::fprintf(stderr, "carm-sim: %s\n%s\n", e.what(), output.written_line().c_str());
+    return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "carm-sim: %s\n", e.what());
+    std::fprintf(stderr, "carm-sim: %s\n%s\n", e.what(), output.written_line().c_str());
     return 1;
   }
   return 0;

@@ -7,4 +7,4 @@ target_compile_features(carm_projtable PUBLIC cxx_std_17)
 target_link_libraries(carm_projtable PUBLIC carm_model carm_dataset PRIVATE carm_sim carm_truth)
 
 add_executable(carm-import-projtable main.cpp)
-target_link_libraries(carm-import-projtable PRIVATE carm_projtable)
+target_link_libraries(carm-import-projtable PRIVATE carm_projtable carm_util)

@@ -1,10 +1,14 @@
 // carm-import-projtable: a real C-arm's calibrated geometry (CONRAD projTable) as a carm
 // dataset plus its truth file (docs/realdata.md).
 #include "import_projtable/projtable.hpp"
+#include "dataset/physical_ranges.hpp"
+#include "util/option_range.hpp"
+#include "util/output_set.hpp"
 
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -17,7 +21,7 @@ const char* kUsage = R"(usage: carm-import-projtable PROJTABLE.txt --out DIR [op
 Projects a virtual phantom through each real 3x4 matrix of a CONRAD projTable and writes
 DIR/dataset.json (every STRIDE-th view, at the console's primary/secondary angles) and
 DIR/truth.json (the real matrices: "views" parallel to the dataset, "holdout" the others;
-for carm-fit --truth). The matrices are mirrored; both files use the flipped image
+for carm-fit --truth), together or not at all (docs/usage.md, Outputs). The matrices are mirrored; both files use the flipped image
 u' = W - 1 - u.
 
 options:
@@ -33,8 +37,17 @@ options:
   --sid MM                 console SID to write (default: median f * pixel spacing)
   --pixel-spacing MM       detector pitch (default 0.308)
   --width W --height H     image size (default 1240 x 960)
-exit status: 0 ok, 1 bad input (the message names it), 2 bad usage
+exit status: 0 ok, 1 bad input (the message names it) or a failed write, 2 bad usage or a
+refused output path
 )";
+
+// `v`, or std::invalid_argument naming `option` when it is outside [lo, hi].
+double range_checked(const std::string& option, double v, double lo, double hi,
+                     const std::string& unit = "") {
+  const std::string e = range_error(option, v, lo, hi, unit);
+  if (!e.empty()) throw std::invalid_argument(e);
+  return v;
+}
 
 }  // namespace
 
@@ -48,22 +61,37 @@ int main(int argc, char** argv) {
         if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
         return argv[++i];
       };
+      // A whole finite number, else an error naming the option.
+      auto number = [&]() -> double {
+        const std::string v = value();
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (v.empty() || *end != '\0' || !std::isfinite(x))
+          throw std::invalid_argument(a + ": expected a number, got \"" + v + "\"");
+        return x;
+      };
+      auto integer = [&]() -> int {
+        const double x = number();
+        if (x != std::floor(x) || std::fabs(x) > 1e9)
+          throw std::invalid_argument(a + ": expected an integer, got " + argv[i]);
+        return static_cast<int>(x);
+      };
       if (a == "-h" || a == "--help") {
         std::cout << kUsage;
         return 0;
       } else if (a == "--out") out = value();
       else if (a == "--phantom") opt.phantom = value();
-      else if (a == "--lattice-n") opt.lattice_n = std::stoi(value());
-      else if (a == "--lattice-pitch") opt.lattice_pitch_mm = std::stod(value());
-      else if (a == "--stride") opt.stride = std::stoi(value());
-      else if (a == "--offset") opt.offset = std::stoi(value());
+      else if (a == "--lattice-n") opt.lattice_n = integer();
+      else if (a == "--lattice-pitch") opt.lattice_pitch_mm = number();
+      else if (a == "--stride") opt.stride = integer();
+      else if (a == "--offset") opt.offset = integer();
       else if (a == "--secondary") opt.secondary = value();
-      else if (a == "--noise") opt.noise_px = std::stod(value());
-      else if (a == "--seed") opt.seed = std::stoull(value());
-      else if (a == "--sid") opt.sid_mm = std::stod(value());
-      else if (a == "--pixel-spacing") opt.pixel_spacing_mm = std::stod(value());
-      else if (a == "--width") opt.width = std::stoi(value());
-      else if (a == "--height") opt.height = std::stoi(value());
+      else if (a == "--noise") opt.noise_px = number();
+      else if (a == "--seed") opt.seed = static_cast<std::uint64_t>(range_checked(a, integer(), 0, 1e9));
+      else if (a == "--sid") opt.sid_mm = range_checked(a, number(), kSidMinMm, kSidMaxMm, "mm");
+      else if (a == "--pixel-spacing") opt.pixel_spacing_mm = range_checked(a, number(), kPixelPitchMinMm, kPixelPitchMaxMm, "mm");
+      else if (a == "--width") opt.width = static_cast<int>(range_checked(a, integer(), 1, 16384, "px"));
+      else if (a == "--height") opt.height = static_cast<int>(range_checked(a, integer(), 1, 16384, "px"));
       else if (!a.empty() && a[0] == '-') throw std::invalid_argument("unknown option " + a);
       else if (in.empty()) in = a;
       else throw std::invalid_argument("more than one input file: " + a);
@@ -74,19 +102,30 @@ int main(int argc, char** argv) {
     std::cerr << "carm-import-projtable: " << e.what() << "\n" << kUsage;
     return 2;
   }
+  OutputSet output("carm-import-projtable");
+  const std::string ds_path = out + "/dataset.json", truth_path = out + "/truth.json";
   try {
+    output.input(in, "the projTable");
+    output.folder(out);
+    output.output(ds_path, "the dataset", "--out");
+    output.output(truth_path, "the truth file", "--out");
+    output.lock();
     const ProjTable table = read_projtable(in);
     const Imported imp = import_projtable(table, opt);
-    std::filesystem::create_directories(out);
-    write_dataset(imp.data, out + "/dataset.json");
-    write_text_atomically(imported_truth_json(imp, table), out + "/truth.json");
+    output.write(ds_path, dataset_to_json(imp.data, ds_path));
+    output.write(truth_path, imported_truth_json(imp, table));
+    output.commit();
     std::printf("%zu views read; %zu calibrated, %zu held out; SID from f * pitch %.1f..%.1f mm "
                 "(median %.1f); isocentre (%.1f, %.1f, %.1f) mm; alpha %.2f..%.2f deg\n",
                 table.views.size(), imp.calibrated.size(), imp.holdout.size(), imp.sid_min_mm,
                 imp.sid_max_mm, imp.sid_median_mm, imp.isocentre.x(), imp.isocentre.y(),
                 imp.isocentre.z(), imp.data.views.front().alpha_deg, imp.data.views.back().alpha_deg);
+    std::printf("%s\n", output.written_line().c_str());
+  } catch (const OutputPathError& e) {
+    std::cerr << "carm-import-projtable: " << e.what() << "\n" << output.written_line() << "\n";
+    return 2;
   } catch (const std::exception& e) {
-    std::cerr << "carm-import-projtable: " << e.what() << "\n";
+    std::cerr << "carm-import-projtable: " << e.what() << "\n" << output.written_line() << "\n";
     return 1;
   }
   return 0;

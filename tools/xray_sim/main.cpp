@@ -5,16 +5,18 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
-#include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
 #include "board/board.hpp"
 #include "cli_options/cli_options.hpp"
 #include "dataset/dataset.hpp"
+#include "dataset/physical_ranges.hpp"
 #include "imageio/imageio.hpp"
 #include "sim/sim.hpp"
+#include "util/option_range.hpp"
+#include "util/output_set.hpp"
 #include "xray_sim/xray_sim.hpp"
 
 using namespace carm::fit;
@@ -25,7 +27,9 @@ const char* kUsage =
     "usage: carm-xray-sim -o OUTDIR [options]\n"
     "Writes OUTDIR/view_NNN.png (16-bit; view_NNN.dcm with --dicom), OUTDIR/dataset.json\n"
     "(the true crossings, no noise, each view naming its image) and OUTDIR/truth.json\n"
-    "(tools/sim's truth file).\n"
+    "(tools/sim's truth file), all together or not at all (docs/usage.md, Outputs).\n"
+    "Exit status: 0 written, 1 bad board file or a failed write, 2 usage or a refused\n"
+    "output path.\n"
     "  -o, --out DIR       output folder (created if absent)\n"
     "  --board FILE        board JSON (default: the default board of docs/board.md)\n"
     "  --seed N            noise seed; with --random also the C-arm's (default 1)\n"
@@ -77,6 +81,7 @@ int main(int argc, char** argv) {
   std::string out, board_path;
   std::uint64_t seed = 1;
   bool random = false, intensifier = false, dicom = false, monochrome1 = false;
+  bool collimate_given = false;
   double sid = 1000;
   std::vector<Orientation> views = paper_grid();
   XrayOptions xo;
@@ -105,7 +110,7 @@ int main(int argc, char** argv) {
     else if (a == "--intensifier")
       intensifier = true;
     else if (a == "--collimate")
-      xo.collimate = kCli.number(a, val());
+      xo.collimate = kCli.number(a, val()), collimate_given = true;
     else if (a == "--clutter")
       xo.clutter = kCli.number(a, val());
     else if (a == "--bits")
@@ -122,11 +127,46 @@ int main(int argc, char** argv) {
   }
   if (out.empty()) kCli.usage_error("-o OUTDIR is required");
   if (monochrome1 && !dicom) kCli.usage_error("--monochrome1 needs --dicom");
+  // Each option by name, before any work (the renderer's own checks do not name them).
+  std::vector<std::string> bad = {
+      range_error("--sid", sid, kSidMinMm, kSidMaxMm, "mm"),
+      range_error("--photons", xo.photons, 0, 1e12),
+      range_error("--supersample", xo.supersample, 1, 16),
+      range_error("--blur", xo.detector_blur_px, 0, 100, "px"),
+      range_error("--bits", xo.bits, 8, 16),
+      collimate_given ? range_error("--collimate", xo.collimate, 0.05, 1) : "",
+      range_error("--clutter", xo.clutter, 0, 20)};
+  for (const Orientation& o : views) {
+    bad.push_back(range_error("--views", o.alpha_deg, -kAlphaMaxAbsDeg, kAlphaMaxAbsDeg, "deg"));
+    bad.push_back(range_error("--views", o.beta_deg, -kBetaMaxAbsDeg, kBetaMaxAbsDeg, "deg"));
+  }
+  for (const std::string& b : bad)
+    if (!b.empty()) kCli.usage_error(b);
+  OutputSet output("carm-xray-sim");
+  const std::string ds_path = out + "/dataset.json", truth_path = out + "/truth.json";
+  // The set's files: dataset, truth, then one image per view.
+  auto declare = [&](OutputSet* set, size_t n_views, std::vector<std::string>* names) {
+    set->input(board_path, "the board file (--board)");
+    set->folder(out);  // parents too, like mkdir -p
+    set->output(ds_path, "the dataset", "-o");
+    set->output(truth_path, "the truth file", "-o");
+    for (size_t i = 0; i < n_views; ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, dicom ? "view_%03zu.dcm" : "view_%03zu.png", i);
+      names->push_back(name);
+      set->output(out + "/" + name, "the image", "-o");
+    }
+  };
   try {
+    {
+      // Before the board is read: every image name any view could get (the views without
+      // enough crossings in the frame are dropped later, so this is an upper bound).
+      OutputSet all("carm-xray-sim");
+      std::vector<std::string> unused;
+      declare(&all, views.size(), &unused);
+      all.check();
+    }
     const Board board = board_path.empty() ? default_board() : read_board(board_path);
-    std::error_code ec;
-    std::filesystem::create_directories(out, ec);  // parents too, like mkdir -p
-    if (ec) throw std::runtime_error(out + ": cannot create the folder: " + ec.message());
     const SimCarm carm = random ? random_carm(seed) : default_carm();
     SimOptions so;
     so.seed = seed;
@@ -137,13 +177,17 @@ int main(int argc, char** argv) {
     so.phantom_name = board.name;
     so.min_view_points = 6;
     SimTruth truth;
-    Dataset d = simulate(carm, so, &truth);
+    Dataset d = simulate(carm, so, &truth);  // projections only: cheap
+    // Checked again and locked before the rendering.
+    std::vector<std::string> names;
+    declare(&output, d.views.size(), &names);
+    output.lock();
     xo.width = carm.width;
     xo.height = carm.height;
     std::string distortions;  // truth.json's "intensifier" array
     for (size_t i = 0; i < d.views.size(); ++i) {
-      char name[32];
-      std::snprintf(name, sizeof name, dicom ? "view_%03zu.dcm" : "view_%03zu.png", i);
+      const char* name = names[i].c_str();
+      const std::string image_path = out + "/" + names[i];
       xo.seed = seed * 1000003u + i;
       if (intensifier) {
         xo.intensifier =
@@ -172,9 +216,12 @@ int main(int argc, char** argv) {
         meta.photometric = monochrome1 ? "MONOCHROME1" : "MONOCHROME2";
         cv::Mat img16;
         img.convertTo(img16, CV_16U);  // --bits 8 renders CV_8U; the values stay
-        write_dicom_atomic(out + "/" + name, {img16}, meta);
+        output.write_with(image_path,
+                          [&](const std::string& temp) { save_dicom(temp, {img16}, meta); });
       } else {
-        write_png_atomic(out + "/" + name, img);
+        std::vector<unsigned char> png;
+        if (!cv::imencode(".png", img, png)) throw ImageError(image_path + ": PNG encoding failed");
+        output.write(image_path, png);
       }
       const double ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -184,9 +231,7 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       d.views[i].image = name;
     }
-    write_dataset(d, out + "/dataset.json");
     std::string tj = truth_to_json(truth);
-    const std::string tmp = out + "/truth.json.tmp";
     if (intensifier) {
       // Appended as a last top-level key: D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2)
       // (p - c), rho = |p - c| / scale_px, maps the true projection p to the image.
@@ -198,16 +243,15 @@ int main(int argc, char** argv) {
            "\t\"intensifier\": [" +
            distortions + "]\n}\n";
     }
-    {
-      std::ofstream f(tmp, std::ios::trunc);
-      f << tj;
-      if (!f.good()) throw std::runtime_error(out + "/truth.json: write failed");
-    }
-    if (std::rename(tmp.c_str(), (out + "/truth.json").c_str()) != 0)
-      throw std::runtime_error(out + "/truth.json: rename failed");
-    std::printf("wrote %s/dataset.json and truth.json\n", out.c_str());
+    output.write(ds_path, dataset_to_json(d, ds_path));
+    output.write(truth_path, tj);
+    output.commit();
+    std::printf("wrote %s/dataset.json, truth.json and %zu images\n", out.c_str(), names.size());
+  } catch (const OutputPathError& e) {
+    std::fprintf(stderr, "carm-xray-sim: %s\n%s\n", e.what(), output.written_line().c_str());
+    return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "carm-xray-sim: %s\n", e.what());
+    std::fprintf(stderr, "carm-xray-sim: %s\n%s\n", e.what(), output.written_line().c_str());
     return 1;
   }
   return 0;
