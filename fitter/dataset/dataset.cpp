@@ -4,16 +4,19 @@
 #include "dataset.hpp"
 
 #include <cjson/cJSON.h>
-#include <unistd.h>
 
-#include <cerrno>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "dataset_json.hpp"
+#include "json/json_strict.hpp"
+#include "physical_ranges.hpp"
+#include "util/file_io.hpp"
 
 namespace carm::fit {
 
@@ -23,6 +26,48 @@ constexpr int kFormatVersion = 1;
 constexpr std::size_t kMinViewPoints = 6;   // fewer cannot fix a 3x4 P (11 dof)
 constexpr std::size_t kFewViewPoints = 20;  // below this the view is accepted with a warning
 constexpr double kMaxAbsId = 2147483647.0;
+
+// The keys of each object of the format; any other key is warned about and its value is
+// never parsed (parse_dataset_json).
+constexpr const char* kTopKeys[] = {"format", "version",  "image", "phantom",
+                                    "device", "dewarped", "views"};
+constexpr const char* kImageKeys[] = {"width", "height", "pixel_spacing_mm"};
+constexpr const char* kPhantomKeys[] = {"name", "points"};
+constexpr const char* kViewKeys[] = {"alpha_deg", "beta_deg", "sid_mm", "setup", "image", "points"};
+
+template <std::size_t N>
+bool one_of(const char* const (&keys)[N], std::string_view key) {
+  for (const char* k : keys)
+    if (key == k) return true;
+  return false;
+}
+
+bool is_view_path(const std::string& p) {
+  constexpr std::string_view kPrefix = "views[";
+  if (p.size() <= kPrefix.size() + 1 || p.compare(0, kPrefix.size(), kPrefix) != 0 ||
+      p.back() != ']')
+    return false;
+  for (std::size_t i = kPrefix.size(); i + 1 < p.size(); ++i)
+    if (!std::isdigit(static_cast<unsigned char>(p[i]))) return false;
+  return true;
+}
+
+// Whether parse_dataset_json keeps the value of `key` in the object at `object_path`.
+bool known_key(const std::string& object_path, std::string_view key) {
+  if (object_path.empty()) return one_of(kTopKeys, key);
+  if (object_path == "image") return one_of(kImageKeys, key);
+  if (object_path == "phantom") return one_of(kPhantomKeys, key);
+  if (is_view_path(object_path)) return one_of(kViewKeys, key);
+  return true;  // not an object of the format: dataset_from_json names it
+}
+
+JsonLimits dataset_limits() {
+  JsonLimits lim;
+  lim.max_file_bytes = kDatasetMaxFileBytes;
+  lim.max_string_bytes = kDatasetMaxStringBytes;
+  lim.max_depth = kDatasetMaxDepth;
+  return lim;
+}
 
 // %.17g: the exact value, in messages and in the file.
 std::string format_double(double v) {
@@ -88,15 +133,14 @@ class Reader {
 
   // Unknown keys are harmless: a newer writer may add some. They become warnings.
   // A key given twice is an error: cJSON would silently use the first one.
-  void check_keys(const cJSON* obj, const std::string& where,
-                  std::initializer_list<const char*> known, std::vector<std::string>* out) const {
+  template <std::size_t N>
+  void check_keys(const cJSON* obj, const std::string& where, const char* const (&known)[N],
+                  std::vector<std::string>* out) const {
     std::set<std::string> seen;
     for (const cJSON* it = obj->child; it; it = it->next) {
       if (it->string && !seen.insert(it->string).second)
         fail(where, std::string("key \"") + it->string + "\" given twice");
-      bool found = false;
-      for (const char* k : known) found = found || (it->string && std::strcmp(it->string, k) == 0);
-      if (!found)
+      if (!it->string || !one_of(known, it->string))
         out->push_back(warning(
             where, std::string("unknown key \"") + (it->string ? it->string : "") + "\" ignored"));
     }
@@ -120,16 +164,11 @@ class Reader {
 }  // namespace
 
 std::string read_dataset_text(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw DatasetError(path + ": cannot open: " + std::strerror(errno));
-  std::string s;
-  char buf[65536];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
-  const bool bad = std::ferror(f) != 0;
-  std::fclose(f);
-  if (bad) throw DatasetError(path + ": read error");
-  return s;
+  try {
+    return read_json_text(path, dataset_limits());
+  } catch (const JsonError& e) {
+    throw DatasetError(e.what());
+  }
 }
 
 namespace {
@@ -166,21 +205,19 @@ const char* setup_name(Setup s) {
   return s == Setup::PlateOnDetector ? "plate-on-detector" : "motion";
 }
 
-json::Tree parse_dataset_json(const std::string& text, const std::string& path) {
-  const char* end = nullptr;
-  json::Tree root(cJSON_ParseWithLengthOpts(text.c_str(), text.size(), &end, false));
-  if (!root) {
-    const std::size_t off = end ? static_cast<std::size_t>(end - text.c_str()) : 0;
-    std::size_t line = 1;
-    for (std::size_t i = 0; i < off && i < text.size(); ++i) line += text[i] == '\n';
-    throw DatasetError(path + ": line " + std::to_string(line) + " (byte " + std::to_string(off) +
-                       "): not valid JSON");
+json::Tree parse_dataset_json(std::string text, const std::string& path) {
+  try {
+    blank_json_spans(text, check_strict_json(text, path, dataset_limits(), known_key));
+  } catch (const JsonError& e) {
+    throw DatasetError(e.what());
   }
+  json::Tree root(cJSON_ParseWithLength(text.data(), text.size()));
+  if (!root) throw DatasetError(path + ": out of memory while parsing");  // the text is strict
   return root;
 }
 
-Dataset parse_dataset(const std::string& text, const std::string& path) {
-  return dataset_from_json(*parse_dataset_json(text, path), path);
+Dataset parse_dataset(std::string text, const std::string& path) {
+  return dataset_from_json(*parse_dataset_json(std::move(text), path), path);
 }
 
 Dataset read_dataset(const std::string& path) {
@@ -202,8 +239,7 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     rd.fail("version", "version " + std::to_string(version) +
                            " is not supported (this reader knows " +
                            std::to_string(kFormatVersion) + "); use a newer carm");
-  rd.check_keys(top, "top level", {"format", "version", "image", "phantom", "device", "dewarped", "views"},
-                &d.warnings);
+  rd.check_keys(top, "top level", kTopKeys, &d.warnings);
 
   const cJSON* image = rd.object(rd.member(top, "image", "top level"), "image");
   d.width = rd.integer(rd.member(image, "width", "image"), "image.width");
@@ -216,7 +252,7 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
       rd.fail("image.pixel_spacing_mm",
               "must be positive, found " + format_double(d.pixel_spacing_mm));
   }
-  rd.check_keys(image, "image", {"width", "height", "pixel_spacing_mm"}, &d.warnings);
+  rd.check_keys(image, "image", kImageKeys, &d.warnings);
 
   const cJSON* phantom = rd.object(rd.member(top, "phantom", "top level"), "phantom");
   if (const cJSON* name = cJSON_GetObjectItemCaseSensitive(phantom, "name"))
@@ -229,12 +265,18 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     if (cJSON_GetArraySize(p) != 4) rd.fail(where, "expected [id, X, Y, Z] (4 numbers)");
     const int id = rd.integer(cJSON_GetArrayItem(p, 0), where + "[0] (id)");
     Eigen::Vector3d X;
-    for (int c = 0; c < 3; ++c) X[c] = rd.number(cJSON_GetArrayItem(p, c + 1), index(where, c + 1));
+    for (int c = 0; c < 3; ++c) {
+      X[c] = rd.number(cJSON_GetArrayItem(p, c + 1), index(where, c + 1));
+      if (std::fabs(X[c]) > kPhantomMaxAbsMm)
+        rd.fail(index(where, c + 1), format_double(X[c]) + " mm is beyond +-" +
+                                         format_double(kPhantomMaxAbsMm) +
+                                         " mm; give the phantom's points in mm");
+    }
     if (!d.phantom.emplace(id, X).second)
       rd.fail(where, "duplicate point id " + std::to_string(id));
   }
   if (d.phantom.empty()) rd.fail("phantom.points", "no control points");
-  rd.check_keys(phantom, "phantom", {"name", "points"}, &d.warnings);
+  rd.check_keys(phantom, "phantom", kPhantomKeys, &d.warnings);
 
   if (const cJSON* dev = cJSON_GetObjectItemCaseSensitive(top, "device"))
     d.device = rd.string(dev, "device");
@@ -252,8 +294,6 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     view.alpha_deg = rd.number_key(v, "alpha_deg", where);
     view.beta_deg = rd.number_key(v, "beta_deg", where);
     view.sid_mm = rd.number_key(v, "sid_mm", where);
-    if (view.sid_mm <= 0)
-      rd.fail(where + ".sid_mm", "must be positive, found " + format_double(view.sid_mm));
     if (const cJSON* s = cJSON_GetObjectItemCaseSensitive(v, "setup")) {
       const std::string setup = rd.string(s, where + ".setup");
       if (setup == "motion")
@@ -288,8 +328,9 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
         rd.fail(index(pw, k), "duplicate point id " + std::to_string(ip.id) + " in this view");
       if (ip.u < -0.5 || ip.u > d.width - 0.5 || ip.v < -0.5 || ip.v > d.height - 0.5)
         rd.fail(index(pw, k), "point (" + format_double(ip.u) + ", " + format_double(ip.v) +
-                         ") outside the image: u must be in [-0.5, " + std::to_string(d.width - 1) +
-                         ".5], v in [-0.5, " + std::to_string(d.height - 1) + ".5]");
+                                  ") outside the image: u must be in [-0.5, " +
+                                  std::to_string(d.width - 1) + ".5], v in [-0.5, " +
+                                  std::to_string(d.height - 1) + ".5]");
       view.points.push_back(ip);
     }
     if (view.points.size() < kMinViewPoints)
@@ -298,11 +339,11 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     if (view.points.size() < kFewViewPoints)
       d.warnings.push_back(rd.warning(pw, "only " + std::to_string(view.points.size()) +
                                               " points; this view will constrain the fit weakly"));
-    rd.check_keys(v, where, {"alpha_deg", "beta_deg", "sid_mm", "setup", "image", "points"},
-                  &d.warnings);
+    rd.check_keys(v, where, kViewKeys, &d.warnings);
     d.views.push_back(std::move(view));
   }
   if (d.views.empty()) rd.fail("views", "no views");
+  check_dataset_physics(d);
   return d;
 }
 
@@ -395,30 +436,12 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
   return o.str();
 }
 
-void write_text_atomically(const std::string& text, const std::string& path) {
-  // The temporary file sits beside the target so that rename() stays on one file system.
-  const std::string tmp = path + ".tmp." + std::to_string(static_cast<long>(::getpid()));
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f)
-    throw DatasetError(path + ": cannot create temporary file " + tmp + ": " +
-                       std::strerror(errno));
-  const bool wrote = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  const bool flushed = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
-  const bool closed = std::fclose(f) == 0;
-  if (!wrote || !flushed || !closed) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    throw DatasetError(path + ": write failed: " + std::strerror(err));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    throw DatasetError(path + ": cannot rename " + tmp + " into place: " + std::strerror(err));
-  }
-}
-
 void write_dataset(const Dataset& d, const std::string& path) {
-  write_text_atomically(dataset_to_json(d, path), path);
+  try {
+    write_file_atomic(path, dataset_to_json(d, path));  // util/output_set.hpp's commit
+  } catch (const std::runtime_error& e) {
+    throw DatasetError(e.what());
+  }
 }
 
 }  // namespace carm::fit

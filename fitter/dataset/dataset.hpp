@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -32,11 +33,18 @@ struct Dataset {
   double pixel_spacing_mm = 0;             // detector pixel pitch; 0 when the file does not say
   std::map<int, Eigen::Vector3d> phantom;  // id -> X, Y, Z in mm, phantom frame
   std::vector<DatasetView> views;
-  std::string device, phantom_name;   // free text, copied into the blob's metadata
+  std::string device, phantom_name;  // free text, copied into the blob's metadata
   bool dewarped = false;  // the points were undistorted (carm-detect --dewarp) before the fit
-  std::string path;                   // where it was read from ("" when built in memory)
+  std::string path;       // where it was read from ("" when built in memory)
   std::vector<std::string> warnings;  // filled by read_dataset
 };
+
+// What the reader accepts (docs/dataset-format.md, "Limits"): a bigger file is refused
+// before it is read, a longer string or deeper nesting by its JSON path. Values under unknown
+// keys are checked but never copied, so memory stays about the file size plus what is used.
+constexpr std::size_t kDatasetMaxFileBytes = std::size_t{64} << 20;
+constexpr std::size_t kDatasetMaxStringBytes = 4096;  // any string or key (image paths)
+constexpr int kDatasetMaxDepth = 32;                  // nested arrays and objects
 
 // Bad input: the message names the file, the view index and the field.
 struct DatasetError : std::runtime_error {
@@ -48,8 +56,16 @@ Dataset read_dataset(const std::string& path);  // throws DatasetError
 // the file's bytes, unparsed (DatasetError "<path>: cannot open: ..."), and read_dataset on
 // text already read, `path` naming it in errors and in Dataset::path. dataset_json.hpp
 // splits the parse further for a caller that inspects the JSON tree first.
+// read_dataset_text refuses a file above kDatasetMaxFileBytes before reading it.
+// parse_dataset takes the text by value: it blanks unknown keys' values in it before parsing.
 std::string read_dataset_text(const std::string& path);
-Dataset parse_dataset(const std::string& text, const std::string& path);
+Dataset parse_dataset(std::string text, const std::string& path);
+// The checks that need only the file (docs/dataset-format.md, "Physical ranges"), run by
+// dataset_from_json; exposed for datasets built from images (carm-fit on a folder): refuses
+// by field with DatasetError naming d.path, unwraps angles given in 0..360 and warns about
+// views given twice (into d.warnings). A view without points skips the point checks, an
+// empty phantom the phantom checks.
+void check_dataset_physics(Dataset& d);
 // Writes atomically (temporary file, then rename); throws DatasetError on failure.
 void write_dataset(const Dataset& d, const std::string& path);
 
@@ -58,8 +74,5 @@ const char* setup_name(Setup s);  // "motion" or "plate-on-detector"
 // The file's text as write_dataset writes it; throws DatasetError (naming
 // `path_for_errors`) on a non-finite number.
 std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors);
-// Writes `text` to `path` through a temporary file beside it and rename(); throws
-// DatasetError naming `path` on failure, leaving no temporary file behind.
-void write_text_atomically(const std::string& text, const std::string& path);
 
 }  // namespace carm::fit

@@ -10,9 +10,10 @@
 
 namespace carm::fit {
 
-// `text` as JSON, not yet checked against the format; throws DatasetError
-// "<path>: line L (byte B): not valid JSON".
-json::Tree parse_dataset_json(const std::string& text, const std::string& path);
+// `text` as strict JSON (json/json_strict.hpp, the dataset's limits), not yet checked against
+// the format; throws DatasetError "<path>: line L, column C: <field>: what". The values of
+// unknown keys are blanked to null in `text` first, so they never enter the tree.
+json::Tree parse_dataset_json(std::string text, const std::string& path);
 // Checks a parsed file against docs/dataset-format.md: the Dataset, warnings and errors of
 // read_dataset (naming `path`, the view index and the field).
 Dataset dataset_from_json(const cJSON& root, const std::string& path);

@@ -13,92 +13,13 @@
 #include <sstream>
 #include <string>
 
+#include "dataset_test_doc.hpp"
 #include "sim/sim.hpp"
 #include "util/sha256.hpp"
 
 namespace carm::fit {
 namespace {
-
-using Json = std::unique_ptr<cJSON, decltype(&cJSON_Delete)>;
-
-std::string temp_path(const std::string& name) {
-  return ::testing::TempDir() + "carm_dataset_test_" + std::to_string(::getpid()) + "_" + name;
-}
-
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary);
-  f << text;
-}
-
-// A valid file: a 3 x 3 grid phantom (ids 0..8) and 4 views of all 9 points.
-Json base_doc() {
-  Json root(cJSON_CreateObject(), &cJSON_Delete);
-  cJSON* r = root.get();
-  cJSON_AddStringToObject(r, "format", "carm-dataset");
-  cJSON_AddNumberToObject(r, "version", 1);
-  cJSON* image = cJSON_AddObjectToObject(r, "image");
-  cJSON_AddNumberToObject(image, "width", 100);
-  cJSON_AddNumberToObject(image, "height", 80);
-  cJSON_AddNumberToObject(image, "pixel_spacing_mm", 0.2);
-  cJSON* ph = cJSON_AddObjectToObject(r, "phantom");
-  cJSON_AddStringToObject(ph, "name", "grid3");
-  cJSON* pts = cJSON_AddArrayToObject(ph, "points");
-  for (int id = 0; id < 9; ++id) {
-    const double p[4] = {double(id), 10.0 * (id % 3), 10.0 * (id / 3), 0.0};
-    cJSON_AddItemToArray(pts, cJSON_CreateDoubleArray(p, 4));
-  }
-  cJSON_AddStringToObject(r, "device", "test");
-  cJSON* views = cJSON_AddArrayToObject(r, "views");
-  for (int j = 0; j < 4; ++j) {
-    cJSON* v = cJSON_CreateObject();
-    cJSON_AddNumberToObject(v, "alpha_deg", 10.0 * j);
-    cJSON_AddNumberToObject(v, "beta_deg", -5.0 * j);
-    cJSON_AddNumberToObject(v, "sid_mm", 1000);
-    cJSON_AddStringToObject(v, "setup", "motion");
-    cJSON* vp = cJSON_AddArrayToObject(v, "points");
-    for (int id = 0; id < 9; ++id) {
-      const double p[3] = {double(id), 20.0 + 5.0 * (id % 3) + j, 20.0 + 5.0 * (id / 3)};
-      cJSON_AddItemToArray(vp, cJSON_CreateDoubleArray(p, 3));
-    }
-    cJSON_AddItemToArray(views, v);
-  }
-  return root;
-}
-
-cJSON* view(cJSON* doc, int j) {
-  return cJSON_GetArrayItem(cJSON_GetObjectItem(doc, "views"), j);
-}
-cJSON* view_point(cJSON* doc, int j, int k) {
-  return cJSON_GetArrayItem(cJSON_GetObjectItem(view(doc, j), "points"), k);
-}
-
-std::string print(const cJSON* doc) {
-  std::unique_ptr<char, decltype(&cJSON_free)> s(cJSON_Print(doc), &cJSON_free);
-  return s.get();
-}
-
-// Reads `text` from a file named after the test and returns the DatasetError's message.
-std::string error_of(const std::string& text, const std::string& name, std::string* path_out) {
-  const std::string path = temp_path(name + ".json");
-  write_file(path, text);
-  *path_out = path;
-  try {
-    read_dataset(path);
-  } catch (const DatasetError& e) {
-    std::remove(path.c_str());
-    return e.what();
-  }
-  std::remove(path.c_str());
-  ADD_FAILURE() << "read_dataset accepted " << name;
-  return "";
-}
-
-void expect_names(const std::string& msg, const std::string& path,
-                  std::initializer_list<const char*> parts) {
-  EXPECT_NE(msg.find(path), std::string::npos) << msg;
-  for (const char* p : parts)
-    EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
-}
+using namespace test;
 
 TEST(DatasetRead, BaseDocumentIsValid) {
   const std::string path = temp_path("base.json");
@@ -247,8 +168,10 @@ TEST(DatasetRead, InvalidJsonNamesLine) {
   for (std::size_t i = 0; i < at; ++i) line += text[i] == '\n';
   std::string path;
   const std::string msg = error_of(text, "json", &path);
-  expect_names(msg, path, {"not valid JSON"});
-  EXPECT_NE(msg.find("line " + std::to_string(line)), std::string::npos) << msg;
+  expect_names(msg, path, {"expected a key in double quotes"});
+  const std::size_t column = at - text.rfind('\n', at);  // from 1, in bytes
+  EXPECT_NE(msg.find("line " + std::to_string(line) + ", column " + std::to_string(column)),
+            std::string::npos) << msg;
 }
 
 TEST(DatasetRead, MissingFile) {

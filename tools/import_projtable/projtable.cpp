@@ -1,5 +1,7 @@
 #include "import_projtable/projtable.hpp"
 
+#include "dataset/physical_ranges.hpp"
+
 #include "sim/sim.hpp"
 #include "truth/truth.hpp"
 
@@ -106,6 +108,15 @@ ProjTable read_projtable(const std::string& path) {
     const auto ang = numbers(lines[l], path, l + 1, 2);
     v.primary_deg = ang[0];
     v.secondary_deg = ang[1];
+    // A table's primary angle may start anywhere in a turn (it is unwrapped and centred
+    // below), but not beyond one; the secondary is a console's CRA/CAU angle.
+    if (!(std::abs(v.primary_deg) <= 360))
+      fail(path, l + 1, "primary angle " + num(v.primary_deg) +
+                            " deg is outside [-360, 360]; give degrees within one turn");
+    if (!(std::abs(v.secondary_deg) <= kBetaMaxAbsDeg))
+      fail(path, l + 1, "secondary angle " + num(v.secondary_deg) +
+                            " deg is outside the C-arm's range [-" + num(kBetaMaxAbsDeg) + ", " +
+                            num(kBetaMaxAbsDeg) + "]");
     for (int r = 0; r < 3; ++r) {
       l = next();
       const auto row = numbers(lines[l], path, l + 1, 4);
@@ -193,8 +204,11 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
     if (i) primary[i] += 360.0 * std::round((primary[i - 1] - primary[i]) / 360.0);
     secondary_sum += table.views[i].secondary_deg;
   }
+  // A table's primary-angle zero is not the console's LAO/RAO zero (CONRAD's Artis sweep
+  // runs 223 -> 28 deg), so the sweep is centred on 0: a 195-degree sweep then lies inside
+  // the C-arm's physical range, and the constant offset goes into the chain's E0.
   const auto [lo, hi] = std::minmax_element(primary.begin(), primary.end());
-  const double shift = -360.0 * std::round(0.5 * (*lo + *hi) / 360.0);
+  const double shift = -0.5 * (*lo + *hi);
   imp.secondary_written_deg = std::round(10.0 * secondary_sum / table.views.size()) / 10.0;
   std::vector<ImportTruthView> all;
   std::vector<double> sids;
