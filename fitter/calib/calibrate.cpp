@@ -1,8 +1,10 @@
 #include "calib/calibrate.hpp"
 
 #include "calib/chain_problem.hpp"
+#include "blob/blob.hpp"
 #include "calib/fit_tools.hpp"
 #include "init/initialize.hpp"
+#include "init/input_checks.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -43,13 +45,42 @@ bool has_plate_series(const Dataset& d) {
   return sids.size() >= 3;
 }
 
+// What the default runtime can load (fitter/blob/blob.hpp), checked before the fit rather
+// than by the blob writer after it.
+void check_blob_limits(const Dataset& d, ModelKind kind, double sid_main) {
+  const std::size_t n_main = usable_motion_views(d, sid_main, false).size();
+  const std::size_t n_all = usable_motion_views(d, 0, true).size();
+  const std::size_t n_domain = kind == ModelKind::M3 ? n_all : n_main;
+  if (n_domain > kBlobMaxViews)
+    throw FitError("the model would list " + std::to_string(n_domain) +
+                   " calibrated views; the blob format holds at most " +
+                   std::to_string(kBlobMaxViews) + " (CARM_MAX_VIEWS): calibrate from fewer views");
+  auto refuse = [&](const char* name, std::size_t limit, const char* macro) {
+    throw FitError("model " + std::string(name) + " stores every calibrated view and the default "
+                   "runtime loads at most " + std::to_string(limit) + " (" + macro + "); this "
+                   "dataset has " + std::to_string(n_main) + " views at SID " + fmt(sid_main, 1) +
+                   " mm: choose --model m2 (one polynomial for any number of views), calibrate "
+                   "from fewer views, or build the runtime with -D" + macro + "=" +
+                   std::to_string(n_main) + " and use that build everywhere the blob is read");
+  };
+  if (kind == ModelKind::M1 && n_main > kBlobMaxM1Views)
+    refuse("m1", kBlobMaxM1Views, "CARM_MAX_M1_VIEWS");
+  if (kind == ModelKind::PerView && n_main > kBlobMaxPerViewViews)
+    refuse("per-view", kBlobMaxPerViewViews, "CARM_MAX_PER_VIEW_VIEWS");
+}
+
 }  // namespace
 
 void FitOptions::validate() const {
   auto bad = [](const std::string& m) { throw std::invalid_argument(m); };
-  if (deg_u < -1 || deg_u > 8) bad("FitOptions::deg_u must be -1 (cross-validate) or 0..8");
-  if (deg_v < -1 || deg_v > 8) bad("FitOptions::deg_v must be -1 (cross-validate) or 0..8");
-  if (max_degree < 0 || max_degree > 8) bad("FitOptions::max_degree must be in 0..8");
+  // The blob stores polynomials up to degree kBlobMaxPolyDegree (CARM_MAX_POLY_DEGREE).
+  const std::string dmax = std::to_string(kBlobMaxPolyDegree);
+  if (deg_u < -1 || deg_u > kBlobMaxPolyDegree)
+    bad("FitOptions::deg_u must be -1 (cross-validate) or 0.." + dmax + " (the blob's limit)");
+  if (deg_v < -1 || deg_v > kBlobMaxPolyDegree)
+    bad("FitOptions::deg_v must be -1 (cross-validate) or 0.." + dmax + " (the blob's limit)");
+  if (max_degree < 0 || max_degree > kBlobMaxPolyDegree)
+    bad("FitOptions::max_degree must be in 0.." + dmax + " (the blob's limit)");
   if (cv_folds < 2) bad("FitOptions::cv_folds must be >= 2");
   if (!std::isfinite(huber_px)) bad("FitOptions::huber_px must be finite");
   if (!(reject_sigmas > 0) || !std::isfinite(reject_sigmas))
@@ -61,6 +92,8 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
   opt.validate();
   if (data.phantom.empty()) throw FitError("the dataset has no phantom control points");
+  if (const std::string why = degenerate_phantom_reason(data); !why.empty())
+    throw FitError("phantom: " + why);
   const auto sids = motion_sids(data);
   if (sids.empty())
     throw FitError("the dataset has no motion views (setup \"motion\"): nothing to calibrate");
@@ -98,6 +131,8 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
     ctx.note("motion views at " + std::to_string(sids.size()) + " SIDs: model " +
              model_kind_name(kind) + " uses the " + std::to_string(n_main) +
              " views at SID " + fmt(sid_main, 1) + " mm only");
+
+  check_blob_limits(data, kind, sid_main);
 
   FitResult res = ctx.run(kind, sid_main);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

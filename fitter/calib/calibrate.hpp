@@ -23,6 +23,10 @@ struct FitOptions {
   double reject_sigmas = 5.0;     // reject points beyond this many robust sigmas
   int max_iterations = 100;
   std::uint32_t seed = 1;         // recorded in the output (fold assignment)
+  // Return a fit the quality gate refuses (residuals far above the per-view baseline or
+  // the detection noise), and the physics checks' findings, as notes instead of throwing
+  // QualityGateError / FitError (carm-fit --accept-poor-fit).
+  bool accept_poor_fit = false;
   // Progress: a stage name and a fraction in [0, 1]; may be empty.
   std::function<void(const std::string& stage, double fraction)> progress;
 
@@ -87,13 +91,31 @@ struct FitResult {
   std::vector<UncertaintyRow> uncertainty;
   std::vector<std::string> notes;  // what was held, what was chosen and why
   double seconds = 0;
+  // The quality gate (docs/model.md, "Quality gate"): the RMS of per-view cameras (own pose
+  // and principal point, the model's f) over the same points, and the verdict.
+  double per_view_rms_px = 0;
+  bool gate_passed = true;  // false only when FitOptions::accept_poor_fit let it through
+  std::string gate_reason;  // why the gate refused (empty when it passed)
 };
 
 struct FitError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Throws FitError with a reason a service engineer can act on.
+// The fit ran but its residuals are far above what its own per-view cameras, or the
+// detection noise, leave: the model is not what the data says (carm-fit exit 4). The
+// message gives the figures and the likeliest causes in order.
+struct QualityGateError : FitError {
+  using FitError::FitError;
+};
+
+// Throws FitError with a reason a service engineer can act on, and QualityGateError when
+// the fit fails the quality gate (unless opt.accept_poor_fit).
 FitResult calibrate(const Dataset& data, const FitOptions& opt = {});
+
+// Quality-gate thresholds (docs/model.md, "Quality gate", with the measured margins).
+constexpr double kGateExcessFloorPx = 3.0;   // excess rms never refused below this
+constexpr double kGateExcessRatio = 4.0;     // excess rms refused above this x per-view rms
+constexpr double kGateNoisePx = 3.0;         // per-view rms itself refused above this
 
 }  // namespace carm::fit

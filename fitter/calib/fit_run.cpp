@@ -3,6 +3,7 @@
 #include "calib/fit_tools.hpp"
 
 #include "init/initialize.hpp"
+#include "init/input_checks.hpp"
 #include "truth/truth.hpp"
 
 #include <algorithm>
@@ -53,19 +54,6 @@ class JacobianRows final : public solve::ResidualSink {
   int ng_, nl_;
 };
 
-std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid) {
-  std::vector<int> out;
-  for (std::size_t i = 0; i < d.views.size(); ++i) {
-    const DatasetView& v = d.views[i];
-    if (v.setup != Setup::Motion) continue;
-    if (!any_sid && std::fabs(v.sid_mm - sid) > 0.5) continue;
-    int known = 0;
-    for (const ImagePoint& p : v.points) known += d.phantom.count(p.id) ? 1 : 0;
-    if (known >= 8) out.push_back(static_cast<int>(i));
-  }
-  return out;
-}
-
 }  // namespace
 
 // initialize() found no two views of one alpha with betas a degree or more apart, so it held
@@ -86,18 +74,74 @@ void FitContext::hold_r_if_not_estimated(const InitResult& init, Fit* fit) {
   fit->held.push_back(h);
 }
 
+// f pitch ~ SID for the motion views at other SIDs than the initialised ones: each view's
+// pose from the initial chain (it does not depend on the SID), then its own f, u0, v0 by
+// linear least squares (u = f x / z + u0, v = f y / z + v0).
+void FitContext::check_other_sids(const InitResult& init, double sid_main) {
+  // initialize() names the degenerate views at its SID; these are the others'.
+  for (std::size_t j = 0; j < data_.views.size(); ++j) {
+    const DatasetView& v = data_.views[j];
+    if (v.setup != Setup::Motion || std::fabs(v.sid_mm - sid_main) <= 0.5) continue;
+    const std::string why = degenerate_view_reason(data_, static_cast<int>(j));
+    if (!why.empty())
+      note("init: " + describe_view_in_file(data_, static_cast<int>(j)) +
+           " skipped as degenerate: " + why);
+  }
+  std::vector<ViewFocal> extra;
+  for (int j : usable_motion_views(data_, 0, true)) {
+    const DatasetView& v = data_.views[j];
+    if (std::fabs(v.sid_mm - sid_main) <= 0.5) continue;
+    const Mat4 T = T_w_cam(init.kin, v.alpha_deg, v.beta_deg);
+    const Mat3 R = T.topLeftCorner<3, 3>().transpose();
+    const Vec3 t = -R * T.topRightCorner<3, 1>();
+    Eigen::MatrixXd A(2 * v.points.size(), 3);
+    Eigen::VectorXd b(2 * v.points.size());
+    int n = 0;
+    for (const ImagePoint& p : v.points) {
+      const auto it = data_.phantom.find(p.id);
+      if (it == data_.phantom.end()) continue;
+      const Vec3 Xc = R * it->second + t;
+      A.row(2 * n) << Xc.x() / Xc.z(), 1, 0;
+      A.row(2 * n + 1) << Xc.y() / Xc.z(), 0, 1;
+      b(2 * n) = p.u;
+      b(2 * n + 1) = p.v;
+      ++n;
+    }
+    const Eigen::Vector3d x = A.topRows(2 * n).colPivHouseholderQr().solve(b.head(2 * n));
+    extra.push_back({j, x(0)});
+  }
+  if (extra.empty()) return;
+  PoseSet ps;
+  ps.views = init.views;
+  ps.f_px = init.f_px;
+  std::vector<std::string> found;
+  try {
+    const std::string figures = check_focal_against_sid(data_, ps, extra, opt_.accept_poor_fit, &found);
+    note("init: views at other SIDs: " + figures);
+  } catch (const ImplausibleInputError& e) {
+    throw FitError(e.what());
+  }
+  for (const std::string& n : found) note("init: " + n);
+}
+
 FitResult FitContext::run(ModelKind kind, double sid_main) {
   auto progress = [&](const std::string& s, double f) {
     if (opt_.progress) opt_.progress(s, f);
   };
   progress("init", 0.0);
   InitResult init;
+  InitOptions io;
+  io.physics_checks = true;
+  io.physics_as_notes = opt_.accept_poor_fit;
   try {
-    init = initialize(data_, sid_main);
+    init = initialize(data_, sid_main, io);
+  } catch (const ImplausibleInputError& e) {
+    throw FitError(e.what());
   } catch (const InitError& e) {
     throw FitError(std::string("cannot find a starting point: ") + e.what());
   }
   for (const std::string& n : init.notes) note("init: " + n);
+  check_other_sids(init, sid_main);
 
   std::vector<ViewKey> keys;
   for (int i : init.views) keys.push_back({data_.views[i].alpha_deg, data_.views[i].beta_deg,
@@ -267,24 +311,37 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   std::vector<solve::SolveSummary> pv_sums;
   cams = per_view_fits(fit, &pv_active, &pv_sums);
 
+  // Residuals of the per-view cameras: the model for PerView, the gate's baseline for all.
+  std::vector<Eigen::Vector2d> r_pv(fit.data.X.size(), Eigen::Vector2d::Zero());
+  for (int j = 0; j < nviews; ++j) {
+    const ChainView& v = fit.data.views[j];
+    Mat34 P;
+    Mat3 K;
+    K << cams[j].f, 0, cams[j].u0, 0, cams[j].f, cams[j].v0, 0, 0, 1;
+    P.leftCols<3>() = K * cams[j].R;
+    P.col(3) = K * cams[j].t;
+    for (int i = v.begin; i < v.end; ++i) {
+      Eigen::Vector2d uv;
+      if (!project(P, fit.data.X[i], &uv)) uv = Eigen::Vector2d(1e6, 1e6);
+      r_pv[i] = uv - fit.data.uv[i];
+    }
+  }
+  {
+    double ss = 0;
+    int cnt = 0;
+    for (std::size_t i = 0; i < r_pv.size(); ++i)
+      if (pv_active[i]) {
+        ss += r_pv[i].squaredNorm();
+        ++cnt;
+      }
+    res->per_view_rms_px = cnt ? std::sqrt(ss / cnt) : 0;
+  }
+
   // Residual figures of the final model (the per-view cameras for PerView).
   std::vector<Eigen::Vector2d> r;
   std::vector<bool> active = fit.active;
   if (kind == ModelKind::PerView) {
-    r.assign(fit.data.X.size(), Eigen::Vector2d::Zero());
-    for (int j = 0; j < nviews; ++j) {
-      const ChainView& v = fit.data.views[j];
-      Mat34 P;
-      Mat3 K;
-      K << cams[j].f, 0, cams[j].u0, 0, cams[j].f, cams[j].v0, 0, 0, 1;
-      P.leftCols<3>() = K * cams[j].R;
-      P.col(3) = K * cams[j].t;
-      for (int i = v.begin; i < v.end; ++i) {
-        Eigen::Vector2d uv;
-        if (!project(P, fit.data.X[i], &uv)) uv = Eigen::Vector2d(1e6, 1e6);
-        r[i] = uv - fit.data.uv[i];
-      }
-    }
+    r = r_pv;
     active = pv_active;
     note("per-view: each view has its own E (6) and u0, v0; f is held at the M1 value " +
          fmt(fit.state.f, 2) + " px because a single planar view cannot separate f from "
@@ -599,9 +656,48 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   if (!res->rejected.empty())
     note(std::to_string(res->rejected.size()) + " points rejected beyond " +
          fmt(opt_.reject_sigmas, 1) + " robust sigmas (1.4826 MAD)");
+  quality_gate(kind, res);
   res->log = log_;
   res->cv = cv_rows_;
   res->notes = notes_;
+}
+
+void FitContext::quality_gate(ModelKind kind, FitResult* res) {
+  const double pv = res->per_view_rms_px, rms = res->rms_px;
+  // The part of the model's RMS that its own per-view cameras explain away.
+  const double excess = std::sqrt(std::max(0.0, rms * rms - pv * pv));
+  const double limit = std::max(kGateExcessFloorPx, kGateExcessRatio * pv);
+  std::string why;
+  // Dumay is the ideal model, compared against, not gated by its distance to per-view.
+  if (kind != ModelKind::PerView && kind != ModelKind::Dumay && excess > limit)
+    why = "model " + std::string(model_kind_name(kind)) + " leaves " + fmt(rms, 2) +
+          " px rms where per-view cameras (own pose and principal point, f " +
+          "held) leave " + fmt(pv, 2) + " px on the same points: an excess of " +
+          fmt(excess, 2) + " px, above the limit max(" + fmt(kGateExcessFloorPx, 1) + " px, " +
+          fmt(kGateExcessRatio, 1) + " x per-view) = " + fmt(limit, 2) + " px";
+  else if (pv > kGateNoisePx)
+    why = "even per-view cameras (own pose and principal point) leave " + fmt(pv, 2) +
+          " px rms, above the " + fmt(kGateNoisePx, 1) + " px a pinhole camera leaves on "
+          "detected points";
+  const bool noise = !why.empty() && why.rfind("even per-view", 0) == 0;
+  if (why.empty()) {
+    note(std::string(kind == ModelKind::Dumay ? "quality gate (noise test only for the ideal "
+                                                "dumay model) passed"
+                                              : "quality gate passed") + ": rms " + fmt(rms, 3) + " px, per-view cameras " + fmt(pv, 3) +
+         " px, excess " + fmt(excess, 3) + " px (limit " + fmt(limit, 2) + " px)");
+    return;
+  }
+  // Angles cannot spoil per-view cameras: when even they fail, the phantom or the images do.
+  why += noise ? "; likeliest causes, in order: a phantom file that is not the one imaged "
+                 "(or mislabelled points), image distortion (image intensifier: detect with "
+                 "--dewarp)"
+               : "; likeliest causes, in order: angles in radians or in the wrong field, alpha "
+                 "and beta swapped, a phantom file that is not the one imaged (or in other "
+                 "units), image distortion (image intensifier: detect with --dewarp)";
+  res->gate_passed = false;
+  res->gate_reason = why;
+  if (!opt_.accept_poor_fit) throw QualityGateError("quality gate: " + why);
+  note("quality gate refused the fit and --accept-poor-fit accepted it: " + why);
 }
 
 }  // namespace carm::fit

@@ -1,6 +1,7 @@
 #include "calib/fit_tools.hpp"
 
 #include "init/initialize.hpp"
+#include "init/input_checks.hpp"
 #include "truth/truth.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -109,6 +110,20 @@ ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_ind
     d.views.push_back(std::move(v));
   }
   return d;
+}
+
+std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid) {
+  std::vector<int> out;
+  for (std::size_t i = 0; i < d.views.size(); ++i) {
+    const DatasetView& v = d.views[i];
+    if (v.setup != Setup::Motion) continue;
+    if (!any_sid && std::fabs(v.sid_mm - sid) > 0.5) continue;
+    int known = 0;
+    for (const ImagePoint& p : v.points) known += d.phantom.count(p.id) ? 1 : 0;
+    if (known >= 8 && degenerate_view_reason(d, static_cast<int>(i)).empty())
+      out.push_back(static_cast<int>(i));
+  }
+  return out;
 }
 
 std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p) {

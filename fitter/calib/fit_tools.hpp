@@ -28,6 +28,10 @@ AnglePoly poly_frame(const std::vector<ViewKey>& views, int degree);
 ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_indices,
                            const AnglePoly& frame, int deg_u, int deg_v);
 
+// The motion views at `sid` (within 0.5 mm; any SID when any_sid) with 8 or more points of
+// known id that are not degenerate (init/input_checks.hpp): the views a model can use.
+std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid);
+
 // Per-point residuals (2 each) of a problem at its current state; inactive points too.
 std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p);
 
@@ -76,6 +80,9 @@ class FitContext {
                   const std::vector<std::string>& always_fixed, const std::string& name,
                   bool check_identifiability);
   void hold_r_if_not_estimated(const InitResult& init, Fit* fit);
+  void check_other_sids(const InitResult& init, double sid_main);
+  // Refuses (QualityGateError) a fit far above its per-view baseline or the noise.
+  void quality_gate(ModelKind kind, FitResult* res);
   solve::SolveOptions solve_options(const Fit& fit) const;
   std::string design_words(const ChainData& d) const;
   void cross_validate(const Fit& m1, int* du, int* dv, std::vector<double>* cu,

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <sstream>
 
+#include "init/input_checks.hpp"
 #include "init/zhang.hpp"
 
 namespace carm::fit {
@@ -271,14 +272,26 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
                           " skipped: " + std::to_string(v.points.size()) + " points, fewer than 8");
       continue;
     }
+    const std::string why = degenerate_view_reason(data, int(j));
+    if (!why.empty()) {
+      res.notes.push_back(describe_view_in_file(data, int(j)) + " skipped as degenerate: " + why);
+      res.skipped_degenerate.push_back(int(j));
+      continue;
+    }
     sid_min = std::min(sid_min, v.sid_mm);
     sid_max = std::max(sid_max, v.sid_mm);
     used.push_back(int(j));
   }
-  if (used.size() < 3)
+  if (used.size() < 3) {
+    std::string skipped;
+    for (int j : res.skipped_degenerate)
+      skipped += (skipped.empty() ? "; skipped as degenerate: " : "; ") + describe_view(data, j) +
+                 ": " + degenerate_view_reason(data, j);
     throw InitError("initialize: " + std::to_string(used.size()) + " usable motion views " +
                     (sid_mm > 0 ? fmt("at SID %.1f mm", sid_mm) : std::string("(any SID)")) +
-                    "; Zhang's method needs at least 3 views with 8 or more points each");
+                    "; Zhang's method needs at least 3 views with 8 or more points each" +
+                    skipped);
+  }
   if (sid_max - sid_min > 1.0)
     throw InitError("initialize: the motion views span SIDs " +
                     fmt("%.1f to %.1f mm", sid_min, sid_max) +
@@ -324,6 +337,18 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   if (z.rms > 5.0)
     res.notes.push_back("Zhang's RMS is " + fmt("%.2f px", z.rms) +
                         ": check the point labels and the lens distortion correction");
+
+  if (opt.physics_checks) {
+    // Before (12)-(21): wrong units or axes would surface there as a misleading failure.
+    const PoseSet ps{used, z.R, z.t, z.f};
+    std::string figures;
+    for (const std::string& f :
+         {check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes),
+          check_magnification(data, ps, opt.physics_as_notes, &res.notes),
+          check_focal_against_sid(data, ps, {}, opt.physics_as_notes, &res.notes)})
+      if (!f.empty()) figures += (figures.empty() ? "" : "; ") + f;
+    res.notes.push_back("physics checks: " + figures);
+  }
 
   std::vector<UsedView> vs;
   for (std::size_t j = 0; j < used.size(); ++j) {

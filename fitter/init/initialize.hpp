@@ -35,12 +35,17 @@ struct InitOptions {
   // are dropped as gross outliers and the solve repeated (fast solver only; <= 0: keep all).
   double zhang_reject_sigmas = 5.0;
   bool verbose = false;  // print the stages and their timings to stderr
+  // The physics checks of init/input_checks.hpp on Zhang's poses (angle units and axes,
+  // magnification, f pitch ~ SID): off for the bare initialisation, on in calibrate().
+  bool physics_checks = false;
+  bool physics_as_notes = false;  // report their findings as notes, do not throw
 };
 
 struct InitResult {
   Kinematics kin;          // r, a, p (p_y = 0 where the axis meets the ref x-z plane), Eac, E0
   double f_px = 0;         // the common focal length of Zhang's method
   std::vector<int> views;  // indices into Dataset::views that were used
+  std::vector<int> skipped_degenerate;  // motion views at this SID skipped as degenerate
   std::vector<Eigen::Vector2d> pp;  // principal point of each used view
   std::vector<Mat3> view_R;         // Zhang's per-view extrinsics, world -> camera
   std::vector<Vec3> view_t;
@@ -59,7 +64,8 @@ struct InitError : std::runtime_error {
 
 // Uses the views whose setup is Motion and whose SID equals `sid_mm` within 0.5 mm
 // (all motion views when sid_mm <= 0; then they must share one SID, or InitError).
-// Views with fewer than 8 labelled points are skipped (noted). A planar phantom must lie
+// Views with fewer than 8 labelled points, and degenerate views (points coincident or on
+// one line, init/input_checks.hpp), are skipped and named in the notes. A planar phantom must lie
 // in Z = 0; a non-planar (or tilted planar) one needs Dataset::pixel_spacing_mm > 0 for
 // the intrinsic guess f = SID / pixel spacing. Throws InitError with a reason when the
 // design cannot give a starting point (fewer than 3 usable views, unknown ids, ...).

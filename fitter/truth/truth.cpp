@@ -1,5 +1,7 @@
 #include "truth/truth.hpp"
 
+#include "json/json_strict.hpp"
+
 #include <cjson/cJSON.h>
 
 #include <Eigen/Dense>
@@ -79,10 +81,6 @@ double mean_truth_error_px(const Mat34& P_true, const Mat34& P_fit,
 
 namespace {
 
-struct JsonDeleter {
-  void operator()(cJSON* j) const { cJSON_Delete(j); }
-};
-
 [[noreturn]] void fail(const std::string& path, const std::string& what) {
   throw TruthFileError(path + ": " + what);
 }
@@ -161,14 +159,33 @@ std::vector<TruthView> read_views(const std::string& path, const cJSON* views,
 }  // namespace
 
 Truth read_truth_json(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open the truth file (check the path; carm-sim writes truth.json)");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  std::unique_ptr<cJSON, JsonDeleter> root(cJSON_ParseWithLength(text.data(), text.size()));
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail(path, "cannot open the truth file (check the path; carm-sim writes truth.json)");
+  }
+  // Strict JSON (fitter/json): trailing text, NaN, duplicate keys are refused by JSON path.
+  JsonLimits limits;
+  limits.max_string_bytes = 1u << 16;  // free-text notes of the importers
+  json::Tree root;
+  try {
+    root = parse_strict_json(read_json_text(path, limits), path, limits);
+  } catch (const JsonError& e) {
+    throw TruthFileError(e.what());
+  }
   if (!root) fail(path, "not valid JSON");
   if (!cJSON_IsObject(root.get())) fail(path, "the top level is not a JSON object");
+  // Optional in the file (carm-import-projtable writes neither); when given, they must say so.
+  if (const cJSON* f = cJSON_GetObjectItemCaseSensitive(root.get(), "format")) {
+    const std::string fs = cJSON_IsString(f) ? f->valuestring : "";
+    if (fs.size() < 6 || fs.compare(fs.size() - 6, 6, "-truth") != 0)
+      fail(path, "format: \"" + fs + "\" is not a truth file's format (carm-sim writes "
+                 "\"carm-sim-truth\"); pass the truth.json written with the dataset");
+  }
+  if (const cJSON* v = cJSON_GetObjectItemCaseSensitive(root.get(), "version"))
+    if (!cJSON_IsNumber(v) || v->valuedouble != 1)
+      fail(path, "version: " + std::string(cJSON_IsNumber(v) ? std::to_string(v->valueint)
+                                                             : "not a number") +
+                     " is not a version this reader knows (1); use the carm-sim of this release");
 
   Truth t;
   t.path = path;

@@ -9,3 +9,7 @@ gtest_discover_tests(test_chain_jacobian)
 add_executable(test_calibrate test_calibrate.cpp)
 target_link_libraries(test_calibrate PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
 gtest_discover_tests(test_calibrate PROPERTIES TIMEOUT 120)
+
+add_executable(test_input_checks test_input_checks.cpp)
+target_link_libraries(test_input_checks PRIVATE carm_calib carm_sim GTest::gtest_main)
+gtest_discover_tests(test_input_checks PROPERTIES TIMEOUT 120)

@@ -5,6 +5,7 @@
 #include "report.hpp"
 #include "sim/sim.hpp"
 #include "truth/truth.hpp"
+#include "truth/truth_match.hpp"
 
 #include <cjson/cJSON.h>
 #include <gtest/gtest.h>
@@ -214,7 +215,92 @@ TEST(TruthFile, BadFilesNameThePathAndTheField) {
   std::remove(path.c_str());
 }
 
+// Strict JSON and the header fields: each refused naming the file and the field.
+TEST(TruthFile, StrictJsonFormatAndVersionAreChecked) {
+  const std::string view = R"({"alpha_deg": 0, "beta_deg": 0, "sid_mm": 1000, "P": )";
+  const std::string P = "[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 1]]}";
+  const std::pair<std::string, std::string> cases[] = {
+      {R"({"format": "carm-dataset", "views": [)" + view + P + "]}", "format"},
+      {R"({"version": 2, "views": [)" + view + P + "]}", "version"},
+      {R"({"views": [)" + view + "[[NaN, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 1]]}]}", "views[0].P"},
+      {R"({"views": [)" + view + P + "]} trailing", "top level"},
+  };
+  const std::string path = temp_path("strict_truth.json");
+  for (const auto& [text, field] : cases) {
+    std::ofstream(path) << text;
+    try {
+      read_truth_json(path);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const TruthFileError& e) {
+      const std::string w = e.what();
+      EXPECT_EQ(w.rfind(path, 0), 0u) << w;
+      EXPECT_NE(w.find(field), std::string::npos) << w;
+    }
+  }
+  std::ofstream(path) << R"({"format": "carm-sim-truth", "version": 1, "views": [)" + view + P + "]}";
+  EXPECT_EQ(read_truth_json(path).views.size(), 1u);
+  std::remove(path.c_str());
+}
+
+// A truth file of another C-arm, or of other views, is refused before the fit, naming the
+// file and the first view that does not correspond (today: "truth mean 97 px" and no more).
+TEST(TruthFile, ATruthOfAnotherCarmOrRunIsRefused) {
+  SimOptions opt;
+  SimTruth own, other, fewer;
+  const Dataset data = simulate(default_carm(), opt, &own);
+  simulate(random_carm(5), opt, &other);
+  SimOptions less = opt;
+  less.orientations.resize(20);
+  simulate(default_carm(), less, &fewer);
+  auto write = [](const std::string& name, const SimTruth& t) {
+    const std::string path = temp_path(name);
+    std::ofstream(path) << truth_to_json(t);
+    return path;
+  };
+  const std::string own_path = write("own_truth.json", own);
+  EXPECT_NO_THROW(check_truth_matches(data, read_truth_json(own_path), own_path));
+
+  const std::string other_path = write("other_truth.json", other);
+  try {
+    check_truth_matches(data, read_truth_json(other_path), other_path);
+    FAIL() << "another C-arm's truth accepted";
+  } catch (const TruthFileError& e) {
+    const std::string w = e.what();
+    EXPECT_EQ(w.rfind(other_path + ": views[0].P: ", 0), 0u) << w;
+    EXPECT_NE(w.find("another C-arm or run"), std::string::npos) << w;
+  }
+  const std::string fewer_path = write("fewer_truth.json", fewer);
+  try {
+    check_truth_matches(data, read_truth_json(fewer_path), fewer_path);
+    FAIL() << "a truth of other views accepted";
+  } catch (const TruthFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("20 views, but the dataset"), std::string::npos)
+        << e.what();
+  }
+  Dataset shifted = data;
+  shifted.views[4].beta_deg += 1.0;
+  try {
+    check_truth_matches(shifted, read_truth_json(own_path), own_path);
+    FAIL() << "views that do not correspond accepted";
+  } catch (const TruthFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("views[4]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("do not correspond"), std::string::npos) << e.what();
+  }
+  for (const std::string& p : {own_path, other_path, fewer_path}) std::remove(p.c_str());
+}
+
 // ---- arguments -------------------------------------------------------------------------
+
+TEST(Args, AcceptPoorFitAndTheGatesExitCode) {
+  EXPECT_FALSE(parse_args({"d.json", "-o", "m.carm"}).accept_poor_fit);
+  EXPECT_TRUE(parse_args({"d.json", "-o", "m.carm", "--accept-poor-fit"}).accept_poor_fit);
+  EXPECT_EQ(kExitQualityGate, 4);
+  const std::string u = usage_text();
+  EXPECT_NE(u.find("--accept-poor-fit"), std::string::npos);
+  EXPECT_NE(u.find("  4  the fit ran but the quality gate refused it"), std::string::npos);
+  EXPECT_NE(u.find("degrees 0..6"), std::string::npos);
+  EXPECT_THROW(parse_args({"d.json", "-o", "m.carm", "--deg", "7,1"}), UsageError);
+}
 
 TEST(Args, FullCommandLine) {
   const CliOptions o = parse_args({"d.json", "-o", "out/m.carm", "--model", "m2", "--deg", "2,3",

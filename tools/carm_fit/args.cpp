@@ -79,6 +79,8 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       o.quiet = true;
     } else if (a == "--no-baselines") {
       o.baselines = false;
+    } else if (a == "--accept-poor-fit") {
+      o.accept_poor_fit = true;
     } else if (a.size() > 1 && a[0] == '-') {
       throw UsageError("unknown option \"" + a + "\"");
     } else {
@@ -118,14 +120,19 @@ Options:
                            model the data supports (M3 with a plate series or >= 2 SIDs,
                            else M2, else M1), and carm-fit says why
   --report R.json          the fit report (default: MODEL.report.json beside the blob)
-  --deg U,V                degrees of the u0, v0 polynomials (M2, M3); default: chosen by
-                           cross-validation over whole orientations
+  --deg U,V                degrees 0..6 of the u0, v0 polynomials (M2, M3; 6 is the
+                           blob's limit); default: chosen by cross-validation over whole
+                           orientations
   --seed N                 seed of the cross-validation folds, recorded in the outputs
                            (default 1)
   --truth TRUTH.json       carm-sim's truth file: also report the error against truth
                            (mean px over a 200 mm lattice around the isocentre) at every
                            calibrated view
   --no-baselines           skip the Dumay and per-view comparison fits
+  --accept-poor-fit        write the model even when the quality gate refuses it
+                           (residuals far above the per-view baseline or the noise,
+                           docs/model.md) or the input checks find the angles, SIDs or
+                           phantom implausible; the findings go into the report's notes
   --phantom BOARD.json     image input: the board (default: the paper's board, docs/board.md)
   --dewarp                 image input: fit and remove image-intensifier distortion per
                            view (flat panels: leave it off); recorded in the blob
@@ -139,6 +146,8 @@ Exit status:
   0  the model was written
   1  bad input (dataset, truth file) or the fit failed; the message names the input
   2  usage error (bad or missing option)
+  4  the fit ran but the quality gate refused it (the message gives the figures and the
+     likeliest causes); nothing was written; --accept-poor-fit writes it anyway
 )";
 }
 

@@ -23,6 +23,7 @@ struct CliOptions {
   std::uint32_t seed = 1;
   bool quiet = false;
   bool baselines = true;              // also fit Dumay and per-view for comparison
+  bool accept_poor_fit = false;       // write a fit the quality gate refuses (FitOptions)
   bool help = false;
 };
 
@@ -45,6 +46,6 @@ std::string report_path_for(const std::string& blob_path);
 std::string usage_text();
 
 // Exit codes, documented in --help.
-enum ExitCode { kExitOk = 0, kExitFailure = 1, kExitUsage = 2 };
+enum ExitCode { kExitOk = 0, kExitFailure = 1, kExitUsage = 2, kExitQualityGate = 4 };
 
 }  // namespace carm::fit

@@ -44,13 +44,20 @@ ImageInput image_input_from_views(const std::vector<ImageView>& views) {
 bool find_image_folder(const std::string& path, ImageInput* in) {
   std::error_code ec;
   if (!fs::is_directory(path, ec)) return false;
+  ImageFolderListing listing;
+  try {
+    listing = list_image_folder(path);  // by content: .IMA and extension-less DICOM too
+  } catch (const ImageError& e) {
+    throw DatasetError(e.what());
+  }
+  const std::string skipped = skipped_files_line(path, listing);
+  if (listing.images.empty())
+    throw DatasetError(path + ": the folder holds no image files (DICOM, PNG, TIFF or PNM, "
+                       "told by content)" + (skipped.empty() ? "" : "; " + skipped.substr(path.size() + 2)) +
+                       "; pass a dataset JSON or a folder of the console's DICOM exports");
   ImageInput out;
-  for (const auto& e : fs::directory_iterator(path, ec))
-    if (e.is_regular_file() && has_image_file_name(e.path().string())) out.files.push_back(e.path().string());
-  std::sort(out.files.begin(), out.files.end());
-  if (out.files.empty())
-    throw DatasetError(path + ": the folder holds no image files (.dcm, .png, .tif); pass a "
-                       "dataset JSON or a folder of the console's DICOM exports");
+  out.files = listing.images;
+  out.skipped = skipped;
   out.geometry.assign(out.files.size(), DetectGeometry{kNaN, kNaN, kNaN});
   out.digest = digest_files(out.files);
   *in = std::move(out);
@@ -60,6 +67,7 @@ bool find_image_folder(const std::string& path, ImageInput* in) {
 Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path, bool dewarp,
                            bool quiet) {
   const Board board = phantom_path.empty() ? default_board() : read_board(phantom_path);
+  if (!in.skipped.empty() && !quiet) std::fprintf(stderr, "carm-fit: %s\n", in.skipped.c_str());
   if (phantom_path.empty() && !quiet)
     std::fprintf(stderr, "carm-fit: no --phantom given: detecting the default board "
                          "(docs/board.md); pass --phantom BOARD.json for another\n");

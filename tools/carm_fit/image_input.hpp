@@ -17,10 +17,12 @@ struct ImageInput {
   std::vector<std::string> files;           // one per view (a multi-frame DICOM: per frame)
   std::vector<DetectGeometry> geometry;     // NaN: from the file's DICOM tags
   Sha256Digest digest{};                    // over the image files, in order
+  std::string skipped;  // the folder's other files and why (skipped_files_line), or ""
 };
 
-// True (and `in` filled) when `path` is a folder. Throws DatasetError naming the folder
-// when it holds no image files.
+// True (and `in` filled) when `path` is a folder: its images told by content
+// (list_image_folder), the rest listed in `in->skipped`. Throws DatasetError naming the
+// folder when it holds no image files.
 bool find_image_folder(const std::string& path, ImageInput* in);
 // The views of an image-only dataset (read_dataset_input), in order.
 ImageInput image_input_from_views(const std::vector<ImageView>& views);

@@ -11,8 +11,9 @@
 #include "imageio/imageio.hpp"
 #include "plot/fit_report_svg.hpp"
 #include "truth/truth.hpp"
-#include "util/file_io.hpp"
+#include "truth/truth_match.hpp"
 #include "util/hex.hpp"
+#include "util/output_set.hpp"
 #include "util/sha256.hpp"
 
 #include <unistd.h>
@@ -29,10 +30,6 @@ namespace carm::fit {
 namespace {
 
 constexpr const char* kFitterVersion = "carm-fit 0.1.0";
-
-struct OutputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -104,18 +101,6 @@ Baseline fit_baseline(const Dataset& data, const FitOptions& base, ModelKind kin
   return b;
 }
 
-// Fails before the fit, not after it, when an output cannot be written.
-void check_output_dir(const std::string& path) {
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  std::error_code ec;
-  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
-    throw OutputError("cannot write " + path + ": the folder " + dir.string() +
-                      " does not exist (create it, or choose another -o / --report)");
-  if (access(dir.empty() ? "." : dir.c_str(), W_OK) != 0)
-    throw OutputError("cannot write " + path + ": the folder " +
-                      (dir.empty() ? std::string(".") : dir.string()) + " is not writable");
-}
-
 // "R.json" -> "R.svg"; any other name gets ".svg" appended.
 std::string svg_path_for(const std::string& report_path) {
   const std::string ext = ".json";
@@ -125,23 +110,45 @@ std::string svg_path_for(const std::string& report_path) {
   return report_path + ".svg";
 }
 
-int run(const CliOptions& cli) {
+// The four outputs, named after -o and --report.
+void declare_outputs(const CliOptions& cli, OutputSet* out) {
+  out->output(cli.output, "the model", "-o");
+  out->output(json_path_for(cli.output), "the model's JSON twin (named after -o)", "-o");
+  out->output(cli.report, "the report", "--report");
+  out->output(svg_path_for(cli.report), "the report's plots (named after --report)", "--report");
+}
+
+int run(const CliOptions& cli, OutputSet& out) {
   const auto t0 = std::chrono::steady_clock::now();
-  check_output_dir(cli.output);
-  check_output_dir(cli.report);
+  // Every output path is checked, and locked, before any work.
   ImageInput images;
   DatasetInput file;  // a dataset file is read, hashed and parsed once
   bool from_images = find_image_folder(cli.dataset, &images);
+  if (from_images)
+    for (const std::string& f : images.files) out.input(f, "the image");
+  else
+    out.input(cli.dataset, "the dataset");
+  out.input(cli.truth, "the truth file (--truth)");
+  out.input(cli.phantom, "the board file (--phantom)");
+  declare_outputs(cli, &out);
+  out.lock();  // check() first: OutputPathError, exit 2
   if (!from_images) {
     file = read_dataset_input(cli.dataset);
     from_images = !file.image_views.empty();
-    if (from_images) images = image_input_from_views(file.image_views);
+    if (from_images) {
+      images = image_input_from_views(file.image_views);
+      for (const std::string& f : images.files) out.input(f, "the image");
+      out.check();  // the images a dataset names are inputs too
+    }
   }
   // DatasetError names file/view/field; detection names each image it could not use.
-  const Dataset data = from_images
-                           ? detect_image_input(images, cli.phantom, cli.dewarp, cli.quiet)
-                           : dataset_from_json(*file.json, cli.dataset);
+  Dataset data = from_images ? detect_image_input(images, cli.phantom, cli.dewarp, cli.quiet)
+                              : dataset_from_json(*file.json, cli.dataset);
   file.json.reset();  // the tree of a large dataset is not needed past this point
+  if (from_images) {  // the file reader ran these already; detected points need them too
+    if (data.path.empty()) data.path = cli.dataset;
+    check_dataset_physics(data);
+  }
   for (const std::string& w : data.warnings) std::cerr << "carm-fit: warning: " << w << "\n";
   if (!from_images && (!cli.phantom.empty() || cli.dewarp))
     throw UsageError("--phantom and --dewarp apply to image input only; " + cli.dataset +
@@ -149,6 +156,7 @@ int run(const CliOptions& cli) {
 
   std::optional<Truth> truth;
   if (!cli.truth.empty()) truth = read_truth_json(cli.truth);
+  if (truth) check_truth_matches(data, *truth, cli.truth);  // before the fit, not after
 
   const Sha256Digest digest = from_images ? images.digest : file.file_digest;
 
@@ -157,6 +165,7 @@ int run(const CliOptions& cli) {
   opt.deg_u = cli.deg_u;
   opt.deg_v = cli.deg_v;
   opt.seed = cli.seed;
+  opt.accept_poor_fit = cli.accept_poor_fit;
   try {
     opt.validate();
   } catch (const std::invalid_argument& e) {
@@ -165,8 +174,13 @@ int run(const CliOptions& cli) {
   Progress progress(!cli.quiet, "carm-fit: ");
   opt.progress = [&progress](const std::string& s, double f) { progress(s, f); };
 
+  // The quality gate (fit_run.cpp) throws QualityGateError here, before any temp file
+  // exists; main() maps it to exit 4.
   FitResult fit = calibrate(data, opt);
   progress.end_line();
+  if (!fit.gate_passed)
+    std::cerr << "carm-fit: warning: " << fit.gate_reason
+              << " (written because of --accept-poor-fit)\n";
   if (!cli.quiet) {
     if (!cli.kind)
       std::cout << "carm-fit: no --model given; fitted " << model_kind_name(fit.model.kind)
@@ -190,6 +204,7 @@ int run(const CliOptions& cli) {
   if (cli.baselines) {
     FitOptions base = opt;
     base.progress = nullptr;
+    base.accept_poor_fit = true;  // baselines are comparisons; the gate judges the model
     if (fit.model.kind != ModelKind::Dumay)
       ctx.baselines.push_back(fit_baseline(data, base, ModelKind::Dumay, "dumay",
                                            truth ? &*truth : nullptr, cli.quiet));
@@ -214,13 +229,15 @@ int run(const CliOptions& cli) {
   const std::string twin = blob_to_json(m);
   const std::string svg = fit_report_svg(fit, "carm-fit " + cli.dataset);
   const std::string svg_path = svg_path_for(cli.report);
-  // All four or none: temp files first, renamed only when every write succeeded.
-  write_files_atomic({{cli.output, blob},
-                      {ctx.json_path, std::vector<std::uint8_t>(twin.begin(), twin.end())},
-                      {cli.report, std::vector<std::uint8_t>(report.begin(), report.end())},
-                      {svg_path, std::vector<std::uint8_t>(svg.begin(), svg.end())}});
+  // All four or none: temp files first, renamed together (util/output_set.hpp).
+  out.write(cli.output, blob);
+  out.write(ctx.json_path, twin);
+  out.write(cli.report, report);
+  out.write(svg_path, svg);
+  out.commit();
   if (!cli.quiet)
-    std::cout << summary_text(fit, ctx, cli.report) << "plots      " << svg_path << "\n";
+    std::cout << summary_text(fit, ctx, cli.report) << "plots      " << svg_path << "\n"
+              << out.written_line() << "\n";
   return kExitOk;
 }
 
@@ -233,39 +250,48 @@ int main(int argc, char** argv) {
   try {
     cli = parse_args(std::vector<std::string>(argv + 1, argv + argc));
   } catch (const UsageError& e) {
-    std::cerr << "carm-fit: " << e.what() << "\nTry 'carm-fit --help'.\n";
+    std::cerr << "carm-fit: " << e.what() << "\nTry 'carm-fit --help'. Nothing was written.\n";
     return kExitUsage;
   }
   if (cli.help) {
     std::cout << usage_text();
     return kExitOk;
   }
+  // Every failure says what was and was not written (the set knows).
+  OutputSet out("carm-fit");
+  auto fail = [&](const std::string& message, const std::string& hint) {
+    std::cerr << "carm-fit: " << message << "\n" << (hint.empty() ? "" : hint + " ")
+              << out.written_line() << "\n";
+  };
   try {
-    return run(cli);
+    return run(cli, out);
   } catch (const DatasetError& e) {
-    std::cerr << "carm-fit: bad dataset: " << e.what()
-              << "\nFix the dataset (format: docs/dataset-format.md) and run again. Nothing was "
-                 "written.\n";
+    fail("bad dataset: " + std::string(e.what()),
+         "Fix the dataset (format: docs/dataset-format.md) and run again.");
   } catch (const TruthFileError& e) {
-    std::cerr << "carm-fit: bad truth file: " << e.what()
-              << "\nPass the truth.json that carm-sim wrote with this dataset. Nothing was "
-                 "written.\n";
+    fail("bad truth file: " + std::string(e.what()),
+         "Pass the truth.json that carm-sim wrote with this dataset.");
+  } catch (const QualityGateError& e) {
+    fail(cli.dataset + ": " + e.what(),
+         "Fix the input, or pass --accept-poor-fit to write this model anyway.");
+    return kExitQualityGate;
   } catch (const FitError& e) {
-    std::cerr << "carm-fit: cannot calibrate from " << cli.dataset << ": " << e.what()
-              << "\nNothing was written.\n";
+    fail("cannot calibrate from " + cli.dataset + ": " + e.what(), "");
   } catch (const UsageError& e) {
-    std::cerr << "carm-fit: " << e.what() << "\nTry 'carm-fit --help'.\n";
+    std::cerr << "carm-fit: " << e.what() << "\nTry 'carm-fit --help'. " << out.written_line()
+              << "\n";
+    return kExitUsage;
+  } catch (const OutputPathError& e) {
+    fail(e.what(), "");
     return kExitUsage;
   } catch (const ImageError& e) {
-    std::cerr << "carm-fit: cannot read an image: " << e.what() << "\nNothing was written.\n";
+    fail("cannot read an image: " + std::string(e.what()), "");
   } catch (const BoardError& e) {
-    std::cerr << "carm-fit: bad board file: " << e.what()
-              << "\nFix it (format: docs/board.md) and run again. Nothing was written.\n";
-  } catch (const OutputError& e) {
-    std::cerr << "carm-fit: " << e.what() << "\nNothing was written.\n";
+    fail("bad board file: " + std::string(e.what()), "Fix it (format: docs/board.md) and run again.");
+  } catch (const OutputWriteError& e) {
+    fail(e.what(), "");
   } catch (const std::exception& e) {
-    std::cerr << "carm-fit: failed on " << cli.dataset << ": " << e.what()
-              << "\nNothing was written.\n";
+    fail("failed on " + cli.dataset + ": " + e.what(), "");
   }
   return kExitFailure;
 }

@@ -64,6 +64,14 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
   cJSON_AddNumberToObject(o, "n_points", fit.n_points);
   cJSON_AddNumberToObject(o, "n_params", fit.n_params);
   cJSON_AddNumberToObject(o, "n_rejected", static_cast<double>(fit.rejected.size()));
+  {
+    // The quality gate (docs/model.md): its baseline and verdict; "accepted" only when
+    // --accept-poor-fit let a refused fit through.
+    cJSON* g = cJSON_AddObjectToObject(o, "quality_gate");
+    num(g, "per_view_rms_px", fit.per_view_rms_px);
+    cJSON_AddStringToObject(g, "verdict", fit.gate_passed ? "passed" : "accepted");
+    if (!fit.gate_passed) cJSON_AddStringToObject(g, "reason", fit.gate_reason.c_str());
+  }
 
   json::add_object_array(o, "views", fit.views, [](cJSON* r, const ViewReport& v) {
     cJSON_AddNumberToObject(r, "dataset_index", v.dataset_index);
@@ -183,6 +191,8 @@ std::string summary_text(const FitResult& fit, const ReportContext& ctx,
   os << "residual   rms " << fmt("%.3f", fit.rms_px) << " px, mean " << fmt("%.3f", fit.mean_px)
      << " px, max " << fmt("%.3f", fit.max_px) << " px\n";
   os << "held       " << (n_held ? held : std::string("none")) << "\n";
+  os << "gate       " << (fit.gate_passed ? "passed" : "REFUSED, written by --accept-poor-fit")
+     << ": per-view cameras leave " << fmt("%.3f", fit.per_view_rms_px) << " px rms\n";
   for (const Baseline& b : ctx.baselines) {
     os << (b.name == "dumay" ? "dumay      " : "per-view   ");
     if (!b.ran) {
