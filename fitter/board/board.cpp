@@ -1,7 +1,11 @@
 #include "board/board.hpp"
 
+#include "json/json_strict.hpp"
+#include "util/file_io.hpp"
+
 #include <cjson/cJSON.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -32,33 +36,62 @@ using Json = std::unique_ptr<cJSON, decltype(&cJSON_Delete)>;
   throw BoardError(source + ": " + what);
 }
 
+// Messages name the field as a JSON path: "FILE: grid.pitch_mm: what is wrong".
 const cJSON* need(const cJSON* o, const char* key, const std::string& source,
                   const std::string& at) {
   const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
-  if (!v) fail(source, "missing field \"" + at + key + "\"");
+  if (!v) fail(source, at + key + ": missing; every board file has it (docs/board.md)");
   return v;
 }
 
 double num(const cJSON* o, const char* key, const std::string& source, const std::string& at) {
   const cJSON* v = need(o, key, source, at);
   if (!cJSON_IsNumber(v) || !std::isfinite(v->valuedouble))
-    fail(source, "field \"" + at + key + "\" must be a finite number");
+    fail(source, at + key + ": must be a finite number");
   return v->valuedouble;
+}
+
+// A count or an id: a whole number that fits an int (cJSON would truncate 27.5 to 27).
+int whole(const cJSON* o, const char* key, const std::string& source, const std::string& at) {
+  const double v = num(o, key, source, at);
+  if (v != std::floor(v) || std::abs(v) > 1e9)
+    fail(source, at + key + ": " + std::to_string(v) + " is not a whole number below 1e9");
+  return int(v);
+}
+
+const cJSON* array(const cJSON* o, const char* key, const std::string& source,
+                   const std::string& at) {
+  const cJSON* v = need(o, key, source, at);
+  if (!cJSON_IsArray(v)) fail(source, at + key + ": must be an array");
+  return v;
+}
+
+const cJSON* object(const cJSON* o, const char* key, const std::string& source,
+                    const std::string& at) {
+  const cJSON* v = need(o, key, source, at);
+  if (!cJSON_IsObject(v)) fail(source, at + key + ": must be an object");
+  return v;
 }
 
 Eigen::Vector2d vec2(const cJSON* o, const char* key, const std::string& source,
                      const std::string& at) {
   const cJSON* v = need(o, key, source, at);
   if (!cJSON_IsArray(v) || cJSON_GetArraySize(v) != 2)
-    fail(source, "field \"" + at + key + "\" must be an array of 2 numbers");
+    fail(source, at + key + ": must be an array of 2 numbers");
   Eigen::Vector2d out;
   for (int i = 0; i < 2; ++i) {
     const cJSON* e = cJSON_GetArrayItem(v, i);
     if (!cJSON_IsNumber(e) || !std::isfinite(e->valuedouble))
-      fail(source, "field \"" + at + key + "\" must be an array of 2 numbers");
+      fail(source, at + key + ": must be an array of 2 finite numbers");
     out[i] = e->valuedouble;
   }
   return out;
+}
+
+std::string mm(double v) {
+  std::ostringstream o;
+  o << v << " mm";
+  return o.str();
 }
 
 cJSON* arr2(const Eigen::Vector2d& v) {
@@ -105,20 +138,46 @@ Board default_board() {
 
 void validate_board(const Board& b, const std::string& source) {
   const BoardGrid& g = b.grid;
-  if (g.rows < 2 || g.cols < 2 || g.rows > 1000 || g.cols > 1000)
-    fail(source, "grid.rows and grid.cols must be 2..1000");
-  if (!(g.pitch_mm > 0)) fail(source, "grid.pitch_mm must be > 0");
+  if (g.rows < 2 || g.rows > 1000)
+    fail(source, "grid.rows: " + std::to_string(g.rows) + " is outside 2..1000");
+  if (g.cols < 2 || g.cols > 1000)
+    fail(source, "grid.cols: " + std::to_string(g.cols) + " is outside 2..1000");
+  // Lengths are millimetres. A pitch below 1 mm is a board written in metres (or a grid no
+  // detector resolves); above 200 mm no two crossings fit on a detector.
+  if (!(g.pitch_mm >= 1.0 && g.pitch_mm <= 200.0))
+    fail(source, "grid.pitch_mm: " + mm(g.pitch_mm) +
+                     (g.pitch_mm > 0 && g.pitch_mm < 1.0
+                          ? " is below 1 mm: the board looks given in metres; give every "
+                            "length in millimetres"
+                          : " is outside [1, 200] mm"));
+  if (!g.origin_mm.allFinite()) fail(source, "grid.origin_mm: must be finite");
+  // The outline is centred at the origin and must hold every crossing.
+  const double x0 = g.origin_mm.x(), x1 = x0 + (g.cols - 1) * g.pitch_mm;
+  const double y0 = g.origin_mm.y(), y1 = y0 + (g.rows - 1) * g.pitch_mm;
+  const double tol = 1e-6;
+  if (!(std::isfinite(b.width_mm) && std::max(std::abs(x0), std::abs(x1)) <= b.width_mm / 2 + tol))
+    fail(source, "width_mm: " + mm(b.width_mm) + " does not hold the crossings, which reach x = " +
+                     mm(x0) + " .. " + mm(x1) + " (the outline is centred at the origin)");
+  if (!(std::isfinite(b.height_mm) && std::max(std::abs(y0), std::abs(y1)) <= b.height_mm / 2 + tol))
+    fail(source, "height_mm: " + mm(b.height_mm) + " does not hold the crossings, which reach y = " +
+                     mm(y0) + " .. " + mm(y1) + " (the outline is centred at the origin)");
   if (b.code.rows != g.rows - 1 || b.code.cols != g.cols - 1 ||
       b.code.bits.size() != size_t(b.code.rows) * size_t(b.code.cols))
-    fail(source, "code must have (grid.rows - 1) rows of (grid.cols - 1) cells");
+    fail(source, "code: must have (grid.rows - 1) rows of (grid.cols - 1) cells");
+  if (!(b.code_dot_diameter_mm > 0 && b.code_dot_diameter_mm < g.pitch_mm))
+    fail(source, "code.dot_diameter_mm: " + mm(b.code_dot_diameter_mm) +
+                     " must be above 0 and below grid.pitch_mm");
   if (b.points.size() != size_t(g.rows) * size_t(g.cols))
-    fail(source, "points must list every crossing (grid.rows x grid.cols)");
+    fail(source, "points: must list every crossing (grid.rows x grid.cols = " +
+                     std::to_string(g.rows * g.cols) + "), not " + std::to_string(b.points.size()));
   for (int r = 0; r < g.rows; ++r)
     for (int c = 0; c < g.cols; ++c) {
       auto it = b.points.find(b.id(r, c));
       const Eigen::Vector2d x = b.crossing(r, c);
-      if (it == b.points.end() || (it->second - Eigen::Vector3d(x.x(), x.y(), 0)).norm() > 1e-6)
-        fail(source, "point id " + std::to_string(b.id(r, c)) +
+      // Z may be a measured offset (docs/board.md), bounded: the board is planar.
+      if (it == b.points.end() || !((it->second.head<2>() - x).norm() <= 1e-6) ||
+          !(std::abs(it->second.z()) <= g.pitch_mm))
+        fail(source, "points: id " + std::to_string(b.id(r, c)) +
                          " is missing or is not at crossing (row " + std::to_string(r) + ", col " +
                          std::to_string(c) + ")");
     }
@@ -132,10 +191,26 @@ void validate_board(const Board& b, const std::string& source) {
         fail(source, "code cell (" + std::to_string(r) + ", " + std::to_string(c) +
                          ") is 1 but no dot lies at its centre");
     }
-  for (const BoardWire& w : b.wires)
-    if (!(w.width_mm > 0)) fail(source, "every wire needs width_mm > 0");
-  for (const BoardDot& d : b.dots)
-    if (!(d.diameter_mm > 0)) fail(source, "every dot needs diameter_mm > 0");
+  for (size_t i = 0; i < b.wires.size(); ++i) {
+    const BoardWire& w = b.wires[i];
+    const std::string at = "wires[" + std::to_string(i) + "]";
+    if (!(w.width_mm > 0 && w.width_mm < g.pitch_mm))
+      fail(source, at + ".width_mm: " + mm(w.width_mm) + " must be above 0 and below " +
+                       "grid.pitch_mm (" + mm(g.pitch_mm) + "), or the wires merge");
+    if (!((w.b - w.a).norm() > 0)) fail(source, at + ": a and b are one point: a wire of length 0");
+  }
+  for (size_t i = 0; i < b.dots.size(); ++i)
+    if (!(b.dots[i].diameter_mm > 0 && b.dots[i].diameter_mm < g.pitch_mm))
+      fail(source, "dots[" + std::to_string(i) + "].diameter_mm: " + mm(b.dots[i].diameter_mm) +
+                       " must be above 0 and below grid.pitch_mm (" + mm(g.pitch_mm) + ")");
+  const BoardMaterial& m = b.material;
+  const std::pair<const char*, double> material[] = {
+      {"wire_mu_per_mm", m.wire_mu_per_mm},     {"dot_mu_per_mm", m.dot_mu_per_mm},
+      {"dot_thickness_mm", m.dot_thickness_mm}, {"substrate_mu_per_mm", m.substrate_mu_per_mm},
+      {"substrate_thickness_mm", m.substrate_thickness_mm}};
+  for (const auto& [name, v] : material)
+    if (!(v >= 0 && std::isfinite(v)))
+      fail(source, std::string("material.") + name + ": must be a finite number >= 0");
 }
 
 std::string board_to_json(const Board& b) {
@@ -200,70 +275,84 @@ std::string board_to_json(const Board& b) {
 }
 
 Board board_from_json(const std::string& text, const std::string& src) {
+  // Strict JSON first (json_strict.hpp): trailing text, NaN, -080, duplicate keys are
+  // refused by field; cJSON then sees text that means one thing.
+  try {
+    check_strict_json(text, src, JsonLimits());
+  } catch (const JsonError& e) {
+    throw BoardError(e.what());
+  }
   Json root(cJSON_ParseWithLength(text.data(), text.size()), cJSON_Delete);
-  if (!root) fail(src, "not valid JSON");
+  if (!root || !cJSON_IsObject(root.get())) fail(src, "top level: must be a JSON object");
   const cJSON* o = root.get();
   const cJSON* fmt = need(o, "format", src, "");
   if (!cJSON_IsString(fmt) || std::string(fmt->valuestring) != "carm-board")
-    fail(src, "field \"format\" must be \"carm-board\"");
-  if (num(o, "version", src, "") != 1) fail(src, "unsupported \"version\" (this reader knows 1)");
+    fail(src, "format: must be \"carm-board\"");
+  if (num(o, "version", src, "") != 1) fail(src, "version: unsupported (this reader knows 1)");
   Board b;
   const cJSON* name = cJSON_GetObjectItemCaseSensitive(o, "name");
-  b.name = cJSON_IsString(name) ? name->valuestring : "";
+  if (name && !cJSON_IsString(name)) fail(src, "name: must be a string");
+  b.name = name ? name->valuestring : "";
   b.width_mm = num(o, "width_mm", src, "");
   b.height_mm = num(o, "height_mm", src, "");
-  const cJSON* g = need(o, "grid", src, "");
-  b.grid.rows = int(num(g, "rows", src, "grid."));
-  b.grid.cols = int(num(g, "cols", src, "grid."));
+  const cJSON* g = object(o, "grid", src, "");
+  b.grid.rows = whole(g, "rows", src, "grid.");
+  b.grid.cols = whole(g, "cols", src, "grid.");
   b.grid.pitch_mm = num(g, "pitch_mm", src, "grid.");
   b.grid.origin_mm = vec2(g, "origin_mm", src, "grid.");
-  b.grid.first_id = int(num(g, "first_id", src, "grid."));
-  if (const cJSON* m = cJSON_GetObjectItemCaseSensitive(o, "material")) {
+  b.grid.first_id = whole(g, "first_id", src, "grid.");
+  if (cJSON_GetObjectItemCaseSensitive(o, "material")) {
+    const cJSON* m = object(o, "material", src, "");
     b.material.wire_mu_per_mm = num(m, "wire_mu_per_mm", src, "material.");
     b.material.dot_mu_per_mm = num(m, "dot_mu_per_mm", src, "material.");
     b.material.dot_thickness_mm = num(m, "dot_thickness_mm", src, "material.");
     b.material.substrate_mu_per_mm = num(m, "substrate_mu_per_mm", src, "material.");
     b.material.substrate_thickness_mm = num(m, "substrate_thickness_mm", src, "material.");
   }
-  const cJSON* code = need(o, "code", src, "");
-  b.code.rows = int(num(code, "rows", src, "code."));
-  b.code.cols = int(num(code, "cols", src, "code."));
+  const cJSON* code = object(o, "code", src, "");
+  b.code.rows = whole(code, "rows", src, "code.");
+  b.code.cols = whole(code, "cols", src, "code.");
   b.code_dot_diameter_mm = num(code, "dot_diameter_mm", src, "code.");
-  if (cJSON_GetObjectItemCaseSensitive(code, "seed"))
-    b.code_seed = int(num(code, "seed", src, "code."));
-  const cJSON* cells = need(code, "cells", src, "code.");
-  if (!cJSON_IsArray(cells) || cJSON_GetArraySize(cells) != b.code.rows || b.code.rows < 1 ||
-      b.code.cols < 1)
-    fail(src, "code.cells must be an array of code.rows strings");
+  if (cJSON_GetObjectItemCaseSensitive(code, "seed")) b.code_seed = whole(code, "seed", src, "code.");
+  // The grid first: the code's size and every loop below are bounded by it.
+  if (b.grid.rows < 2 || b.grid.rows > 1000 || b.grid.cols < 2 || b.grid.cols > 1000 ||
+      b.code.rows != b.grid.rows - 1 || b.code.cols != b.grid.cols - 1)
+    validate_board(b, src);  // names the field
+  const cJSON* cells = array(code, "cells", src, "code.");
+  if (cJSON_GetArraySize(cells) != b.code.rows)
+    fail(src, "code.cells: must be an array of code.rows (" + std::to_string(b.code.rows) +
+                  ") strings, not " + std::to_string(cJSON_GetArraySize(cells)));
   b.code.bits.assign(size_t(b.code.rows) * size_t(b.code.cols), 0);
   for (int r = 0; r < b.code.rows; ++r) {
     const cJSON* s = cJSON_GetArrayItem(cells, r);
+    const std::string at = "code.cells[" + std::to_string(r) + "]";
     if (!cJSON_IsString(s) || int(std::string(s->valuestring).size()) != b.code.cols)
-      fail(src, "code.cells[" + std::to_string(r) + "] must be a string of code.cols '0'/'1'");
+      fail(src, at + ": must be a string of code.cols '0'/'1'");
     for (int c = 0; c < b.code.cols; ++c) {
       const char ch = s->valuestring[c];
-      if (ch != '0' && ch != '1')
-        fail(src, "code.cells[" + std::to_string(r) + "] holds a character other than 0/1");
+      if (ch != '0' && ch != '1') fail(src, at + ": holds a character other than 0/1");
       b.code.bits[size_t(r) * b.code.cols + c] = ch == '1';
     }
   }
-  const cJSON* wires = need(o, "wires", src, "");
   const cJSON* e = nullptr;
   int i = 0;
-  cJSON_ArrayForEach(e, wires) {
+  cJSON_ArrayForEach(e, array(o, "wires", src, "")) {
     const std::string at = "wires[" + std::to_string(i++) + "].";
+    if (!cJSON_IsObject(e)) fail(src, at.substr(0, at.size() - 1) + ": must be an object");
     b.wires.push_back({vec2(e, "a", src, at), vec2(e, "b", src, at), num(e, "width_mm", src, at)});
   }
   i = 0;
-  cJSON_ArrayForEach(e, need(o, "dots", src, "")) {
+  cJSON_ArrayForEach(e, array(o, "dots", src, "")) {
     const std::string at = "dots[" + std::to_string(i++) + "].";
+    if (!cJSON_IsObject(e)) fail(src, at.substr(0, at.size() - 1) + ": must be an object");
     b.dots.push_back({vec2(e, "centre", src, at), num(e, "diameter_mm", src, at)});
   }
   i = 0;
-  cJSON_ArrayForEach(e, need(o, "points", src, "")) {
+  cJSON_ArrayForEach(e, array(o, "points", src, "")) {
     const std::string at = "points[" + std::to_string(i++) + "].";
-    const int id = int(num(e, "id", src, at));
-    if (b.points.count(id)) fail(src, at + "id " + std::to_string(id) + " appears twice");
+    if (!cJSON_IsObject(e)) fail(src, at.substr(0, at.size() - 1) + ": must be an object");
+    const int id = whole(e, "id", src, at);
+    if (b.points.count(id)) fail(src, at + "id: " + std::to_string(id) + " appears twice");
     b.points[id] =
         Eigen::Vector3d(num(e, "x", src, at), num(e, "y", src, at), num(e, "z", src, at));
   }
@@ -272,27 +361,21 @@ Board board_from_json(const std::string& text, const std::string& src) {
 }
 
 Board read_board(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw BoardError(path + ": cannot open the board file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return board_from_json(ss.str(), path);
+  std::string text;
+  try {
+    text = read_json_text(path, JsonLimits());  // a file above the size limit is not read
+  } catch (const JsonError& e) {
+    throw BoardError(e.what());
+  }
+  return board_from_json(text, path);
 }
 
 void write_board(const Board& b, const std::string& path) {
   validate_board(b, path);
-  const std::string text = board_to_json(b), tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out.good()) {
-      std::remove(tmp.c_str());
-      throw BoardError(path + ": cannot write (check the folder exists and is writable)");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw BoardError(path + ": cannot rename the temporary file into place");
+  try {
+    write_file_atomic(path, board_to_json(b));  // util/output_set.hpp's commit
+  } catch (const std::runtime_error& e) {
+    throw BoardError(e.what());
   }
 }
 

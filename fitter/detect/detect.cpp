@@ -304,6 +304,10 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        std::to_string(d.width) + "x" + std::to_string(d.height) +
                        "; one dataset needs one detector size");
     }
+    // An empty pitch tag means "unknown": the file is read, and the dataset says so.
+    if (meta.spacing_tag.status == TagStatus::empty)
+      d.warnings.push_back(path + ": " + meta.spacing_tag.tag +
+                           ": present but empty; no pixel pitch taken from this file");
     if (meta.has_spacing) {
       if (d.pixel_spacing_mm == 0) {
         d.pixel_spacing_mm = meta.pixel_spacing_mm;

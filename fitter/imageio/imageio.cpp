@@ -1,5 +1,9 @@
 #include "imageio/imageio.hpp"
 
+#include "imageio/image_header.hpp"
+#include "util/file_io.hpp"
+#include "util/output_set.hpp"
+
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
@@ -20,6 +24,7 @@
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 namespace carm::fit {
 
@@ -34,11 +39,64 @@ void register_codecs_once() {
   });
 }
 
-bool get_double(DcmItem* ds, const DcmTagKey& key, double* out, unsigned long pos = 0) {
-  Float64 v = 0;
-  if (!ds->findAndGetFloat64(key, v, pos).good() || !std::isfinite(v)) return false;
+// A tag's name as the messages give it: "(0018,1510) PositionerPrimaryAngle".
+std::string tag_label(const DcmTagKey& key) {
+  DcmTag tag(key);
+  std::string group_element = key.toString().c_str();  // "(7fe0,0010)": DICOM writes hex upper case
+  std::transform(group_element.begin(), group_element.end(), group_element.begin(),
+                 [](unsigned char c) { return char(std::toupper(c)); });
+  return group_element + " " + tag.getTagName();
+}
+
+// "(0028,0010) Rows x (0028,0011) Columns" [" x (0028,0008) NumberOfFrames"]
+std::string size_fields(const ImageMeta& m) {
+  return tag_label(DCM_Rows) + " x " + tag_label(DCM_Columns) +
+         (m.frames > 1 ? " x " + tag_label(DCM_NumberOfFrames) : "");
+}
+
+std::string number_text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+// A numeric acquisition tag, told apart: missing, present with no value, a value that is
+// not one number, a number outside [lo, hi] `unit`, or usable (*out set). Decimal String
+// values are parsed here, strictly (DCMTK's own conversion reads "abc" as 0).
+TagReading read_number_tag(DcmItem* ds, const DcmTagKey& key, double lo, double hi,
+                           const char* unit, double* out) {
+  TagReading r;
+  r.tag = tag_label(key);
+  DcmElement* el = nullptr;
+  if (!ds->findAndGetElement(key, el).good() || !el) return r;  // missing
+  r.status = TagStatus::empty;
+  OFString value;
+  if (el->getLength() == 0 || el->getVM() == 0) return r;
+  if (!el->getOFString(value, 0, OFTrue).good()) {
+    r.status = TagStatus::invalid;
+    r.detail = "the value cannot be read";
+    return r;
+  }
+  std::string text(value.c_str());
+  const auto space = [](unsigned char c) { return std::isspace(c) || c == 0; };
+  while (!text.empty() && space(text.back())) text.pop_back();
+  while (!text.empty() && space(text.front())) text.erase(text.begin());
+  if (text.empty()) return r;  // only padding: empty
+  r.status = TagStatus::invalid;
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || !std::isfinite(v)) {
+    r.detail = "\"" + text + "\" is not a number";
+    return r;
+  }
+  if (v < lo || v > hi) {
+    r.detail = number_text(v) + " " + unit + " is outside [" + number_text(lo) + ", " +
+               number_text(hi) + "] " + unit;
+    return r;
+  }
+  r.status = TagStatus::ok;
   *out = v;
-  return true;
+  return r;
 }
 
 std::string get_string(DcmItem* ds, const DcmTagKey& key) {
@@ -56,22 +114,54 @@ void load(DcmFileFormat* ff, const std::string& path) {
 ImageMeta meta_of(DcmDataset* ds, const std::string& path) {
   ImageMeta m;
   m.is_dicom = true;
+  m.format = "DICOM";
   Uint16 rows = 0, cols = 0, bits = 0;
-  if (!ds->findAndGetUint16(DCM_Rows, rows).good() ||
-      !ds->findAndGetUint16(DCM_Columns, cols).good())
-    throw ImageError(path + ": no image (Rows (0028,0010) / Columns (0028,0011) missing)");
+  const bool has_rows = ds->findAndGetUint16(DCM_Rows, rows).good();
+  const bool has_cols = ds->findAndGetUint16(DCM_Columns, cols).good();
+  if (!has_rows || !has_cols)
+    throw ImageError(path + ": " +
+                     (has_rows ? "" : tag_label(DCM_Rows) + ": missing" + (has_cols ? "" : "; ")) +
+                     (has_cols ? "" : tag_label(DCM_Columns) + ": missing") +
+                     "; the DICOM file holds no image");
   m.width = cols;
   m.height = rows;
   ds->findAndGetUint16(DCM_BitsStored, bits);
   m.bits_stored = bits;
-  Sint32 frames = 1;
-  if (ds->findAndGetSint32(DCM_NumberOfFrames, frames).good() && frames > 0) m.frames = frames;
-  m.has_alpha = get_double(ds, DCM_PositionerPrimaryAngle, &m.alpha_deg);
-  m.has_beta = get_double(ds, DCM_PositionerSecondaryAngle, &m.beta_deg);
-  m.has_sid = get_double(ds, DCM_DistanceSourceToDetector, &m.sid_mm);
-  m.has_spacing =
-      get_double(ds, DCM_ImagerPixelSpacing, &m.pixel_spacing_mm, 0) && m.pixel_spacing_mm > 0;
-  if (!m.has_spacing) m.pixel_spacing_mm = 0;
+  if (ds->tagExists(DCM_NumberOfFrames)) {
+    // Integer String: one positive integer; anything else would silently become 1 frame.
+    OFString text;
+    ds->findAndGetOFString(DCM_NumberOfFrames, text);
+    std::string t(text.c_str());
+    while (!t.empty() && std::isspace((unsigned char)t.back())) t.pop_back();
+    while (!t.empty() && std::isspace((unsigned char)t.front())) t.erase(t.begin());
+    char* end = nullptr;
+    const long n = t.empty() ? 0 : std::strtol(t.c_str(), &end, 10);
+    if (t.empty())
+      throw ImageError(path + ": " + tag_label(DCM_NumberOfFrames) + ": present but empty; " +
+                       "the file is damaged (export it again)");
+    if (*end != '\0' || n < 1 || n > 0x7FFFFFFF)
+      throw ImageError(path + ": " + tag_label(DCM_NumberOfFrames) + ": present but invalid: \"" +
+                       t + "\" is not a positive whole number; the file is damaged (export it "
+                       "again)");
+    m.frames = int(n);
+  }
+  check_pixel_limits(path, size_fields(m),
+                     {std::uint64_t(cols), std::uint64_t(rows), std::uint64_t(m.frames)});
+  // The physical ranges every carm tool uses (docs/dataset-format.md).
+  m.alpha_tag = read_number_tag(ds, DCM_PositionerPrimaryAngle, -185, 185, "deg", &m.alpha_deg);
+  m.beta_tag = read_number_tag(ds, DCM_PositionerSecondaryAngle, -95, 95, "deg", &m.beta_deg);
+  m.sid_tag = read_number_tag(ds, DCM_DistanceSourceToDetector, 300, 2000, "mm", &m.sid_mm);
+  m.spacing_tag = read_number_tag(ds, DCM_ImagerPixelSpacing, 0.05, 2.0, "mm",
+                                  &m.pixel_spacing_mm);
+  // Pixel Spacing (0028,0030) is the detector pitch only when no calibration to an object
+  // is declared (Pixel Spacing Calibration Type (0028,0A02) absent); some consoles write
+  // only it.
+  if (m.spacing_tag.status == TagStatus::missing && !ds->tagExists(DCM_PixelSpacingCalibrationType))
+    m.spacing_tag = read_number_tag(ds, DCM_PixelSpacing, 0.05, 2.0, "mm", &m.pixel_spacing_mm);
+  m.has_alpha = m.alpha_tag.status == TagStatus::ok;
+  m.has_beta = m.beta_tag.status == TagStatus::ok;
+  m.has_sid = m.sid_tag.status == TagStatus::ok;
+  m.has_spacing = m.spacing_tag.status == TagStatus::ok;
   m.manufacturer = get_string(ds, DCM_Manufacturer);
   m.model = get_string(ds, DCM_ManufacturerModelName);
   m.photometric = get_string(ds, DCM_PhotometricInterpretation);
@@ -95,21 +185,16 @@ void put(DcmDataset* ds, const DcmTagKey& key, const std::string& value, const s
                      value + "\": " + st.text());
 }
 
-// The last step of an atomic write: `tmp` becomes `path`, or is removed.
-void rename_into_place(const std::string& tmp, const std::string& path) {
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw ImageError(path + ": cannot rename the temporary file into place");
-  }
-}
-
 }  // namespace
 
 bool is_dicom_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char buf[132];
-  if (!in.read(buf, sizeof buf)) return false;
-  return buf[128] == 'D' && buf[129] == 'I' && buf[130] == 'C' && buf[131] == 'M';
+  return sniff_image_format(path) == ImageFormat::dicom;
+}
+
+bool dicom_without_image(const std::string& path) {
+  DcmFileFormat ff;
+  if (!ff.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, 4096).good()) return false;
+  return !ff.getDataset()->tagExists(DCM_PixelData);
 }
 
 ImageMeta read_dicom_meta(const std::string& path) {
@@ -130,11 +215,19 @@ std::vector<cv::Mat> read_dicom_frames(const std::string& path, ImageMeta* meta)
   ds->findAndGetUint16(DCM_BitsAllocated, alloc);
   ds->findAndGetUint16(DCM_PixelRepresentation, repr);
   if (spp != 1)
-    throw ImageError(path + ": " + std::to_string(spp) +
-                     " samples per pixel (0028,0002); only grey images are supported");
+    throw ImageError(path + ": " + tag_label(DCM_SamplesPerPixel) + ": " + std::to_string(spp) +
+                     "; only grey images (1 sample per pixel) are read");
   if (alloc != 8 && alloc != 16)
-    throw ImageError(path + ": Bits Allocated (0028,0100) = " + std::to_string(alloc) +
-                     "; only 8 and 16 are supported");
+    throw ImageError(path + ": " + tag_label(DCM_BitsAllocated) + ": " + std::to_string(alloc) +
+                     "; only 8 and 16 bits allocated are read");
+  if (!ds->tagExists(DCM_BitsStored)) m.bits_stored = alloc;
+  if (m.bits_stored < 1 || m.bits_stored > alloc)
+    throw ImageError(path + ": " + tag_label(DCM_BitsStored) + ": " + std::to_string(m.bits_stored) +
+                     " is outside 1.." + std::to_string(alloc) + " (" + tag_label(DCM_BitsAllocated) +
+                     "); the file is damaged (export it again)");
+  if (!ds->tagExists(DCM_PixelData))
+    throw ImageError(path + ": " + tag_label(DCM_PixelData) +
+                     ": missing; the DICOM file holds no image");
   // Decompress in place to native little-endian: JPEG lossless, JPEG-LS, RLE all land here.
   OFCondition st = ds->chooseRepresentation(EXS_LittleEndianExplicit, nullptr);
   if (!st.good() || !ds->canWriteXfer(EXS_LittleEndianExplicit))
@@ -147,10 +240,12 @@ std::vector<cv::Mat> read_dicom_frames(const std::string& path, ImageMeta* meta)
     const Uint16* data = nullptr;
     unsigned long count = 0;
     if (!ds->findAndGetUint16Array(DCM_PixelData, data, &count).good() || !data)
-      throw ImageError(path + ": Pixel Data (7FE0,0010) missing or unreadable");
+      throw ImageError(path + ": " + tag_label(DCM_PixelData) + ": missing or unreadable");
     if (count < per_frame * size_t(m.frames))
-      throw ImageError(path + ": Pixel Data holds " + std::to_string(count) +
-                       " values, fewer than rows x columns x frames");
+      throw ImageError(path + ": " + tag_label(DCM_PixelData) + ": holds " +
+                       std::to_string(count) + " values, fewer than " + size_fields(m) + " = " +
+                       std::to_string(per_frame * size_t(m.frames)) +
+                       "; the file is truncated or its size tags are wrong");
     for (int f = 0; f < m.frames; ++f) {
       cv::Mat img(m.height, m.width, repr ? CV_16S : CV_16U,
                   const_cast<Uint16*>(data + per_frame * f));
@@ -160,10 +255,12 @@ std::vector<cv::Mat> read_dicom_frames(const std::string& path, ImageMeta* meta)
     const Uint8* data = nullptr;
     unsigned long count = 0;
     if (!ds->findAndGetUint8Array(DCM_PixelData, data, &count).good() || !data)
-      throw ImageError(path + ": Pixel Data (7FE0,0010) missing or unreadable");
+      throw ImageError(path + ": " + tag_label(DCM_PixelData) + ": missing or unreadable");
     if (count < per_frame * size_t(m.frames))
-      throw ImageError(path + ": Pixel Data holds " + std::to_string(count) +
-                       " bytes, fewer than rows x columns x frames");
+      throw ImageError(path + ": " + tag_label(DCM_PixelData) + ": holds " +
+                       std::to_string(count) + " bytes, fewer than " + size_fields(m) + " = " +
+                       std::to_string(per_frame * size_t(m.frames)) +
+                       "; the file is truncated or its size tags are wrong");
     for (int f = 0; f < m.frames; ++f) {
       cv::Mat img(m.height, m.width, CV_8U, const_cast<Uint8*>(data + per_frame * f));
       frames.push_back(img.clone());
@@ -174,12 +271,31 @@ std::vector<cv::Mat> read_dicom_frames(const std::string& path, ImageMeta* meta)
 }
 
 std::vector<cv::Mat> read_image_frames(const std::string& path, ImageMeta* meta) {
-  if (is_dicom_file(path)) return read_dicom_frames(path, meta);
-  cv::Mat img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  const ImageFormat format = sniff_image_format(path);
+  if (format == ImageFormat::dicom) return read_dicom_frames(path, meta);
+  if (const std::string why = unsupported_reason(format); !why.empty()) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw ImageError(path + ": no such file, or not a regular file");
+    throw ImageError(path + ": " + why);
+  }
+  // The size from the header first: a forged or huge header never reaches the decoder.
+  const ImageSize size = read_raster_header(path, format);
+  cv::Mat img;
+  try {
+    img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  } catch (const cv::Exception&) {
+    img.release();  // OpenCV's assertion text names no file; the message below does
+  }
+  const char* name = image_format_name(format);
   if (img.empty())
-    throw ImageError(path +
-                     ": cannot read the image (not DICOM with a preamble, and not a "
-                     "format OpenCV reads: PNG, TIFF, ...)");
+    throw ImageError(path + ": " + name + " pixel data: cannot be decoded (damaged, truncated "
+                     "or an unsupported variant of " + name + "); export the image again");
+  if (std::uint64_t(img.cols) != size.width || std::uint64_t(img.rows) != size.height)
+    throw ImageError(path + ": " + name + " pixel data: decoded as " + std::to_string(img.cols) +
+                     " x " + std::to_string(img.rows) + ", not the header's " +
+                     std::to_string(size.width) + " x " + std::to_string(size.height) +
+                     "; export the image again");
   if (img.channels() == 3)
     cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
   else if (img.channels() == 4)
@@ -189,6 +305,7 @@ std::vector<cv::Mat> read_image_frames(const std::string& path, ImageMeta* meta)
     meta->width = img.cols;
     meta->height = img.rows;
     meta->bits_stored = img.depth() == CV_8U ? 8 : 16;
+    meta->format = name;
   }
   return {img};
 }
@@ -199,33 +316,60 @@ GeometryOverride::GeometryOverride()
       sid_mm(std::numeric_limits<double>::quiet_NaN()) {}
 
 void require_geometry(ImageMeta* m, const std::string& path, const GeometryOverride& ov) {
-  if (!std::isnan(ov.alpha_deg)) {
-    m->alpha_deg = ov.alpha_deg;
-    m->has_alpha = true;
+  struct Need {
+    double supplied;
+    bool* has;
+    double* value;
+    const TagReading& tag;
+    DcmTagKey key;
+    const char* option;  // carm-detect's flag and the dataset key
+  };
+  const Need needs[3] = {
+      {ov.alpha_deg, &m->has_alpha, &m->alpha_deg, m->alpha_tag, DCM_PositionerPrimaryAngle,
+       "--alpha DEG / \"alpha_deg\""},
+      {ov.beta_deg, &m->has_beta, &m->beta_deg, m->beta_tag, DCM_PositionerSecondaryAngle,
+       "--beta DEG / \"beta_deg\""},
+      {ov.sid_mm, &m->has_sid, &m->sid_mm, m->sid_tag, DCM_DistanceSourceToDetector,
+       "--sid MM / \"sid_mm\""}};
+  std::vector<std::string> problems, options;
+  for (const Need& n : needs) {
+    if (!std::isnan(n.supplied)) {  // a supplied value replaces the tag, whatever it held
+      *n.value = n.supplied;
+      *n.has = true;
+    }
+    if (*n.has) continue;
+    const std::string label = n.tag.tag.empty() ? tag_label(n.key) : n.tag.tag;
+    switch (n.tag.status) {
+      case TagStatus::empty: problems.push_back(label + ": present but empty"); break;
+      case TagStatus::invalid: problems.push_back(label + ": present but invalid: " + n.tag.detail); break;
+      default: problems.push_back(label + ": missing"); break;
+    }
+    options.push_back(n.option);
   }
-  if (!std::isnan(ov.beta_deg)) {
-    m->beta_deg = ov.beta_deg;
-    m->has_beta = true;
+  // A pitch tag that holds nonsense is named too: the dataset would carry it silently.
+  const bool bad_spacing = m->spacing_tag.status == TagStatus::invalid;
+  if (bad_spacing)
+    problems.push_back(m->spacing_tag.tag + ": present but invalid: " + m->spacing_tag.detail);
+  if (problems.empty()) return;
+  std::string msg = path + ": ";
+  if (!m->is_dicom)
+    msg += std::string(m->format.empty() ? "this" : "a " + m->format) +
+           " file carries no acquisition geometry (no DICOM tags): ";
+  for (size_t i = 0; i < problems.size(); ++i) msg += (i ? "; " : "") + problems[i];
+  if (!options.empty()) {
+    msg += "; supply the value" + std::string(options.size() > 1 ? "s" : "") + " (carm-detect ";
+    for (size_t i = 0; i < options.size(); ++i)
+      msg += (i ? ", " : "") + options[i].substr(0, options[i].find(" / "));
+    msg += " or --angles-from DATASET.json; or ";
+    for (size_t i = 0; i < options.size(); ++i)
+      msg += (i ? ", " : "") + options[i].substr(options[i].find(" / ") + 3);
+    msg += " in a dataset view naming this image)";
   }
-  if (!std::isnan(ov.sid_mm)) {
-    m->sid_mm = ov.sid_mm;
-    m->has_sid = true;
-  }
-  if (!m->has_alpha)
-    throw ImageError(path +
-                     ": Positioner Primary Angle (0018,1510) is missing; supply the "
-                     "primary angle (carm-detect --alpha DEG, or \"alpha_deg\" in a dataset "
-                     "view naming this image)");
-  if (!m->has_beta)
-    throw ImageError(path +
-                     ": Positioner Secondary Angle (0018,1511) is missing; supply the "
-                     "secondary angle (carm-detect --beta DEG, or \"beta_deg\" in a dataset "
-                     "view naming this image)");
-  if (!m->has_sid || !(m->sid_mm > 0))
-    throw ImageError(path +
-                     ": Distance Source To Detector (0018,1110) is missing; supply the "
-                     "SID (carm-detect --sid MM, or \"sid_mm\" in a dataset view naming "
-                     "this image)");
+  if (bad_spacing)
+    msg += std::string(options.empty() ? "; " : "; and ") +
+           "correct the console's pixel spacing export (carm takes the pitch only from the "
+           "tag)";
+  throw ImageError(msg);
 }
 
 void write_png_atomic(const std::string& path, const cv::Mat& image) {
@@ -233,20 +377,15 @@ void write_png_atomic(const std::string& path, const cv::Mat& image) {
     throw ImageError(path + ": internal: PNG writer needs a non-empty 8 or 16-bit grey image");
   std::vector<unsigned char> buf;
   if (!cv::imencode(".png", image, buf)) throw ImageError(path + ": PNG encoding failed");
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
-    if (!out.good()) {
-      std::remove(tmp.c_str());
-      throw ImageError(path + ": cannot write (check the folder exists and is writable)");
-    }
+  try {
+    write_file_atomic(path, std::vector<std::uint8_t>(buf.begin(), buf.end()));
+  } catch (const std::runtime_error& e) {
+    throw ImageError(e.what());
   }
-  rename_into_place(tmp, path);
 }
 
-void write_dicom_atomic(const std::string& path, const std::vector<cv::Mat>& frames,
-                        const ImageMeta& meta) {
+void save_dicom(const std::string& path, const std::vector<cv::Mat>& frames,
+                const ImageMeta& meta) {
   if (frames.empty()) throw ImageError(path + ": internal: DICOM writer given no frame");
   const int rows = frames[0].rows, cols = frames[0].cols;
   for (const cv::Mat& f : frames)
@@ -334,21 +473,25 @@ void write_dicom_atomic(const std::string& path, const std::vector<cv::Mat>& fra
                                                static_cast<unsigned long>(pixels.size()));
   if (!st.good()) throw ImageError(path + ": cannot set Pixel Data: " + st.text());
 
-  const std::string tmp = path + ".tmp";
-  st = ff.saveFile(tmp.c_str(), EXS_LittleEndianExplicit);
-  if (!st.good()) {
-    std::remove(tmp.c_str());
+  st = ff.saveFile(path.c_str(), EXS_LittleEndianExplicit);
+  if (!st.good())
     throw ImageError(path + ": cannot write (" + std::string(st.text()) +
                      "; check the folder exists and is writable)");
-  }
-  rename_into_place(tmp, path);
 }
 
-bool has_image_file_name(const std::string& path) {
-  std::string e = std::filesystem::path(path).extension().string();
-  std::transform(e.begin(), e.end(), e.begin(),
-                 [](unsigned char c) { return char(std::tolower(c)); });
-  return e == ".png" || e == ".tif" || e == ".tiff" || e == ".dcm" || e == ".pgm" || e.empty();
+void write_dicom_atomic(const std::string& path, const std::vector<cv::Mat>& frames,
+                        const ImageMeta& meta) {
+  try {
+    OutputSet out("carm");
+    out.output(path, "the DICOM file", "");
+    out.check();
+    out.write_with(path, [&](const std::string& temp) { save_dicom(temp, frames, meta); });
+    out.commit();
+  } catch (const OutputPathError& e) {
+    throw ImageError(e.what());
+  } catch (const OutputWriteError& e) {
+    throw ImageError(e.what());
+  }
 }
 
 }  // namespace carm::fit

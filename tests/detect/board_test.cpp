@@ -202,3 +202,100 @@ TEST(Board, SvgDrawsEveryWireAndDot) {
   EXPECT_EQ(circles, b.dots.size());
   EXPECT_NE(s.find("viewBox=\"-143 -143 286 286\""), std::string::npos);
 }
+
+namespace {
+
+// The board's JSON with the first value of `key` replaced by the text `value`.
+std::string with_value(std::string text, const std::string& key, const std::string& value) {
+  const size_t k = text.find("\"" + key + "\"");
+  EXPECT_NE(k, std::string::npos) << key;
+  size_t v = text.find(':', k) + 1;
+  while (text[v] == ' ' || text[v] == '\t') ++v;
+  size_t e = v;
+  while (e < text.size() && text[e] != ',' && text[e] != '\n' && text[e] != '}') ++e;
+  return text.replace(v, e - v, value);
+}
+
+std::string board_refusal(const std::string& text) {
+  try {
+    board_from_json(text, "b.json");
+  } catch (const BoardError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+}  // namespace
+
+// cJSON alone took trailing text, a second object and a repeated key (keeping the first),
+// and answered NaN with "not valid JSON" and no field.
+TEST(Board, StrictJsonIsRefusedByField) {
+  const std::string good = board_to_json(default_board());
+  ASSERT_EQ(board_refusal(good), "accepted");
+  struct Case {
+    std::string text;
+    const char* expect;
+  };
+  std::string twice = good;
+  twice.insert(twice.find("\"pitch_mm\""), "\"pitch_mm\": 0.01, ");
+  const Case cases[] = {
+      {good + "garbage", "top level"},
+      {good + good, "top level"},
+      {with_value(good, "pitch_mm", "NaN"), "grid.pitch_mm"},
+      {with_value(good, "width_mm", "-0266"), "width_mm"},
+      {twice, "grid.pitch_mm"},
+  };
+  for (const Case& c : cases) {
+    const std::string e = board_refusal(c.text);
+    EXPECT_EQ(e.rfind("b.json: ", 0), 0u) << e;
+    EXPECT_NE(e.find(c.expect), std::string::npos) << e;
+  }
+}
+
+// A board written in metres (every length / 1000) and degenerate boards are refused by the
+// field at fault, not accepted to fail later as "check the sign and units of the beta angles".
+TEST(Board, MetresAndDegenerateGeometryAreRefusedByField) {
+  Board m = default_board();
+  m.width_mm = m.height_mm = 0.266;
+  m.grid.pitch_mm = 0.01;
+  m.grid.origin_mm = Eigen::Vector2d(-0.13, -0.13);
+  m.code_dot_diameter_mm = 0.001;
+  derive_regular_board(&m, 0.001, 0.003);
+  std::string e = board_refusal(board_to_json(m));
+  EXPECT_NE(e.find("b.json: grid.pitch_mm: 0.01 mm is below 1 mm: the board looks given in metres"),
+            std::string::npos)
+      << e;
+  const std::string good = board_to_json(default_board());
+  struct Case {
+    std::string text;
+    const char* expect;
+  };
+  Board zero_wire = default_board();
+  zero_wire.wires[3].b = zero_wire.wires[3].a;
+  Board fat_wire = default_board();
+  fat_wire.wires[0].width_mm = 12;
+  std::string no_wires = good;
+  const size_t w = no_wires.find("\"wires\""), d = no_wires.find("\"dots\"");
+  no_wires.replace(w, d - w, "\"wires\": 7, ");
+  const Case cases[] = {
+      {with_value(good, "width_mm", "100"), "b.json: width_mm: 100 mm does not hold the crossings"},
+      {with_value(good, "rows", "27.5"), "b.json: grid.rows: "},
+      {with_value(good, "pitch_mm", "0"), "b.json: grid.pitch_mm: 0 mm is outside [1, 200] mm"},
+      {board_to_json(zero_wire), "b.json: wires[3]: a and b are one point"},
+      {board_to_json(fat_wire), "b.json: wires[0].width_mm: 12 mm must be above 0 and below"},
+      {no_wires, "b.json: wires: must be an array"},
+  };
+  for (const Case& c : cases) {
+    e = board_refusal(c.text);
+    EXPECT_NE(e.find(c.expect), std::string::npos) << e;
+  }
+  // A measured Z (wires stacked: 0.5 mm off the plane) is kept, as docs/board.md says; a Z
+  // beyond the pitch is not a planar board.
+  Board z = default_board();
+  for (auto& [id, X] : z.points) X.z() = 0.5;
+  EXPECT_EQ(board_refusal(board_to_json(z)), "accepted");
+  z.points.begin()->second.z() = 50;
+  EXPECT_NE(board_refusal(board_to_json(z)).find("b.json: points: id 0 is missing or is not at"),
+            std::string::npos)
+      << board_refusal(board_to_json(z));
+}

@@ -261,6 +261,30 @@ TEST(Detect, PngWithoutGeometryIsRefusedByName) {
   std::remove(p.c_str());
 }
 
+// A JPEG is told by its bytes and refused with the reason (lossy), whatever its name; it is
+// never asked for DICOM tags, even with the geometry supplied.
+TEST(Detect, JpegIsRefusedWithTheReasonNotAskedForTags) {
+  const Board b = default_board();
+  const std::string p = testing::TempDir() + "carm_view_jpeg.png";  // named .png on purpose
+  std::vector<unsigned char> buf;
+  ASSERT_TRUE(cv::imencode(".jpg", cv::Mat(64, 64, CV_8U, cv::Scalar(120)), buf));
+  std::ofstream(p, std::ios::binary)
+      .write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
+  for (const bool supplied : {false, true}) {
+    std::vector<DetectGeometry> geo;
+    if (supplied) geo.push_back({0.0, 0.0, 1000.0});
+    try {
+      detect_dataset({p}, b, DetectOptions(), geo, nullptr, nullptr, nullptr);
+      FAIL() << "expected a refusal";
+    } catch (const ImageError& e) {
+      const std::string m = e.what();
+      EXPECT_EQ(m.rfind(p + ": JPEG, not read", 0), 0u) << m;
+      EXPECT_EQ(m.find("(0018,"), std::string::npos) << m;
+    }
+  }
+  std::remove(p.c_str());
+}
+
 // One dataset is one detector: a file whose Imager Pixel Spacing differs from the files
 // before it (binning or zoom changed) is refused by name, not silently given the first
 // file's spacing.

@@ -2,6 +2,7 @@
 // which were read by other software), PNG round trip, the missing-tag messages, and the
 // DICOM writer read back (pixels, tags, multi-frame, MONOCHROME1, a tag left out).
 #include "imageio/imageio.hpp"
+#include "test_files.hpp"
 
 #include <gtest/gtest.h>
 
@@ -151,23 +152,9 @@ TEST(Png, SixteenBitRoundTrip) {
   std::remove(p.c_str());
 }
 
-// The folder scans of carm-detect and carm-fit take exactly these names as images.
-TEST(ImageFileName, ByExtensionAnyCaseOrNone) {
-  using carm::fit::has_image_file_name;
-  for (const char* yes : {"a.png", "b.TIF", "c.tiff", "d/IM6.dcm", "e.PGM", "IM00001"})
-    EXPECT_TRUE(has_image_file_name(yes)) << yes;
-  for (const char* no : {"dataset.json", "truth.json", "model.carm", "notes.txt", "x.jpg"})
-    EXPECT_FALSE(has_image_file_name(no)) << no;
-}
-
 // --- The DICOM writer, read back by the reader and checked byte-wise --------------------
 
 namespace {
-
-std::string file_bytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
 
 ImageMeta board_meta() {
   ImageMeta m;
