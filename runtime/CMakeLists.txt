@@ -1,4 +1,6 @@
-# The C99 runtime (libm only): carm::runtime (double) and carm::runtime_f32 (float).
+# The C99 runtime (libm only): carm::runtime (double) and carm::runtime_f32 (float). The
+# float library's public symbols end in _f32 (carm.h, under CARM_SINGLE_PRECISION), so the
+# two share no symbol and one program may link both (tests/runtime carm_runtime_dual).
 # Works in a cross build that configures only the runtime and its tests
 # (-DCARM_BUILD_FITTER=OFF, e.g. arm-none-eabi).
 include(GNUInstallDirs)
@@ -9,7 +11,22 @@ set(CARM_RUNTIME_SOURCES
   carm_info.c
   carm_load.c
   carm_project.c
-  carm_status.c)
+  carm_status.c
+  carm_version.c)
+
+# carm.h's CARM_VERSION_* must be the project version (carm_version() reports them).
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/../include/carm/carm.h _carm_version_lines
+     REGEX "^#define CARM_VERSION_(MAJOR|MINOR|PATCH) ")
+set(_carm_header_version "")
+foreach(_part MAJOR MINOR PATCH)
+  string(REGEX MATCH "CARM_VERSION_${_part} ([0-9]+)" _m "${_carm_version_lines}")
+  list(APPEND _carm_header_version "${CMAKE_MATCH_1}")
+endforeach()
+list(JOIN _carm_header_version "." _carm_header_version)
+if(NOT _carm_header_version STREQUAL PROJECT_VERSION)
+  message(FATAL_ERROR "include/carm/carm.h says version ${_carm_header_version}, the project "
+                      "${PROJECT_VERSION}: update CARM_VERSION_* and CARM_VERSION_STRING")
+endif()
 
 # libm: always on bare metal (newlib / picolibc ship it), elsewhere only where it exists.
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")

@@ -12,6 +12,8 @@
 #define FORMAT_MAX_VIEWS 1024u
 #define ROTATION_TOL 1e-9
 #define AXIS_TOL 1e-9
+#define MAX_ANGLE_DEG 360.0 /* DOMN angles: |angle| <= one turn (section 3.5) */
+#define MAX_STRING_BYTES 255u
 
 /* The sections this reader knows, in the order it interprets them. */
 enum { S_MODL, S_DOMN, S_KINE, S_INTR, S_PPOL, S_VIEW, S_META, S_COUNT };
@@ -99,6 +101,7 @@ typedef struct range {
 static const range ANY = {-REAL_MAX_F64, REAL_MAX_F64, 0, 0};
 static const range POSITIVE = {0.0, REAL_MAX_F64, 1, 0};
 static const range NON_NEGATIVE = {0.0, REAL_MAX_F64, 0, 0};
+static const range ANGLE = {-MAX_ANGLE_DEG, MAX_ANGLE_DEG, 0, 0};
 
 static carm_status read_f64(const loader *l, cursor *c, range r, double *v) {
   double d;
@@ -278,14 +281,15 @@ static carm_status load_domn(const loader *l, carm_model *m, double *sid_min) {
   uint32_t n, i;
   range r;
   TRY(expect_min_size(l, S_DOMN, 72));
-  TRY(read_f64(l, &c, ANY, &d[0]));
-  r = ANY;
+  TRY(read_f64(l, &c, ANGLE, &d[0]));
+  r = ANGLE;
   r.lo = d[0];
   TRY(read_f64(l, &c, r, &d[1]));
-  TRY(read_f64(l, &c, ANY, &d[2]));
+  TRY(read_f64(l, &c, ANGLE, &d[2]));
   r.lo = d[2];
   TRY(read_f64(l, &c, r, &d[3]));
   TRY(read_f64(l, &c, POSITIVE, &d[4]));
+  r = ANY;
   r.lo = d[4];
   TRY(read_f64(l, &c, r, &d[5]));
   TRY(read_f64(l, &c, NON_NEGATIVE, &d[6]));
@@ -311,7 +315,7 @@ static carm_status load_domn(const loader *l, carm_model *m, double *sid_min) {
 
   for (i = 0; i < n; ++i) {
     double key[3];
-    TRY(read_f64s(l, &c, ANY, key, 2));
+    TRY(read_f64s(l, &c, ANGLE, key, 2));
     TRY(read_f64(l, &c, POSITIVE, &key[2]));
     if (m->kind == CARM_KIND_M1) {
       m->table.m1.key[i][0] = (carm_real)key[0];
@@ -475,16 +479,57 @@ static carm_status load_view(const loader *l, carm_model *m) {
   return CARM_OK;
 }
 
+/* 1 when s[0 .. n) is UTF-8 as section 3.7 has it: shortest forms only, no surrogates, at
+ * most U+10FFFF, no NUL. */
+static int valid_utf8(const uint8_t *s, size_t n) {
+  size_t i = 0;
+  while (i < n) {
+    const uint8_t b = s[i];
+    size_t extra, k;
+    uint32_t cp;
+    if (b == 0) return 0;
+    if (b < 0x80) {
+      ++i;
+      continue;
+    }
+    if ((b & 0xE0) == 0xC0) {
+      extra = 1;
+      cp = b & 0x1Fu;
+    } else if ((b & 0xF0) == 0xE0) {
+      extra = 2;
+      cp = b & 0x0Fu;
+    } else if ((b & 0xF8) == 0xF0) {
+      extra = 3;
+      cp = b & 0x07u;
+    } else {
+      return 0; /* a continuation byte first, or 0xF8 .. 0xFF */
+    }
+    if (extra >= n - i) return 0;
+    for (k = 1; k <= extra; ++k) {
+      if ((s[i + k] & 0xC0) != 0x80) return 0;
+      cp = (cp << 6) | (s[i + k] & 0x3Fu);
+    }
+    if ((extra == 1 && cp < 0x80) || (extra == 2 && cp < 0x800) || (extra == 3 && cp < 0x10000) ||
+        (cp >= 0xD800 && cp <= 0xDFFF) || cp > 0x10FFFF)
+      return 0;
+    i += extra + 1;
+  }
+  return 1;
+}
+
 static carm_status load_string(const loader *l, cursor *c, char *out, uint32_t *truncated,
                                uint32_t bit) {
   uint16_t len;
   size_t keep;
   if (!can_read(c, 2)) return fail(l, CARM_ERR_SECTION_SIZE, l->sec[S_META].header + 8);
   len = le16(c->base + c->pos);
-  if (len > 255) return fail(l, CARM_ERR_BAD_VALUE, c->pos);
+  if (len > MAX_STRING_BYTES) return fail(l, CARM_ERR_BAD_VALUE, c->pos);
   c->pos += 2;
   if (!can_read(c, len)) return fail(l, CARM_ERR_SECTION_SIZE, l->sec[S_META].header + 8);
+  if (!valid_utf8(c->base + c->pos, len)) return fail(l, CARM_ERR_BAD_VALUE, c->pos);
   keep = len < CARM_META_STRING_CAPACITY - 1 ? len : CARM_META_STRING_CAPACITY - 1;
+  /* cut at a character boundary, so that the copy is UTF-8 too */
+  while (keep > 0 && keep < len && (c->base[c->pos + keep] & 0xC0) == 0x80) --keep;
   memcpy(out, c->base + c->pos, keep);
   out[keep] = '\0';
   if (keep < len) *truncated |= bit;

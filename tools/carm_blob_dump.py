@@ -8,7 +8,9 @@ the C++ writer or the C runtime reader does not hide in both.
 
 --json prints the model with the field names of the JSON twin (MODEL.json), plus the
 section framing under "sections". --eval evaluates spec section 5 in pure Python (repeat it
-for several queries); non-finite values are accepted as nan, inf, -inf.
+for several queries); non-finite values are accepted as nan, inf, -inf. Each evaluation has
+a status: 0 ok, 1 non-finite query, 2 SID not calibrated, 3 the result would overflow (a
+finite but absurd query; the runtime's CARM_ERR_NONFINITE_RESULT).
 Exit status: 0 valid, 1 invalid (the message gives the byte offset and the field),
 2 usage error or unreadable file.
 """
@@ -22,7 +24,8 @@ MAGIC = b"\x89CARM\r\n\x1a"
 KINDS = {1: "m1", 2: "m2", 3: "m3", 4: "dumay", 5: "per-view"}
 KNOWN = {"MODL": True, "KINE": True, "INTR": True, "PPOL": True, "DOMN": True,
          "VIEW": True, "META": False}  # tag -> critical bit
-MAX_SECTIONS, MAX_VIEWS, MAX_DEGREE = 64, 1024, 6
+MAX_SECTIONS, MAX_VIEWS, MAX_DEGREE, MAX_STRING = 64, 1024, 6, 255
+MAX_ANGLE = 360.0  # DOMN angles (limits and views), degrees
 ROT_TOL = AXIS_TOL = 1e-9
 
 
@@ -53,6 +56,12 @@ class Reader:
             raise Invalid(o, field, f"must be finite, is {v!r}")
         if positive and not v > 0:
             raise Invalid(o, field, f"must be > 0, is {v!r}")
+        return v
+
+    def angle(self, o, field):
+        v = self.f64(o, field)
+        if not abs(v) <= MAX_ANGLE:
+            raise Invalid(o, field, f"must be within +-360 degrees, is {v!r}")
         return v
 
     def f64s(self, o, n, field):
@@ -104,7 +113,10 @@ def decode(buf):
     for i in range(count):
         if end - pos < 16:
             raise Invalid(pos, "section header", f"section {i} runs past the CRC")
-        tag = "".join(chr(c) if 0x20 <= c <= 0x7e else "?" for c in buf[pos:pos + 4])
+        for j, c in enumerate(buf[pos:pos + 4]):
+            if not 0x20 <= c <= 0x7e:
+                raise Invalid(pos + j, "tag", f"byte {c} is not printable ASCII (0x20 .. 0x7E)")
+        tag = buf[pos:pos + 4].decode("ascii")
         flags, size = rd.u32(pos + 4), rd.u32(pos + 8)
         if flags & ~1:
             raise Invalid(pos + 4, f"{tag}.flags", "reserved bits are set")
@@ -166,7 +178,8 @@ def decode(buf):
     payload("DOMN", 72 + 24 * nv)
     names = ("alpha_min_deg", "alpha_max_deg", "beta_min_deg", "beta_max_deg", "sid_min_mm",
              "sid_max_mm", "angle_tol_deg", "sid_tol_mm")
-    d = m["DOMN"] = {k: rd.f64(o + 8 * i, "DOMN." + k) for i, k in enumerate(names)}
+    d = m["DOMN"] = {k: (rd.angle if i < 4 else rd.f64)(o + 8 * i, "DOMN." + k)
+                     for i, k in enumerate(names)}
     for lo, hi, off in (("alpha_min_deg", "alpha_max_deg", 0), ("beta_min_deg", "beta_max_deg", 16),
                         ("sid_min_mm", "sid_max_mm", 32)):
         if not d[lo] <= d[hi]:
@@ -182,7 +195,7 @@ def decode(buf):
     for i in range(nv):
         v = o + 72 + 24 * i
         f = f"DOMN.views[{i}]"
-        d["views"].append([rd.f64(v, f + ".alpha_deg"), rd.f64(v + 8, f + ".beta_deg"),
+        d["views"].append([rd.angle(v, f + ".alpha_deg"), rd.angle(v + 8, f + ".beta_deg"),
                            rd.f64(v + 16, f + ".sid_mm", True)])
 
     if chain:
@@ -265,14 +278,17 @@ def decode(buf):
             if meta_end - s < 2:
                 raise Invalid(s, "META." + name, "string length runs past the section")
             ln = rd.u16(s)
-            if ln > 255:
+            if ln > MAX_STRING:
                 raise Invalid(s, "META." + name, f"is {ln} bytes; at most 255")
             if meta_end - s - 2 < ln:
                 raise Invalid(s, "META." + name, "string runs past the section")
-            try:
-                md[name] = buf[s + 2:s + 2 + ln].decode("utf-8")
+            raw = buf[s + 2:s + 2 + ln]
+            try:  # Python's strict codec refuses overlong forms, surrogates, > U+10FFFF
+                md[name] = raw.decode("utf-8")
             except UnicodeDecodeError:
-                raise Invalid(s + 2, "META." + name, "not valid UTF-8") from None
+                md[name] = None
+            if md[name] is None or 0 in raw:
+                raise Invalid(s + 2, "META." + name, "not valid UTF-8 without NUL")
             s += 2 + ln
         if s != meta_end:
             raise Invalid(secs["META"][0] + 8, "META.payload_size", "must be 80 + the strings")
@@ -310,14 +326,30 @@ def nearest_view(views, alpha, beta, sid=None, sid_tol=None):
     for j, (a, b, s) in enumerate(views):
         if sid is not None and abs(sid - s) > sid_tol:
             continue
-        d2 = (alpha - a) ** 2 + (beta - b) ** 2
-        if d2 < best_d2:  # strict: the lowest index wins a tie
+        da, db = alpha - a, beta - b
+        d2 = da * da + db * db  # inf on overflow, as in C (** would raise)
+        if best is None or d2 < best_d2:  # strict: the lowest index wins a tie (inf too)
             best, best_d2 = j, d2
     return best, math.sqrt(best_d2)
 
 
 def evaluate(m, alpha, beta, sid):
-    """Returns {"status": 0 ok | 1 bad input | 2 SID not calibrated, ...}."""
+    """Returns {"status": 0 ok | 1 bad input | 2 SID not calibrated | 3 non-finite result,
+    ...}. Status 3 is the runtime's CARM_ERR_NONFINITE_RESULT: a finite query so far from the
+    model (or a model with such magnitudes) that some output overflows."""
+    try:
+        r = evaluate_unchecked(m, alpha, beta, sid)
+    except (OverflowError, ValueError, ZeroDivisionError):  # no finite result
+        return {"status": 3}
+    if r["status"] == 0 and not all(math.isfinite(x) for key in RESULT_FIELDS for x in r[key]):
+        return {"status": 3}
+    return r
+
+
+RESULT_FIELDS = ("K", "R", "t", "P", "source_w", "detector_centre_w")
+
+
+def evaluate_unchecked(m, alpha, beta, sid):
     if not all(math.isfinite(x) for x in (alpha, beta, sid)):
         return {"status": 1}
     kind, d, flags = m["MODL"]["model_kind"], m["DOMN"], 0
@@ -356,8 +388,14 @@ def evaluate(m, alpha, beta, sid):
             pp = m["PPOL"]
             x, y = (alpha - pp["alpha_c"]) / pp["alpha_s"], (beta - pp["beta_c"]) / pp["beta_s"]
 
+            def power(b, e):  # by products: inf on overflow, where ** would raise
+                p = 1.0
+                for _ in range(e):
+                    p *= b
+                return p
+
             def poly(coef, deg):
-                terms = [x ** (n - i) * y ** i for n in range(deg + 1) for i in range(n + 1)]
+                terms = [power(x, n - i) * power(y, i) for n in range(deg + 1) for i in range(n + 1)]
                 return sum(cf * b for cf, b in zip(coef, terms))
             u0, v0 = poly(pp["a_j"], pp["deg_u"]), poly(pp["b_j"], pp["deg_v"])
     K = [f, 0.0, u0, 0.0, f, v0, 0.0, 0.0, 1.0]

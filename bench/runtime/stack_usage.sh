@@ -38,7 +38,9 @@ for t in "${targets[@]}"; do
     echo "== $t ($cc ${flags[*]}), $prec: frames of the public functions (bytes)"
     cat "$dir"/*.su | awk -F'\t' '{ n = $1; sub(/.*:/, "", n); printf "%s\t%s\t%s\n", n, $2, $3 }' |
       grep -E '^carm_' | sort -t$'\t' -k2,2nr | sed 's/^/   /'
-    python3 - "$dir" <<'PY'
+    sfx=""
+    [ "$prec" = f32 ] && sfx=_f32 # carm.h gives the float build its own names
+    python3 - "$dir" "$sfx" <<'PY'
 import glob, re, sys
 nodes, edges = {}, {}
 for path in glob.glob(sys.argv[1] + "/*.ci"):
@@ -57,7 +59,7 @@ def worst(f, seen=()):
         if s > best:
             best, path = s, p
     return nodes.get(f, 0) + best, [f] + path
-for f in ("carm_eval", "carm_load"):
+for f in ("carm_eval" + sys.argv[2], "carm_load" + sys.argv[2]):
     total, path = worst(f)
     print("   worst chain from %s: %d bytes: %s" % (f, total, " -> ".join(
         "%s(%d)" % (p.split("/")[-1], nodes.get(p, 0)) for p in path)))

@@ -21,12 +21,13 @@ set(CMAKE_C_FLAGS_INIT "${_carm_cpu} --specs=picolibc.specs")
 set(CMAKE_CXX_FLAGS_INIT "${_carm_cpu} --specs=picolibc.specs")
 # The compile flags (with the specs) are on the link line too. crt0-semihost: main's return
 # value leaves qemu through SYS_EXIT(_EXTENDED).
-# 64 KiB of stack: the tests keep carm_model (<= 4 KiB) and golden buffers on it.
+# 256 KiB of stack: the tests keep carm_model (19.2 KiB in double, 9.7 KiB in float with
+# the default limits; some tests hold two) and golden buffers on it.
 set(CMAKE_EXE_LINKER_FLAGS_INIT
     "--oslib=semihost --crt0=semihost \
 -Wl,--defsym=__flash=0x0 -Wl,--defsym=__flash_size=0x400000 \
 -Wl,--defsym=__ram=0x20000000 -Wl,--defsym=__ram_size=0x400000 \
--Wl,--defsym=__stack_size=0x10000")
+-Wl,--defsym=__stack_size=0x40000")
 
 set(CMAKE_CROSSCOMPILING_EMULATOR
     bash "${CMAKE_CURRENT_LIST_DIR}/../../tests/targets/run_on_target.sh" m4f)

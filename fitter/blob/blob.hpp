@@ -15,6 +15,16 @@ namespace carm::fit {
 constexpr std::uint16_t kBlobVersionMajor = 1;
 constexpr std::uint16_t kBlobVersionMinor = 0;
 
+// What the default C runtime (include/carm/carm.h) can load. encode_blob refuses a model
+// above any of these, so that every blob written loads in the default runtime; input
+// readers check them early to name the field. tests/blob/blob_limits_test.cpp checks that
+// they equal carm.h's CARM_MAX_* defaults.
+constexpr std::size_t kBlobMaxStringBytes = 255;    // META strings, bytes of UTF-8 (no NUL)
+constexpr std::size_t kBlobMaxViews = 1024;         // = CARM_MAX_VIEWS (DOMN, any kind)
+constexpr std::size_t kBlobMaxM1Views = 128;        // = CARM_MAX_M1_VIEWS
+constexpr std::size_t kBlobMaxPerViewViews = 128;   // = CARM_MAX_PER_VIEW_VIEWS
+constexpr int kBlobMaxPolyDegree = 6;               // = CARM_MAX_POLY_DEGREE
+
 // A model that cannot be written, or bytes that are not a valid blob. what() names the
 // field (e.g. "KINE.a") and, for a reader error, the byte offset of the first bad field.
 class BlobError : public std::runtime_error {

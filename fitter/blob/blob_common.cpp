@@ -39,6 +39,7 @@ bool is_valid_utf8(const std::string& s) {
     const unsigned char c = static_cast<unsigned char>(s[i]);
     std::size_t extra;
     std::uint32_t cp;
+    if (c == 0) return false;  // a C reader would see the string end there
     if (c < 0x80) {
       ++i;
       continue;

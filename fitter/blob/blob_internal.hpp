@@ -14,6 +14,7 @@ constexpr std::uint32_t kMaxSections = 64, kMaxViews = 1024, kMaxDegree = 6;
 constexpr std::uint32_t kCriticalBit = 1u;
 constexpr std::size_t kModlSize = 24, kKineSize = 224, kIntrSize = 24, kMetaFixedSize = 80;
 constexpr double kRotationTol = 1e-9, kAxisTol = 1e-9;
+constexpr double kMaxAngleDeg = 360.0;  // DOMN angles (limits and views): one turn at most
 
 // Sections a model kind must / must not carry (section 3).
 bool needs_kine(ModelKind k);  // also INTR
@@ -23,6 +24,10 @@ bool valid_kind(std::uint32_t k);
 
 // Largest |R^T R - I| element.
 double orthonormality_error(const Mat3& R);
+// UTF-8 as META strings need it (section 3.7): shortest forms, no surrogates, at most
+// U+10FFFF, and no NUL.
 bool is_valid_utf8(const std::string& s);
+// A section tag byte: printable ASCII, 0x20 .. 0x7E (section 2.2).
+inline bool is_tag_byte(std::uint8_t c) { return c >= 0x20 && c <= 0x7E; }
 
 }  // namespace carm::fit::blob_detail

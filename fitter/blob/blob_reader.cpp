@@ -50,6 +50,12 @@ class Bytes {
     if (!std::isfinite(v)) bad(o, field, "must be finite, is " + num(v));
     return v;
   }
+  double angle(std::size_t o, const std::string& field) const {
+    const double v = f64(o, field);
+    if (!(std::fabs(v) <= kMaxAngleDeg))
+      bad(o, field, "must be within +-" + num(kMaxAngleDeg) + " degrees, is " + num(v));
+    return v;
+  }
   double positive(std::size_t o, const std::string& field) const {
     const double v = f64(o, field);
     if (!(v > 0)) bad(o, field, "must be > 0, is " + num(v));
@@ -130,18 +136,19 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
   for (std::uint32_t i = 0; i < count; ++i) {
     if (end - pos < kSectionHeaderSize)
       bad(pos, "section header", "section " + std::to_string(i) + " runs past the CRC");
-    const std::string raw_tag(reinterpret_cast<const char*>(b.at(pos)), 4);
-    std::string tag = raw_tag;
-    for (char& c : tag)  // a garbled tag must still print as text
-      if (c < 0x20 || c > 0x7e) c = '?';
+    for (std::size_t j = 0; j < 4; ++j)
+      if (!is_tag_byte(*b.at(pos + j)))
+        bad(pos + j, "tag", "byte " + std::to_string(*b.at(pos + j)) +
+                                " is not printable ASCII (0x20 .. 0x7E)");
+    const std::string tag(reinterpret_cast<const char*>(b.at(pos)), 4);
     const std::uint32_t flags = b.u32(pos + 4), size = b.u32(pos + 8);
     if (flags & ~kCriticalBit) bad(pos + 4, tag + ".flags", "reserved bits are set");
     b.zero_u32(pos + 12, tag + ".reserved");
     if (size > end - pos - kSectionHeaderSize)
       bad(pos + 8, tag + ".payload_size", "runs past the CRC");
     if (i == 0 && tag != "MODL") bad(pos, "tag", "the first section must be MODL");
-    if (seen[raw_tag]) bad(pos, "tag", "section '" + tag + "' appears twice");
-    seen[raw_tag] = true;
+    if (seen[tag]) bad(pos, "tag", "section '" + tag + "' appears twice");
+    seen[tag] = true;
     const Known* known = nullptr;
     for (const Known& k : kKnown)
       if (tag == k.tag) known = &k;
@@ -200,12 +207,12 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
     bad(o + 64, "DOMN.n_views", "must be 1 .. 1024, is " + std::to_string(n_views));
   expect_size(domn, "DOMN", 72 + 24 * std::size_t{n_views});
   Domain& d = m.domain;
-  d.alpha_min_deg = b.f64(o, "DOMN.alpha_min_deg");
-  d.alpha_max_deg = b.f64(o + 8, "DOMN.alpha_max_deg");
+  d.alpha_min_deg = b.angle(o, "DOMN.alpha_min_deg");
+  d.alpha_max_deg = b.angle(o + 8, "DOMN.alpha_max_deg");
   if (!(d.alpha_min_deg <= d.alpha_max_deg))
     bad(o, "DOMN.alpha_min_deg", "must be <= alpha_max_deg");
-  d.beta_min_deg = b.f64(o + 16, "DOMN.beta_min_deg");
-  d.beta_max_deg = b.f64(o + 24, "DOMN.beta_max_deg");
+  d.beta_min_deg = b.angle(o + 16, "DOMN.beta_min_deg");
+  d.beta_max_deg = b.angle(o + 24, "DOMN.beta_max_deg");
   if (!(d.beta_min_deg <= d.beta_max_deg))
     bad(o + 16, "DOMN.beta_min_deg", "must be <= beta_max_deg");
   d.sid_min_mm = b.positive(o + 32, "DOMN.sid_min_mm");
@@ -219,7 +226,7 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
   for (std::uint32_t i = 0; i < n_views; ++i) {
     const std::size_t v = o + 72 + 24 * std::size_t{i};
     const std::string f = "DOMN.views[" + std::to_string(i) + "]";
-    d.views.push_back({b.f64(v, f + ".alpha_deg"), b.f64(v + 8, f + ".beta_deg"),
+    d.views.push_back({b.angle(v, f + ".alpha_deg"), b.angle(v + 8, f + ".beta_deg"),
                        b.positive(v + 16, f + ".sid_mm")});
   }
 
@@ -335,10 +342,11 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
                               {"META.fitter_version", &md.fitter_version}}) {
       if (meta_end - s < 2) bad(s, field, "string length runs past the section");
       const std::uint16_t len = b.u16(s);
-      if (len > 255) bad(s, field, "is " + std::to_string(len) + " bytes; at most 255");
+      if (len > kBlobMaxStringBytes)
+        bad(s, field, "is " + std::to_string(len) + " bytes; at most 255");
       if (meta_end - s - 2 < len) bad(s, field, "string runs past the section");
       out->assign(reinterpret_cast<const char*>(b.at(s + 2)), len);
-      if (!is_valid_utf8(*out)) bad(s + 2, field, "is not valid UTF-8");
+      if (!is_valid_utf8(*out)) bad(s + 2, field, "is not valid UTF-8 without NUL");
       s += 2 + std::size_t{len};
     }
     if (s != meta_end)

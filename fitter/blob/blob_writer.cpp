@@ -29,6 +29,11 @@ std::string num(double v) {
 void check_finite(const std::string& field, double v) {
   if (!std::isfinite(v)) reject(field, "must be finite, is " + num(v));
 }
+void check_angle(const std::string& field, double v) {
+  check_finite(field, v);
+  if (!(std::fabs(v) <= kMaxAngleDeg))
+    reject(field, "must be within +-360 degrees, is " + num(v) + "; give degrees, unwrapped");
+}
 void check_positive(const std::string& field, double v) {
   check_finite(field, v);
   if (!(v > 0)) reject(field, "must be > 0, is " + num(v));
@@ -66,8 +71,9 @@ Vec3 canonical_axis(const std::string& field, const Vec3& a) {
 }
 
 void check_string(const std::string& field, const std::string& s) {
-  if (s.size() > 255) reject(field, "is " + std::to_string(s.size()) + " bytes; at most 255");
-  if (!is_valid_utf8(s)) reject(field, "is not valid UTF-8");
+  if (s.size() > kBlobMaxStringBytes)
+    reject(field, "is " + std::to_string(s.size()) + " bytes; at most 255");
+  if (!is_valid_utf8(s)) reject(field, "is not valid UTF-8 (or holds a NUL byte)");
 }
 
 AnglePoly canonical_poly(const std::string& field, const AnglePoly& p) {
@@ -154,12 +160,12 @@ Model canonical_model(const Model& m) {
 
   // DOMN first: INTR and VIEW are checked against it.
   const Domain& d = m.domain;
-  check_finite("DOMN.alpha_min_deg", d.alpha_min_deg);
-  check_finite("DOMN.alpha_max_deg", d.alpha_max_deg);
+  check_angle("DOMN.alpha_min_deg", d.alpha_min_deg);
+  check_angle("DOMN.alpha_max_deg", d.alpha_max_deg);
   if (!(d.alpha_min_deg <= d.alpha_max_deg))
     reject("DOMN.alpha_min_deg", "must be <= alpha_max_deg");
-  check_finite("DOMN.beta_min_deg", d.beta_min_deg);
-  check_finite("DOMN.beta_max_deg", d.beta_max_deg);
+  check_angle("DOMN.beta_min_deg", d.beta_min_deg);
+  check_angle("DOMN.beta_max_deg", d.beta_max_deg);
   if (!(d.beta_min_deg <= d.beta_max_deg)) reject("DOMN.beta_min_deg", "must be <= beta_max_deg");
   check_positive("DOMN.sid_min_mm", d.sid_min_mm);
   check_finite("DOMN.sid_max_mm", d.sid_max_mm);
@@ -170,10 +176,21 @@ Model canonical_model(const Model& m) {
   if (!(d.sid_tol_mm >= 0)) reject("DOMN.sid_tol_mm", "must be >= 0");
   if (d.views.empty() || d.views.size() > kMaxViews)
     reject("DOMN.n_views", "must be 1 .. 1024, is " + std::to_string(d.views.size()));
+  // What the default runtime can hold (include/carm/carm.h CARM_MAX_*): never write a blob
+  // that carm_load refuses with CARM_ERR_LIMIT.
+  const std::size_t kind_limit = m.kind == ModelKind::M1        ? kBlobMaxM1Views
+                                 : m.kind == ModelKind::PerView ? kBlobMaxPerViewViews
+                                                                : kBlobMaxViews;
+  if (d.views.size() > kind_limit)
+    reject("DOMN.n_views", std::string("a ") + model_kind_name(m.kind) + " model of " +
+                               std::to_string(d.views.size()) +
+                               " views exceeds the runtime's limit of " +
+                               std::to_string(kind_limit) +
+                               " views for that kind; fit fewer views or use m2 / m3");
   for (std::size_t i = 0; i < d.views.size(); ++i) {
     const std::string f = "DOMN.views[" + std::to_string(i) + "]";
-    check_finite(f + ".alpha_deg", d.views[i].alpha_deg);
-    check_finite(f + ".beta_deg", d.views[i].beta_deg);
+    check_angle(f + ".alpha_deg", d.views[i].alpha_deg);
+    check_angle(f + ".beta_deg", d.views[i].beta_deg);
     check_positive(f + ".sid_mm", d.views[i].sid_mm);
   }
   c.domain = d;

@@ -18,8 +18,9 @@
  *
  * Precision: carm_real is double, or float when CARM_SINGLE_PRECISION is defined (the CMake
  * target carm::runtime_f32 defines it PUBLIC). Blob values are read and validated as double
- * in both builds, then stored as carm_real. See docs/runtime.md for the single-precision
- * pixel error.
+ * in both builds, then stored as carm_real. The float library's symbols end in _f32 (see
+ * below), so a program may link both. See docs/runtime.md for the single-precision pixel
+ * error.
  */
 #ifndef CARM_CARM_H
 #define CARM_CARM_H
@@ -31,6 +32,18 @@
 extern "C" {
 #endif
 
+/* ---- version ------------------------------------------------------------------------- */
+
+/* The carm release this header belongs to (CMakeLists.txt project VERSION; a test checks
+ * that they agree). CARM_VERSION_NUMBER = major * 1000000 + minor * 1000 + patch, the value
+ * carm_version() returns for the library actually linked. */
+#define CARM_VERSION_MAJOR 0
+#define CARM_VERSION_MINOR 1
+#define CARM_VERSION_PATCH 0
+#define CARM_VERSION_STRING "0.1.0"
+#define CARM_VERSION_NUMBER \
+  (CARM_VERSION_MAJOR * 1000000UL + CARM_VERSION_MINOR * 1000UL + CARM_VERSION_PATCH)
+
 /* ---- configuration -------------------------------------------------------------------- */
 
 #ifdef CARM_SINGLE_PRECISION
@@ -39,17 +52,41 @@ typedef float carm_real;
 typedef double carm_real;
 #endif
 
+/* The float build has its own names (CMSIS-DSP style): every public function and struct of
+ * carm_runtime_f32 ends in _f32, while user code keeps writing carm_load, carm_model, ...
+ * So one program may link both libraries, each translation unit using the precision it was
+ * compiled for, and a unit compiled for one precision cannot link against the other's
+ * library by mistake (an undefined symbol instead of a corrupted model). */
+#ifdef CARM_SINGLE_PRECISION
+#define carm_status_name carm_status_name_f32
+#define carm_load carm_load_f32
+#define carm_eval carm_eval_f32
+#define carm_project carm_project_f32
+#define carm_backproject carm_backproject_f32
+#define carm_get_info carm_get_info_f32
+#define carm_crc32 carm_crc32_f32
+#define carm_version carm_version_f32
+#define carm_version_string carm_version_string_f32
+#define carm_model carm_model_f32
+#define carm_pose carm_pose_f32
+#define carm_info carm_info_f32
+#endif
+
 /* Limits of the fixed-size carm_model. Each may be overridden (-D...) when building both the
- * runtime and its users; a blob above a limit is rejected with CARM_ERR_LIMIT, never
- * truncated. With the defaults, sizeof(carm_model) <= 4096 in double precision. */
+ * runtime and its users (a mismatch between the two corrupts memory); a blob above a limit
+ * is rejected with CARM_ERR_LIMIT, never truncated. The defaults hold the paper's and the
+ * demo's protocols (56 and 112 views) for M1 and PER_VIEW; the fitter's blob writer refuses
+ * any model above them (fitter/blob/blob.hpp kBlobMax*). With the defaults,
+ * sizeof(carm_model) is 19616 bytes in double and 9928 in float precision (x86-64 and
+ * Cortex-M4F alike; docs/runtime.md): on a small MCU keep it static, or lower the limits. */
 #ifndef CARM_MAX_VIEWS            /* calibrated views listed in DOMN (validated, any kind) */
 #define CARM_MAX_VIEWS 1024       /* = the format's own maximum */
 #endif
 #ifndef CARM_MAX_M1_VIEWS         /* M1: views stored (alpha, beta, u0, v0 each) */
-#define CARM_MAX_M1_VIEWS 80
+#define CARM_MAX_M1_VIEWS 128
 #endif
 #ifndef CARM_MAX_PER_VIEW_VIEWS   /* PER_VIEW: views stored (key + f, u0, v0, R, t each) */
-#define CARM_MAX_PER_VIEW_VIEWS 16
+#define CARM_MAX_PER_VIEW_VIEWS 128
 #endif
 #ifndef CARM_META_STRING_CAPACITY /* bytes kept of each META string, NUL included */
 #define CARM_META_STRING_CAPACITY 32
@@ -99,9 +136,10 @@ typedef enum carm_status {
   CARM_ERR_NONFINITE_INPUT = 19,   /* a query value is NaN or +-Inf */
   CARM_ERR_SID_NOT_CALIBRATED = 20,/* the model cannot answer at this SID */
   CARM_ERR_BEHIND_SOURCE = 21,     /* carm_project: the point is at or behind the source plane */
-  CARM_ERR_BAD_POSE = 22,          /* a pose with f <= 0 or non-finite K */
-  CARM_ERR_NONFINITE_RESULT = 23,  /* carm_eval: the model's numbers overflow at this query (a
-                                      blob may hold any finite f64, e.g. 1e300 mm) */
+  CARM_ERR_BAD_POSE = 22,          /* a pose with f <= 0, or a non-finite K, R, t or source */
+  CARM_ERR_NONFINITE_RESULT = 23,  /* carm_eval, carm_project, carm_backproject: the result
+                                      would be NaN or infinite (overflow: absurd magnitudes in
+                                      the blob, e.g. 1e300 mm, or in the query / point) */
   /* Not a status, never returned: makes the enum 32 bits on every ABI (arm-none-eabi's short
    * enums would make it 1 byte), so that structs and calls match across compilers. */
   CARM__STATUS_FORCE_32BIT = 0x7FFFFFFF
@@ -222,8 +260,9 @@ typedef struct carm_pose {
  * Edge behaviour:
  *   - Angles / SID outside the calibrated ranges still give a result, with
  *     CARM_FLAG_OUTSIDE_DOMAIN set (extrapolation: trust it less).
- *   - M3 (LINEAR_SID) at sid <= -delta, far outside the domain, gives f <= 0 as the formula
- *     says (flagged OUTSIDE_DOMAIN); carm_project refuses such a pose with CARM_ERR_BAD_POSE.
+ *   - M3 and DUMAY with LINEAR_SID at sid <= -delta (f = k (sid + delta) <= 0; the blob
+ *     guarantees sid + delta > 0 over the calibrated SID range, so only far below sid_min)
+ *     return CARM_ERR_SID_NOT_CALIBRATED, as for a FIXED model at another SID: no pose.
  *   - M1 (and PER_VIEW) away from a calibrated view: the extrinsics are the model's (M1)
  *     or the nearest view's (PER_VIEW); the principal point (and for PER_VIEW all of K, R,
  *     t) is that of the calibrated view nearest in (alpha, beta), Euclidean in degrees,
@@ -235,8 +274,9 @@ typedef struct carm_pose {
  *   CARM_ERR_NULL_ARGUMENT       m or out is NULL
  *   CARM_ERR_NOT_LOADED          m is not a successfully loaded model (e.g. zeroed)
  *   CARM_ERR_NONFINITE_INPUT     alpha_deg, beta_deg or sid_mm is NaN or infinite
- *   CARM_ERR_SID_NOT_CALIBRATED  FIXED focal and |sid - sid_cal| > sid_tol; or PER_VIEW and
- *                                no calibrated view has |sid - sid_j| <= sid_tol
+ *   CARM_ERR_SID_NOT_CALIBRATED  FIXED focal and |sid - sid_cal| > sid_tol; LINEAR_SID and
+ *                                sid <= -delta; or PER_VIEW and no calibrated view has
+ *                                |sid - sid_j| <= sid_tol
  *   CARM_ERR_NONFINITE_RESULT    some output would be infinite or NaN (overflow: only for
  *                                blobs with absurd magnitudes or absurd queries); every
  *                                CARM_OK result is finite
@@ -247,23 +287,27 @@ carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_d
                       carm_real sid_mm, carm_pose *out);
 
 /* Project a world point.
- * Output:  uv[2]  pixel (u, v); not NULL; written only on CARM_OK.
+ * Output:  uv[2]  pixel (u, v); not NULL; written only on CARM_OK, and then finite.
  * Inputs:  pose   from carm_eval (or filled by the caller); not NULL.
  *          X[3]   world point, mm; not NULL.
  * Computes X_cam = R X + t, then u = f x / z + u0, v = f y / z + v0 (equal to P X~ in exact
  * arithmetic, with less cancellation in single precision).
  * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NONFINITE_INPUT (X not finite),
- * CARM_ERR_BEHIND_SOURCE (z <= 0: at or behind the plane through the source parallel to the
- * detector), CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite and > 0). */
+ * CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite and > 0, u0 or v0 not finite, or R or t
+ * not finite: e.g. a NaN rotation), CARM_ERR_BEHIND_SOURCE (z <= 0: at or behind the plane
+ * through the source parallel to the detector), CARM_ERR_NONFINITE_RESULT (X_cam or the
+ * pixel overflows: e.g. a point at 1e308 mm, or one just in front of the source). */
 CARM_WARN_UNUSED CARM_NONNULL(1, 2, 3)
 carm_status carm_project(const carm_pose *pose, const carm_real X[3], carm_real uv[2]);
 
 /* The ray through a pixel.
  * Outputs: origin_w[3]  the source position, mm (= pose->source_w); not NULL.
  *          dir_w[3]     unit direction in the world, pointing from the source towards the
- *                       detector; not NULL. Both written only on CARM_OK.
+ *                       detector; not NULL. Both written only on CARM_OK, and then finite.
  * Inputs:  pose  not NULL; uv[2] pixel, not NULL (any finite value, also off the image).
- * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NONFINITE_INPUT, CARM_ERR_BAD_POSE. */
+ * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NONFINITE_INPUT, CARM_ERR_BAD_POSE (as
+ * for carm_project, or a non-finite source_w), CARM_ERR_NONFINITE_RESULT ((uv - pp) / f
+ * overflows: a pixel near 1e308). */
 CARM_WARN_UNUSED CARM_NONNULL(1, 2, 3, 4)
 carm_status carm_backproject(const carm_pose *pose, const carm_real uv[2], carm_real origin_w[3],
                              carm_real dir_w[3]);
@@ -283,8 +327,9 @@ typedef struct carm_info {
   uint8_t dataset_sha256[32];
   double rms_px, mean_px, max_px;
   uint32_t n_points, n_rejected, seed;
-  /* NUL-terminated copies of the META strings, cut to CARM_META_STRING_CAPACITY - 1 bytes
-   * (a cut may split a UTF-8 sequence); truncated bit 0 device, 1 phantom, 2 version. */
+  /* NUL-terminated copies of the META strings (valid UTF-8 without NUL: carm_load refuses
+   * any other), cut to at most CARM_META_STRING_CAPACITY - 1 bytes at a character boundary;
+   * truncated bit 0 device, 1 phantom, 2 version. */
   char device[CARM_META_STRING_CAPACITY];
   char phantom[CARM_META_STRING_CAPACITY];
   char fitter_version[CARM_META_STRING_CAPACITY];
@@ -295,6 +340,13 @@ typedef struct carm_info {
  * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NOT_LOADED. Thread-safe. */
 CARM_WARN_UNUSED CARM_NONNULL(1, 2)
 carm_status carm_get_info(const carm_model *m, carm_info *info);
+
+/* ---- version of the library linked ------------------------------------------------------ */
+
+/* CARM_VERSION_NUMBER and CARM_VERSION_STRING of the library as it was built: compare them
+ * with the header's macros to catch a header / library mismatch. Never NULL. */
+unsigned long carm_version(void);
+const char *carm_version_string(void);
 
 /* CRC-32 (ISO-HDLC / zlib) of size bytes; crc32("123456789") = 0xCBF43926. data may be NULL
  * only when size is 0. Exposed for writers and tests. */

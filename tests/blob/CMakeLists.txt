@@ -5,15 +5,16 @@ if(CARM_BUILD_FITTER)
   set(CARM_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.0)
   set(CARM_BLOB_DUMP ${CMAKE_CURRENT_SOURCE_DIR}/../../tools/carm_blob_dump.py)
 
-  add_executable(blob_test blob_test.cpp util_test.cpp conrad_test.cpp)
-  target_link_libraries(blob_test PRIVATE carm_blob carm_util carm_model cjson GTest::gtest_main)
+  add_executable(blob_test blob_test.cpp blob_limits_test.cpp util_test.cpp conrad_test.cpp)
+  target_link_libraries(blob_test PRIVATE carm_blob carm_util carm_model cjson carm_runtime
+                                          GTest::gtest_main)
   target_compile_definitions(blob_test PRIVATE CARM_GOLDEN_DIR="${CARM_GOLDEN_DIR}"
                                                CARM_SHARED_DIR="${CARM_SHARED_DIR}")
   include(GoogleTest)
   gtest_discover_tests(blob_test)
 
   add_executable(blob_verdicts blob_verdicts.cpp)
-  target_link_libraries(blob_verdicts PRIVATE carm_blob)
+  target_link_libraries(blob_verdicts PRIVATE carm_blob carm_runtime)
 
   if(Python3_Interpreter_FOUND)
     # The independent decoder: validates every golden blob, agrees with the JSON twin and
@@ -25,6 +26,15 @@ if(CARM_BUILD_FITTER)
                      ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1.c
                      $<TARGET_FILE:blob_verdicts>)
     set_tests_properties(blob_dump_py PROPERTIES SKIP_RETURN_CODE 77)
+
+    # The three readers (C runtime, C++ reader, Python decoder) give the same accept /
+    # reject verdict on every CRC-fixed corruption of every golden blob (bit flips, byte
+    # substitutions, every value of every tag byte and META string byte), and the writer
+    # refuses exactly the META strings the readers refuse.
+    add_test(NAME blob_reader_verdicts
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_reader_verdicts.py
+                     ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR} $<TARGET_FILE:blob_verdicts>)
+    set_tests_properties(blob_reader_verdicts PROPERTIES SKIP_RETURN_CODE 77)
   else()
     message(STATUS "tests/blob: python3 not found, blob_dump_py not registered")
   endif()

@@ -282,28 +282,31 @@ TEST(RoundTrip, EveryKindIsBitExactAfterCanonicalisation) {
 // did not: an SVD projection can leave R a few 1e-16 short of orthonormal, and a second
 // canonicalisation projected it again, moving its last bits.
 TEST(RoundTrip, ReencodingIsIdempotentForManyRotations) {
-  Model m = make_model(ModelKind::PerView);
-  m.domain.views.clear();
-  m.view_cams.clear();
   std::uint64_t state = 12345;
   auto uniform = [&state]() {  // a small LCG: the same rotations on every platform
     state = state * 6364136223846793005ull + 1442695040888963407ull;
     return double(state >> 11) / double(1ull << 53);
   };
-  for (int i = 0; i < 1000; ++i) {
-    PerViewCamera c;
-    c.f = 3200;
-    c.u0 = 620;
-    c.v0 = 480;
-    c.R = rot(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5, 360 * uniform());
-    const double off = std::pow(10.0, -16 + 6 * uniform());
-    for (int k = 0; k < 9; ++k) c.R.data()[k] += off * (uniform() - 0.5);
-    c.t = Vec3(0, 0, 780);
-    m.view_cams.push_back(c);
-    m.domain.views.push_back({-40 + 0.08 * i, 0, 1000});
+  // 1000 rotations, in blobs of 125 views (the runtime's PER_VIEW limit is 128)
+  for (int chunk = 0; chunk < 8; ++chunk) {
+    Model m = make_model(ModelKind::PerView);
+    m.domain.views.clear();
+    m.view_cams.clear();
+    for (int i = 0; i < 125; ++i) {
+      PerViewCamera c;
+      c.f = 3200;
+      c.u0 = 620;
+      c.v0 = 480;
+      c.R = rot(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5, 360 * uniform());
+      const double off = std::pow(10.0, -16 + 6 * uniform());
+      for (int k = 0; k < 9; ++k) c.R.data()[k] += off * (uniform() - 0.5);
+      c.t = Vec3(0, 0, 780);
+      m.view_cams.push_back(c);
+      m.domain.views.push_back({-40 + 0.64 * i, 0, 1000});
+    }
+    const std::vector<std::uint8_t> blob = encode_blob(m);
+    EXPECT_EQ(encode_blob(decode_blob(blob)), blob);
   }
-  const std::vector<std::uint8_t> blob = encode_blob(m);
-  EXPECT_EQ(encode_blob(decode_blob(blob)), blob);
 }
 
 TEST(RoundTrip, GoldenBlobsReencodeToTheSameBytes) {
@@ -504,13 +507,16 @@ TEST(Reader, SkipsUnknownNonCriticalSectionsAndAcceptsANewerMinor) {
   set_u16(b, 10, 7);  // version 1.7
   fix_crc(b);
   expect_same_model(decode_blob(b), canonical_model(m));
-  // Two unknown tags that print alike are still different tags; one tag twice is not.
-  append_section(b, "\x01\x02\x03\x04", 0, {});
-  append_section(b, "\x05\x06\x07\x08", 0, {9});
+  // Another unknown tag is skipped too; one tag twice is not.
+  append_section(b, "X 1~", 0, {9});
   EXPECT_NO_THROW(decode_blob(b));
   const std::size_t second_audt = b.size() - 4;
-  append_section(b, "AUDT", 0, {});
-  expect_rejected(b, second_audt, "tag");
+  std::vector<std::uint8_t> twice = b;
+  append_section(twice, "AUDT", 0, {});
+  expect_rejected(twice, second_audt, "tag");
+  // A tag byte outside 0x20 .. 0x7E is refused at that byte (section 2.2), known or not.
+  append_section(b, "AU\x01T", 0, {});
+  expect_rejected(b, second_audt + 2, "tag");
   // Without META (it is optional) the reader still accepts the file.
   std::vector<std::uint8_t> nometa = encode_blob(m);
   const std::size_t meta = section_at(nometa, "META");

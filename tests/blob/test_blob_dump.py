@@ -8,7 +8,6 @@ and the golden vectors of the Eigen reference_eval (parsed from golden_v1.c, hex
 Exit 0 pass, 1 fail, 77 skip.
 """
 import glob
-import importlib.util
 import json
 import math
 import os
@@ -17,7 +16,8 @@ import struct
 import subprocess
 import sys
 import tempfile
-import zlib
+
+from blob_test_support import load_tool, with_crc
 
 REL_TOL = 1e-9  # reference_eval vs pure Python: same formulas, different rounding order
 failures = []
@@ -27,13 +27,6 @@ def check(cond, what):
     if not cond:
         failures.append(what)
         print("FAIL:", what)
-
-
-def load_tool(path):
-    spec = importlib.util.spec_from_file_location("carm_blob_dump", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def c_number(tok):
@@ -74,13 +67,6 @@ def corrupt_cases(buf):
         b = bytearray(buf)
         b[bit // 8] ^= 1 << (bit % 8)
         yield f"bit {bit} flipped", bytes(b)
-
-
-def with_crc(b):
-    b = bytearray(b)
-    struct.pack_into("<I", b, 12, len(b))
-    struct.pack_into("<I", b, len(b) - 4, zlib.crc32(bytes(b[:-4])))
-    return bytes(b)
 
 
 def differential(dump, verdicts_exe, name, buf, stride):
@@ -215,6 +201,32 @@ def main(tool, golden_dir, golden_c, verdicts_exe):
     m = dump.decode(with_crc(ext))
     check(m["blob_version"] == "1.4" and m["sections"][-1]["skipped"],
           "unknown non-critical section skipped")
+
+    # An angle of 2.7e155 in DOMN: refused by field (section 3.5 bounds angles to +-360), so
+    # --eval never sees it; a finite query far out of range ends in status 3, not in a
+    # traceback (** on floats raises OverflowError in Python).
+    with open(os.path.join(golden_dir, "m1_12views.carm"), "rb") as fh:
+        m1 = fh.read()
+    domn = dump.decode(m1)["sections"]
+    domn = next(x["offset"] for x in domn if x["tag"] == "DOMN") + 16
+    huge = bytearray(m1)
+    struct.pack_into("<d", huge, domn + 72, 2.7e155)  # views[0].alpha_deg
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "huge.carm")
+        with open(path, "wb") as fh:
+            fh.write(with_crc(huge))
+        p = run(tool, path, "--eval", "0", "0", "1000")
+        check(p.returncode == 1 and f"byte {domn + 72} (DOMN.views[0].alpha_deg)" in p.stderr
+              and "Traceback" not in p.stderr, f"angle 2.7e155 refused by field ({p.stderr})")
+    for name in ("m1_12views", "m3_deg4", "per_view"):
+        p = run(tool, os.path.join(golden_dir, name + ".carm"), "--json", "--eval", "2.7e155",
+                "0", "1000", "--eval", "0", "0", "1e308")
+        ok = p.returncode == 0 and "Traceback" not in p.stderr
+        check(ok, f"{name}: --eval of absurd queries exits 0 ({p.stderr[-300:]})")
+        if ok:
+            for e in json.loads(p.stdout)["evaluations"]:
+                check(e["status"] in (0, 2, 3) and (e["status"] != 0 or all(
+                    math.isfinite(x) for x in e["P"])), f"{name}: {e['query']}: status {e['status']}")
 
     # Usage errors exit 2.
     check(run(tool).returncode == 2, "no arguments: exit 2")

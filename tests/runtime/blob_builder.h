@@ -7,7 +7,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define TB_MAX_VIEWS 100
+#define TB_MAX_VIEWS 160 /* above the runtime's default limits (128) */
 #define TB_CAPACITY (24 + 7 * 16 + 24 + 224 + 24 + 40 + 2 * 8 * 28 + 72 + 24 * TB_MAX_VIEWS + \
                      8 + 8 * 15 * TB_MAX_VIEWS + 80 + 3 * 257 + 64 + 16 + 4)
 

@@ -73,9 +73,29 @@ static void test_basics(void) {
   CHECK_EQ_INT(CARM_ERR_SID_NOT_CALIBRATED, 20);
   CHECK_EQ_INT(CARM_FLAG_OUTSIDE_DOMAIN, 1);
   CHECK_EQ_INT(CARM_FLAG_NOT_CALIBRATED_VIEW, 2);
-#ifndef CARM_SINGLE_PRECISION
-  CHECK(sizeof(carm_model) <= 4096);
-#endif
+  /* the limits hold the paper's (56 views) and the demo's (112 views at two SIDs) protocols;
+   * the model stays within the size docs/runtime.md gives */
+  CHECK(CARM_MAX_M1_VIEWS >= 112 && CARM_MAX_PER_VIEW_VIEWS >= 112);
+  CHECK(sizeof(carm_model) <= (sizeof(carm_real) == 8 ? 20480u : 10240u));
+}
+
+/* ---- version ---------------------------------------------------------------------------- */
+
+/* The header's macros, the library's functions and the CMake project version agree
+ * (tests/runtime/CMakeLists.txt passes PROJECT_VERSION*). */
+static void test_version(void) {
+  char text[40];
+  sprintf(text, "%d.%d.%d", CARM_VERSION_MAJOR, CARM_VERSION_MINOR, CARM_VERSION_PATCH);
+  CHECK(strcmp(text, CARM_TEST_PROJECT_VERSION) == 0);
+  CHECK(strcmp(CARM_VERSION_STRING, CARM_TEST_PROJECT_VERSION) == 0);
+  CHECK(CARM_VERSION_MAJOR == CARM_TEST_PROJECT_VERSION_MAJOR &&
+        CARM_VERSION_MINOR == CARM_TEST_PROJECT_VERSION_MINOR &&
+        CARM_VERSION_PATCH == CARM_TEST_PROJECT_VERSION_PATCH);
+  CHECK(carm_version() == CARM_VERSION_NUMBER);
+  CHECK(carm_version() == CARM_TEST_PROJECT_VERSION_MAJOR * 1000000UL +
+                              CARM_TEST_PROJECT_VERSION_MINOR * 1000UL +
+                              CARM_TEST_PROJECT_VERSION_PATCH);
+  CHECK(strcmp(carm_version_string(), CARM_TEST_PROJECT_VERSION) == 0);
 }
 
 /* ---- geometry of the ideal model -------------------------------------------------------- */
@@ -686,8 +706,110 @@ static void test_nonfinite_result(void) {
   }
 }
 
+/* carm_project / carm_backproject never answer CARM_OK with a non-finite number: a pose with a
+ * NaN in R or t is a bad pose; a point or pixel whose arithmetic overflows is a non-finite
+ * result; a far but finite pixel still gives a unit direction. */
+static void test_project_nonfinite(void) {
+  const carm_real big = sizeof(carm_real) == 4 ? (carm_real)3e38 : (carm_real)1e308;
+  const carm_real X0[3] = {10, 20, 30};
+  carm_model m;
+  carm_pose pose, bad_pose;
+  carm_real X[3], uv[2] = {7, 7}, o[3], d[3];
+  size_t bad;
+  tb_default(&spec, CARM_KIND_M3);
+  CHECK(build_and_load(&m, NULL, &bad) == CARM_OK);
+  CHECK(carm_eval(&m, 10, 5, 1000, &pose) == CARM_OK);
+  CHECK(carm_project(&pose, X0, uv) == CARM_OK && isfinite(uv[0]) && isfinite(uv[1]));
+
+  bad_pose = pose;
+  bad_pose.R[0][0] = (carm_real)NAN; /* a NaN rotation */
+  uv[0] = uv[1] = 7;
+  CHECK_EQ_INT(carm_project(&bad_pose, X0, uv), CARM_ERR_BAD_POSE);
+  CHECK(uv[0] == 7 && uv[1] == 7);
+  CHECK_EQ_INT(carm_backproject(&bad_pose, uv, o, d), CARM_ERR_BAD_POSE);
+  bad_pose = pose;
+  bad_pose.t[1] = (carm_real)INFINITY;
+  CHECK_EQ_INT(carm_project(&bad_pose, X0, uv), CARM_ERR_BAD_POSE);
+  bad_pose = pose;
+  bad_pose.source_w[2] = (carm_real)NAN;
+  CHECK_EQ_INT(carm_backproject(&bad_pose, uv, o, d), CARM_ERR_BAD_POSE);
+
+  /* a point at 1e308 mm: R X + t overflows */
+  X[0] = X[1] = X[2] = big;
+  CHECK_EQ_INT(carm_project(&pose, X, uv), CARM_ERR_NONFINITE_RESULT);
+  CHECK(uv[0] == 7 && uv[1] == 7);
+  /* a point a hair in front of the source plane, far off the axis: x / z overflows */
+  bad_pose = pose;
+  memset(bad_pose.R, 0, sizeof bad_pose.R);
+  memset(bad_pose.t, 0, sizeof bad_pose.t);
+  bad_pose.R[0][0] = bad_pose.R[1][1] = bad_pose.R[2][2] = 1;
+  X[0] = sizeof(carm_real) == 4 ? (carm_real)1e30 : (carm_real)1e200;
+  X[1] = 0;
+  X[2] = sizeof(carm_real) == 4 ? (carm_real)1e-30 : (carm_real)1e-200;
+  CHECK_EQ_INT(carm_project(&bad_pose, X, uv), CARM_ERR_NONFINITE_RESULT);
+
+  /* a pixel near 1e308: the direction is still a finite unit vector */
+  uv[0] = big;
+  uv[1] = -big;
+  if (CHECK(carm_backproject(&pose, uv, o, d) == CARM_OK)) {
+    CHECK(isfinite(d[0]) && isfinite(d[1]) && isfinite(d[2]));
+    CHECK_NEAR(sqrt((double)d[0] * d[0] + (double)d[1] * d[1] + (double)d[2] * d[2]), 1.0, 1e-6);
+  }
+  /* ... unless (uv - pp) / f itself overflows */
+  bad_pose = pose;
+  bad_pose.K[0][0] = (carm_real)1e-30;
+  CHECK_EQ_INT(carm_backproject(&bad_pose, uv, o, d), CARM_ERR_NONFINITE_RESULT);
+}
+
+/* docs/blob-format.md 3.5 and 3.7: DOMN angles within +-360 degrees; META strings UTF-8
+ * (shortest forms, no surrogates, <= U+10FFFF, no NUL), refused at the string's first byte;
+ * a copy cut to CARM_META_STRING_CAPACITY ends on a character boundary. */
+static void test_angles_and_strings(void) {
+  carm_model m;
+  carm_info info;
+  tb_layout lay;
+  size_t bad, dm, dev;
+  static const char *const invalid[] = {"\xC0\x80", "\xE0\x80\x80", "\xED\xA0\x80",
+                                        "\xF4\x90\x80\x80", "\xF8\x88\x80\x80\x80",
+                                        "ok\x80", "\xC3"};
+  unsigned i;
+
+  tb_default(&spec, CARM_KIND_M2);
+  spec.dom[0] = -360;
+  spec.dom[1] = 360;
+  CHECK(build_and_load(&m, &lay, &bad) == CARM_OK);
+  dm = lay.section[TB_DOMN] + 16;
+  spec.dom[1] = 2.7e155; /* the angle that made carm_blob_dump.py --eval overflow */
+  CHECK(build_and_load(&m, &lay, &bad) == CARM_ERR_BAD_VALUE && bad == dm + 8);
+  spec.dom[1] = 360;
+  spec.dom[2] = -360.5;
+  CHECK(build_and_load(&m, &lay, &bad) == CARM_ERR_BAD_VALUE && bad == dm + 16);
+  tb_default(&spec, CARM_KIND_M2);
+  spec.views[1][0] = 361;
+  CHECK(build_and_load(&m, &lay, &bad) == CARM_ERR_BAD_VALUE && bad == dm + 72 + 24);
+
+  tb_default(&spec, CARM_KIND_M3);
+  spec.with_meta = 1;
+  for (i = 0; i < sizeof invalid / sizeof invalid[0]; ++i) {
+    spec.device = invalid[i];
+    CHECK(build_and_load(&m, &lay, &bad) == CARM_ERR_BAD_VALUE);
+    CHECK_EQ_INT((int)bad, (int)(lay.section[TB_META] + 16 + 80 + 2));
+  }
+  spec.device = "U+10FFFF \xF4\x8F\xBF\xBF, U+D7FF \xED\x9F\xBF, e \xC3\xA9";
+  CHECK(build_and_load(&m, &lay, &bad) == CARM_OK);
+  /* 30 ASCII bytes then a 2-byte character: the 31-byte copy stops before it */
+  spec.device = "123456789012345678901234567890\xC3\xA9 and more";
+  dev = 30;
+  CHECK(build_and_load(&m, &lay, &bad) == CARM_OK && carm_get_info(&m, &info) == CARM_OK);
+  CHECK(strlen(info.device) == (CARM_META_STRING_CAPACITY == 32 ? dev : strlen(info.device)));
+  CHECK(info.truncated == 1u);
+}
+
 int main(void) {
   test_basics();
+  test_angles_and_strings();
+  test_version();
+  test_project_nonfinite();
   test_ideal_geometry();
   test_m2_m3();
   test_m1();

@@ -36,7 +36,7 @@ static size_t make_header_only(unsigned char *b) {
 }
 
 int main(void) {
-  static carm_model model; /* static: 4 KiB is large for a small stack */
+  static carm_model model; /* static: 19.2 KiB (double) is large for a small stack */
   unsigned char blob[64];
   size_t bad = 12345;
   carm_pose pose;
@@ -54,6 +54,9 @@ int main(void) {
    * there and a larger number would not survive the conversion. */
   CHECK(strcmp(carm_status_name((carm_status)200), "unknown") == 0);
   CHECK(carm_crc32("123456789", 9) == 0xCBF43926u);
+  /* the library linked is the header's version (its own _f32 names in the float build) */
+  CHECK(carm_version() == CARM_VERSION_NUMBER);
+  CHECK(strcmp(carm_version_string(), CARM_VERSION_STRING) == 0);
 
   /* Too short, then wrong magic. */
   memset(blob, 0, sizeof blob);

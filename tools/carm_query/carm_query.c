@@ -18,7 +18,7 @@
 
 static void usage(FILE *to) {
   fprintf(to,
-          "usage: carm-query MODEL.carm [--alpha DEG --beta DEG --sid MM]\n"
+          "usage: carm-query MODEL.carm [--alpha DEG --beta DEG --sid MM] | --version\n"
           "\n"
           "Evaluates the calibrated C-arm model MODEL.carm at a console read-out and prints\n"
           "one JSON object: K, R, t, P (world mm -> px), source_w, detector_centre_w, flags.\n"
@@ -164,6 +164,26 @@ static int parse_line(char *line, double v[3]) {
   return n == 3;
 }
 
+/* Reads one line of stdin into buf without its '\n'; returns 0 at the end of input. The
+   byte count, not strchr, decides: *too_long when the line did not fit (the rest is
+   skipped), *has_nul when it holds a NUL byte. */
+static int read_line(char *buf, size_t cap, int *too_long, int *has_nul) {
+  size_t n = 0;
+  int ch, any = 0;
+  *too_long = *has_nul = 0;
+  while ((ch = getchar()) != EOF) {
+    any = 1;
+    if (ch == '\n') break;
+    if (ch == '\0') *has_nul = 1;
+    if (n + 1 < cap)
+      buf[n++] = (char)ch;
+    else
+      *too_long = 1;
+  }
+  buf[n] = '\0';
+  return any;
+}
+
 int main(int argc, char **argv) {
   const char *model_path = NULL;
   double alpha = 0, beta = 0, sid = 0;
@@ -178,6 +198,10 @@ int main(int argc, char **argv) {
     const char *a = argv[i];
     if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
       usage(stdout);
+      return 0;
+    }
+    if (strcmp(a, "--version") == 0) { /* the runtime linked, not only the header */
+      printf("carm-query %s (carm runtime %s)\n", CARM_VERSION_STRING, carm_version_string());
       return 0;
     }
     if (strcmp(a, "--alpha") == 0 || strcmp(a, "--beta") == 0 || strcmp(a, "--sid") == 0) {
@@ -239,17 +263,22 @@ int main(int argc, char **argv) {
   {
     char line[4096];
     long line_no = 0, first_bad = 0;
-    while (fgets(line, sizeof line, stdin)) {
+    int too_long, has_nul;
+    while (read_line(line, sizeof line, &too_long, &has_nul)) {
       double v[3];
       const char *c = line;
       carm_pose p;
       ++line_no;
+      if (has_nul) { /* checked first: a NUL would hide the rest of the line from parsing */
+        printf("{\"line\":%ld,\"status\":\"parse_error\"}\n", line_no);
+        fprintf(stderr, "carm-query: stdin line %ld: holds a NUL byte; give text lines "
+                "\"alpha beta sid\"\n", line_no);
+        if (!failures++) first_bad = line_no;
+        continue;
+      }
       while (*c == ' ' || *c == '\t') ++c;
-      if (*c == '\0' || *c == '\n' || *c == '\r' || *c == '#') continue;
-      if (!strchr(line, '\n') && !feof(stdin)) {
-        int ch;
-        while ((ch = getchar()) != EOF && ch != '\n') {
-        }
+      if (!too_long && (*c == '\0' || *c == '\r' || *c == '#')) continue;
+      if (too_long) {
         printf("{\"line\":%ld,\"status\":\"line_too_long\"}\n", line_no);
         fprintf(stderr, "carm-query: stdin line %ld: longer than %lu bytes\n", line_no,
                 (unsigned long)sizeof line - 1);
