@@ -12,6 +12,7 @@ endif()
 add_subdirectory(targets)  # cross builds under qemu, must-fail tests, sanitizer build
 if(CARM_BUILD_FITTER)
   add_subdirectory(cli)      # carm-fit: arguments, report, truth metric, end to end
+  add_subdirectory(robustness) # the generated bad-input suite across every tool
 endif()
 add_subdirectory(runtime)  # the C99 runtime: golden vectors, validation, fuzz corpus, carm-query
 add_subdirectory(blob)     # .carm writer/reader, JSON twin, Python decoder, golden files (guards itself)
