@@ -1,6 +1,6 @@
 /* carm_project / carm_backproject: a world point to a pixel and a pixel to a ray. Neither
- * returns CARM_OK with a non-finite number: the fast path tests one sum per stage, and only
- * a non-finite sum pays for finding out whether the pose or the arithmetic is to blame. */
+ * returns CARM_OK with a non-finite number: carm_project tests each stage's results, and
+ * only a non-finite one pays for finding out whether the pose or the arithmetic is to blame. */
 #include "carm_internal.h"
 
 static int pose_ok(const carm_pose *pose) {
@@ -9,7 +9,8 @@ static int pose_ok(const carm_pose *pose) {
          isfinite(pose->K[1][2]);
 }
 
-/* R and t (and the source, when with_source) finite: checked only after a non-finite result. */
+/* R and t (and the source, when with_source) finite. carm_project asks only after a
+ * non-finite X_cam; carm_backproject always (source_w is copied out unchanged). */
 static int pose_finite(const carm_pose *pose, int with_source) {
   int i, j, ok = 1;
   for (i = 0; i < 3; ++i) {
@@ -28,7 +29,9 @@ carm_status carm_project(const carm_pose *pose, const carm_real X[3], carm_real 
   if (!pose_ok(pose)) return CARM_ERR_BAD_POSE;
   for (i = 0; i < 3; ++i)
     xc[i] = pose->R[i][0] * X[0] + pose->R[i][1] * X[1] + pose->R[i][2] * X[2] + pose->t[i];
-  if (!isfinite(xc[0] + xc[1] + xc[2]))
+  /* each component, not their sum: (1e308, 1e308, 1e300) is a finite X_cam with a finite
+   * pixel, while the sum overflows */
+  if (!isfinite(xc[0]) || !isfinite(xc[1]) || !isfinite(xc[2]))
     return pose_finite(pose, 0) ? CARM_ERR_NONFINITE_RESULT : CARM_ERR_BAD_POSE;
   if (!(xc[2] > 0)) return CARM_ERR_BEHIND_SOURCE;
   u = pose->K[0][0] * (xc[0] / xc[2]) + pose->K[0][2];

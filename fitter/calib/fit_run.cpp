@@ -669,17 +669,19 @@ void FitContext::quality_gate(ModelKind kind, FitResult* res) {
   const double limit = std::max(kGateExcessFloorPx, kGateExcessRatio * pv);
   std::string why;
   // Dumay is the ideal model, compared against, not gated by its distance to per-view.
-  if (kind != ModelKind::PerView && kind != ModelKind::Dumay && excess > limit)
+  const bool excess_refused =
+      kind != ModelKind::PerView && kind != ModelKind::Dumay && excess > limit;
+  const bool noise = !excess_refused && pv > kGateNoisePx;
+  if (excess_refused)
     why = "model " + std::string(model_kind_name(kind)) + " leaves " + fmt(rms, 2) +
           " px rms where per-view cameras (own pose and principal point, f " +
           "held) leave " + fmt(pv, 2) + " px on the same points: an excess of " +
           fmt(excess, 2) + " px, above the limit max(" + fmt(kGateExcessFloorPx, 1) + " px, " +
           fmt(kGateExcessRatio, 1) + " x per-view) = " + fmt(limit, 2) + " px";
-  else if (pv > kGateNoisePx)
+  else if (noise)
     why = "even per-view cameras (own pose and principal point) leave " + fmt(pv, 2) +
           " px rms, above the " + fmt(kGateNoisePx, 1) + " px a pinhole camera leaves on "
           "detected points";
-  const bool noise = !why.empty() && why.rfind("even per-view", 0) == 0;
   if (why.empty()) {
     note(std::string(kind == ModelKind::Dumay ? "quality gate (noise test only for the ideal "
                                                 "dumay model) passed"

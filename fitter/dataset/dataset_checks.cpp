@@ -127,10 +127,11 @@ class Checker {
     }
   }
 
-  // Every angle in [0, 360), some above 185, and the set spans less once unwrapped (350
-  // and 10 are 20 deg apart, not 340): the console counts 0..360. Unwrapped to (-180, 180]
-  // so that the model's domain is the C-arm's (else it becomes 0..350). A sweep that would
-  // be cut in two (28..223) is left as it is, and the range check names it.
+  // Every angle in [0, 360), some above 185, and the set spans no more once unwrapped (350
+  // and 10 are 20 deg apart, not 340; 300..350 stays 50 wide): the console counts 0..360.
+  // Unwrapped to (-180, 180] so that the model's domain is the C-arm's (else it becomes
+  // 0..350). A sweep that would be cut in two (28..223) is left as it is, and the range
+  // check names it.
   void unwrap(double DatasetView::* angle, const char* key) {
     bool all_in = !d_.views.empty(), some_above = false;
     double lo = HUGE_VAL, hi = -HUGE_VAL, ulo = HUGE_VAL, uhi = -HUGE_VAL;
@@ -141,7 +142,7 @@ class Checker {
       lo = std::min(lo, a), hi = std::max(hi, a), ulo = std::min(ulo, u), uhi = std::max(uhi, u);
     }
     if (!all_in || !some_above) return;
-    if (uhi - ulo >= hi - lo) {
+    if (uhi - ulo > hi - lo) {
       cut_.insert(key);
       return;
     }
@@ -180,12 +181,14 @@ class Checker {
              "; give the " + what + " in degrees");
   }
 
+  // Motion views only: a plate-on-detector view's angles do not move its image, so they
+  // say nothing about the units (a plate series near (0, 0) is fine).
   void radians() const {
-    if (d_.views.empty()) return;
     double max_abs = 0, a_lo = HUGE_VAL, a_hi = -HUGE_VAL, b_lo = HUGE_VAL, b_hi = -HUGE_VAL;
     std::string largest;
     for (std::size_t j = 0; j < d_.views.size(); ++j) {
       const DatasetView& v = d_.views[j];
+      if (v.setup != Setup::Motion) continue;
       for (const auto& [key, a] :
            {std::pair<const char*, double>{"alpha_deg", v.alpha_deg}, {"beta_deg", v.beta_deg}})
         if (std::fabs(a) > max_abs)
@@ -195,7 +198,7 @@ class Checker {
     }
     const double spread = std::max(a_hi - a_lo, b_hi - b_lo);
     if (max_abs > 0 && max_abs <= kRadiansMaxAbs && spread >= kRadiansMinSpread)
-      fail("views", "every alpha_deg and beta_deg is within +-" + num(kRadiansMaxAbs) +
+      fail("views", "every motion view's alpha_deg and beta_deg is within +-" + num(kRadiansMaxAbs) +
                         " (the largest is " + largest +
                         "): looks like radians; give degrees (multiply by 57.2958)");
   }

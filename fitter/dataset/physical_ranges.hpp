@@ -16,10 +16,12 @@ constexpr double kPhantomMinExtentMm = 1;  // the largest side of the points' bo
 
 // "Wrapped" angles: every one in [0, 360) and some above this; unwrapped to (-180, 180].
 constexpr double kWrappedAboveDeg = 185;
-// "Looks like radians": every |alpha|, |beta| at most this, not all zero, and a spread
-// (max - min of alpha or of beta) of at least kRadiansMinSpread.
+// "Looks like radians": every motion view's |alpha|, |beta| at most this, not all zero, and
+// a spread (max - min of alpha or of beta) of at least kRadiansMinSpread: 29 deg if radians,
+// above a console's read-out jitter at one orientation if degrees. Smaller spreads are
+// judged from the images by the fit (fitter/init/input_checks.cpp).
 constexpr double kRadiansMaxAbs = 3.2;
-constexpr double kRadiansMinSpread = 0.1;
+constexpr double kRadiansMinSpread = 0.5;
 // "Phantom in metres": more than this many points inside a box whose largest side is
 // below kMetresMaxExtent (a real phantom in mm spans tens of mm at least).
 constexpr std::size_t kMetresMinPoints = 6;

@@ -11,6 +11,7 @@
 #include <dcmtk/dcmdata/dcuid.h>
 #include <dcmtk/dcmjpeg/djdecode.h>
 #include <dcmtk/dcmjpls/djdecode.h>
+#include <dcmtk/oflog/oflog.h>
 
 #include <algorithm>
 #include <cctype>
@@ -20,6 +21,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <limits>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
@@ -30,9 +32,13 @@ namespace carm::fit {
 
 namespace {
 
+// Before any DCMTK call: the decoders, and DCMTK's own log lines ("W: DcmItem: Length of
+// element ... is odd", "E: DcmElement: ...") off, so that a damaged file gives the tools'
+// one-line message only (the OFCondition text it quotes says what DCMTK found).
 void register_codecs_once() {
   static std::once_flag once;
   std::call_once(once, [] {
+    OFLog::configure(OFLogger::OFF_LOG_LEVEL);
     DJDecoderRegistration::registerCodecs();
     DJLSDecoderRegistration::registerCodecs();
     DcmRLEDecoderRegistration::registerCodecs();
@@ -193,6 +199,7 @@ bool is_dicom_file(const std::string& path) {
 
 bool dicom_without_image(const std::string& path) {
   DcmFileFormat ff;
+  register_codecs_once();
   if (!ff.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, 4096).good()) return false;
   return !ff.getDataset()->tagExists(DCM_PixelData);
 }
@@ -282,10 +289,21 @@ std::vector<cv::Mat> read_image_frames(const std::string& path, ImageMeta* meta)
   // The size from the header first: a forged or huge header never reaches the decoder.
   const ImageSize size = read_raster_header(path, format);
   cv::Mat img;
-  try {
-    img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
-  } catch (const cv::Exception&) {
-    img.release();  // OpenCV's assertion text names no file; the message below does
+  {
+    // imread catches its decoder's exception itself and prints the raw text to std::cerr
+    // ("imread_('v.pgm'): can't read data: OpenCV(4.6.0) ...bitstrm.cpp...") before
+    // returning an empty Mat: keep that line out of the tools' one-line messages. Image
+    // reading is single-threaded (detect_dataset, carm-detect), so the swap is safe.
+    std::ostringstream opencv_text;
+    struct RestoreCerr {
+      std::streambuf* old;
+      ~RestoreCerr() { std::cerr.rdbuf(old); }
+    } restore{std::cerr.rdbuf(opencv_text.rdbuf())};
+    try {
+      img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+    } catch (const cv::Exception&) {
+      img.release();  // OpenCV's assertion text names no file; the message below does
+    }
   }
   const char* name = image_format_name(format);
   if (img.empty())
@@ -386,6 +404,7 @@ void write_png_atomic(const std::string& path, const cv::Mat& image) {
 
 void save_dicom(const std::string& path, const std::vector<cv::Mat>& frames,
                 const ImageMeta& meta) {
+  register_codecs_once();
   if (frames.empty()) throw ImageError(path + ": internal: DICOM writer given no frame");
   const int rows = frames[0].rows, cols = frames[0].cols;
   for (const cv::Mat& f : frames)

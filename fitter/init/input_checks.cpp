@@ -213,19 +213,28 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
   }
   for (const auto& [i, j] : pairs)
     img_max = std::max(img_max, rot_angle_deg(ps.R[i] * ps.R[j].transpose()));
+  const Reading as_given{"as given", false, 1.0};
+  const Reading as_radians{"in radians", false, 1.0 / kDeg};
+  const Reading readings[] = {{"alpha and beta swapped", true, 1.0}, as_radians};
   if (amax - amin < 0.5 && bmax - bmin < 0.5) {
-    if (img_max > 2.0)
-      refuse_or_note("every view records the same angles (alpha " + num(amin, 2) + ", beta " +
-                         num(bmin, 2) + " deg) while the images show the C-arm rotating by up to " +
+    if (img_max > 2.0) {
+      // A narrow sweep in radians also records "one orientation" (the file-side check
+      // needs a wider spread): named when reading the angles as radians matches the images.
+      const Mismatch mr = mismatch(data, ps, pairs, as_radians);
+      const bool radians = (amax > amin || bmax > bmin) && mr.rms_deg <= kMaxAngleMismatchDeg;
+      refuse_or_note("every view records about the same angles (alpha " + num(amin, 2) + " .. " +
+                         num(amax, 2) + ", beta " + num(bmin, 2) + " .. " + num(bmax, 2) +
+                         " deg) while the images show the C-arm rotating by up to " +
                          num(img_max, 1) + " deg between views (e.g. " +
-                         describe_view(data, ps.views[0]) +
-                         "): the angles were not recorded; give each view its console angles",
+                         describe_view(data, ps.views[0]) + "): " +
+                         (radians ? "read as radians they match (" + num(mr.rms_deg, 2) +
+                                        " deg rms): the angles look like radians; give degrees"
+                                  : std::string("the angles were not recorded; give each view "
+                                                "its console angles")),
                      as_notes, notes);
+    }
     return "angles: all views at one orientation";
   }
-  const Reading as_given{"as given", false, 1.0};
-  const Reading readings[] = {{"alpha and beta swapped", true, 1.0},
-                              {"in radians", false, 1.0 / kDeg}};
   const Mismatch m0 = mismatch(data, ps, pairs, as_given);
   const std::string summary = "angles: recorded vs imaged rotation between views " +
                               num(m0.rms_deg, 3) + " deg rms over " +

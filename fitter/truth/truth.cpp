@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <memory>
@@ -182,10 +183,12 @@ Truth read_truth_json(const std::string& path) {
                  "\"carm-sim-truth\"); pass the truth.json written with the dataset");
   }
   if (const cJSON* v = cJSON_GetObjectItemCaseSensitive(root.get(), "version"))
-    if (!cJSON_IsNumber(v) || v->valuedouble != 1)
-      fail(path, "version: " + std::string(cJSON_IsNumber(v) ? std::to_string(v->valueint)
-                                                             : "not a number") +
+    if (!cJSON_IsNumber(v) || v->valuedouble != 1) {
+      char given[32] = "not a number";  // as written: 1.5 is not "1"
+      if (cJSON_IsNumber(v)) std::snprintf(given, sizeof given, "%.17g", v->valuedouble);
+      fail(path, "version: " + std::string(given) +
                      " is not a version this reader knows (1); use the carm-sim of this release");
+    }
 
   Truth t;
   t.path = path;

@@ -24,7 +24,9 @@ namespace fs = std::filesystem;
 namespace {
 
 // The states a set moves through; the signal handler reads them (lock-free atomics).
-enum State : int { kIdle, kWriting, kCommitting, kCleaning, kDone };
+// kHeld: the set's thread is changing the disk and the handler's lists together (taking
+// the lock, renaming); a signal waits until they agree again.
+enum State : int { kIdle, kWriting, kHeld, kCleaning, kDone };
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 
 std::string errno_text(int err) { return std::strerror(err); }
@@ -48,10 +50,11 @@ std::string folder_of(const std::string& path) {
 std::string name_of(const std::string& path) { return fs::path(path).filename().string(); }
 
 // `path` absolute with every existing prefix resolved (symlinks followed) and the rest
-// normalised, so a file that does not exist yet still gets one spelling.
+// normalised, so a file that does not exist yet still gets one spelling. Not normalised
+// before: "link/.." is the link target's parent, as the kernel reads it.
 std::string resolve(const std::string& path) {
   std::error_code ec;
-  fs::path p = fs::absolute(path, ec).lexically_normal();
+  fs::path p = fs::absolute(path, ec);
   fs::path tail;
   while (!p.empty()) {
     char buf[PATH_MAX];
@@ -62,6 +65,14 @@ std::string resolve(const std::string& path) {
     p = p.parent_path();
   }
   return tail.empty() ? p.string() : (p / tail).lexically_normal().string();
+}
+
+// True when `dir` is `folder` or inside it, by whole names ("out2" is not in "out").
+bool is_within(const std::string& dir, const std::string& folder) {
+  const std::string d = resolve(dir);
+  std::string f = resolve(folder);
+  while (f.size() > 1 && f.back() == '/') f.pop_back();
+  return d.rfind(f, 0) == 0 && (d.size() == f.size() || d[f.size()] == '/' || f == "/");
 }
 
 // Where a path's directory entry is (its folder resolved, the name kept: a symlink is
@@ -134,6 +145,8 @@ struct OutputSet::Impl {
   std::vector<Input> inputs;
   std::vector<Output> outputs;  // `existed`: at the time the set was armed
   std::vector<std::string> folders;
+  std::vector<Input> retired;  // removed by commit() when present
+  std::vector<std::string> removed;  // what commit() removed of them
   bool committed = false;
   std::string partial_line;  // set when a failed commit could not restore the old set
   std::string flush_warning;  // set when the folder fsync after the renames failed
@@ -161,6 +174,11 @@ struct OutputSet::Impl {
     std::memcpy(owned.back().get(), s.c_str(), s.size() + 1);
     return owned.back().get();
   }
+  bool hold(sigset_t* old_mask);
+  void release(int next, const sigset_t& old_mask);
+  void create_folders();
+  void take_lock_file();
+  void write_lock_note();
   void track_file(const std::string& path);
   void remove_tracked_files();
   void remove_created_dirs();
@@ -206,8 +224,11 @@ extern "C" void on_signal(int signo) {
     say_signal(s->msg_nothing, signo);
     _exit(128 + signo);
   }
-  if (expected == kCommitting) {  // another thread is renaming: finish first
+  if (expected == kHeld) {  // another thread is in a held section: it delivers the signal
     s->deferred.store(signo);
+    // Unless the section ended before the store and so saw nothing: then deliver it here.
+    if (s->state.load() == kHeld || s->deferred.exchange(0) == 0) return;
+    on_signal(signo);
     return;
   }
   if (expected == kDone) {
@@ -221,13 +242,30 @@ extern "C" void on_signal(int signo) {
   _exit(128 + signo);
 }
 
-void block_signals(sigset_t* old) {
+}  // namespace
+
+// Starts a held section: this thread masks the signals (pthread_sigmask: the others keep
+// running), the handler in any other thread defers them. False, signals as they were, when
+// the set is not writing (never armed, or committed).
+bool OutputSet::Impl::hold(sigset_t* old_mask) {
   sigset_t set;
   sigemptyset(&set);
-  for (int s : kSignals) sigaddset(&set, s);
-  pthread_sigmask(SIG_BLOCK, &set, old);
+  for (int sig : kSignals) sigaddset(&set, sig);
+  pthread_sigmask(SIG_BLOCK, &set, old_mask);
+  int expected = kWriting;
+  if (state.compare_exchange_strong(expected, kHeld)) return true;
+  if (expected == kCleaning)
+    for (;;) ::pause();  // a handler in another thread is cleaning up and exiting
+  pthread_sigmask(SIG_SETMASK, old_mask, nullptr);
+  return false;
 }
-}  // namespace
+
+// Ends a held section in state `next`; a signal held back meanwhile is delivered now.
+void OutputSet::Impl::release(int next, const sigset_t& old_mask) {
+  state.store(next);
+  pthread_sigmask(SIG_SETMASK, &old_mask, nullptr);  // one held in this thread arrives here
+  if (const int signo = deferred.exchange(0)) on_signal(signo);  // one another thread left
+}
 
 void OutputSet::Impl::track_file(const std::string& path) {
   const std::size_t i = n_files.load();
@@ -276,7 +314,11 @@ void OutputSet::Impl::arm() {
   sigemptyset(&sa.sa_mask);
   for (int s : kSignals) sigaddset(&sa.sa_mask, s);
   sa.sa_flags = SA_RESTART;
-  for (int i = 0; i < 3; ++i) sigaction(kSignals[i], &sa, &old_actions[i]);
+  for (int i = 0; i < 3; ++i) {
+    sigaction(kSignals[i], nullptr, &old_actions[i]);
+    // A signal the caller ignores (nohup, a script's background job) stays ignored.
+    if (old_actions[i].sa_handler != SIG_IGN) sigaction(kSignals[i], &sa, nullptr);
+  }
 }
 
 void OutputSet::Impl::disarm() {
@@ -350,6 +392,10 @@ void OutputSet::output(const std::string& path, const std::string& what,
 
 void OutputSet::folder(const std::string& dir) { impl_->folders.push_back(dir); }
 
+void OutputSet::retire(const std::string& path, const std::string& what) {
+  impl_->retired.push_back({path, what});
+}
+
 std::vector<std::string> OutputSet::outputs() const {
   std::vector<std::string> v;
   for (const auto& o : impl_->outputs) v.push_back(o.path);
@@ -365,6 +411,15 @@ void OutputSet::check() const {
   const Impl& s = *impl_;
   std::vector<Identity> in_ids;
   for (const auto& in : s.inputs) in_ids.push_back(identify(in.path));
+  for (const Impl::Input& r : s.retired) {
+    const Identity id = identify(r.path);
+    for (std::size_t i = 0; i < in_ids.size(); ++i)
+      if (id.entry == in_ids[i].entry || id.target == in_ids[i].target ||
+          (id.exists && in_ids[i].exists && id.dev == in_ids[i].dev && id.ino == in_ids[i].ino))
+        throw OutputPathError(r.path + ": " + r.what + " of an older run would be removed, but it "
+                              "is " + s.inputs[i].what + " " + s.inputs[i].path +
+                              "; choose another output folder");
+  }
   std::vector<Identity> out_ids;
   for (std::size_t k = 0; k < s.outputs.size(); ++k) {
     const Impl::Output& o = s.outputs[k];
@@ -380,7 +435,7 @@ void OutputSet::check() const {
     struct stat st;
     bool planned = false;
     for (const std::string& f : s.folders)
-      if (resolve(dir).rfind(resolve(f), 0) == 0) planned = true;
+      if (is_within(dir, f)) planned = true;
     std::string probe = dir;
     if (planned) {  // the nearest existing ancestor must be a writable folder
       while (::stat(probe.c_str(), &st) != 0 && probe != "." && probe != "/")
@@ -431,26 +486,49 @@ void OutputSet::lock() {
   check();
   s.existed_snapshot();
   s.arm();
-  // The folders first (mkdir -p), each one created remembered for the cleanup.
-  for (const std::string& f : s.folders) {
+  // Held: a signal between a mkdir (or the lock file's open) and its listing would leave
+  // the folder (or the lock file) behind.
+  sigset_t old_mask;
+  const bool held = s.hold(&old_mask);
+  try {
+    s.create_folders();
+    if (!s.outputs.empty()) s.take_lock_file();
+  } catch (...) {
+    if (held) s.release(kWriting, old_mask);
+    throw;
+  }
+  if (held) s.release(kWriting, old_mask);
+  if (s.lock_fd >= 0) s.write_lock_note();
+}
+
+// The declared folders (mkdir -p), each one this run created listed for the cleanup.
+void OutputSet::Impl::create_folders() {
+  for (const std::string& f : folders) {
     std::vector<std::string> missing;
     struct stat st;
     for (std::string p = f; ::stat(p.c_str(), &st) != 0 && p != "." && p != "/"; p = folder_of(p))
       missing.push_back(p);
     for (std::size_t i = missing.size(); i-- > 0;) {
-      if (::mkdir(missing[i].c_str(), 0777) != 0 && errno != EEXIST)
-        throw OutputWriteError(missing[i] + ": cannot create the folder: " + errno_text(errno));
-      s.created_dirs.push_back(s.keep(missing[i]));
-      s.n_dirs.store(s.created_dirs.size());
+      if (::mkdir(missing[i].c_str(), 0777) != 0) {
+        if (errno == EEXIST) continue;  // another run made it just now: not ours to remove
+        throw OutputWriteError(missing[i] + ": cannot create the folder: " + errno_text(errno) +
+                               "; check that its parent is writable");
+      }
+      created_dirs.push_back(keep(missing[i]));
+      n_dirs.store(created_dirs.size());
     }
   }
-  if (s.outputs.empty()) return;
-  const std::string& primary = s.outputs.front().path;
-  s.lock_path = (fs::path(folder_of(primary)) / ("." + name_of(primary) + ".lock")).string();
+}
+
+// An exclusive flock on `.NAME.lock` beside the first output, refused at once when another
+// run holds it.
+void OutputSet::Impl::take_lock_file() {
+  const std::string& primary = outputs.front().path;
+  lock_path = (fs::path(folder_of(primary)) / ("." + name_of(primary) + ".lock")).string();
   for (int attempt = 0; attempt < 100; ++attempt) {
-    const int fd = ::open(s.lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0)
-      throw OutputWriteError(s.lock_path + ": cannot create the lock file: " + errno_text(errno) +
+      throw OutputWriteError(lock_path + ": cannot create the lock file: " + errno_text(errno) +
                              "; check that the folder is writable");
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
@@ -462,30 +540,34 @@ void OutputSet::lock() {
       if (err == EWOULDBLOCK)
         throw OutputWriteError(primary + ": another run is writing these outputs (" +
                                (who.empty() ? std::string("its pid is not known yet") : who) +
-                               "; lock file " + s.lock_path +
+                               "; lock file " + lock_path +
                                "); wait for it to finish, or write elsewhere");
-      throw OutputWriteError(s.lock_path + ": cannot lock: " + errno_text(err));
+      throw OutputWriteError(lock_path + ": cannot lock: " + errno_text(err));
     }
     // The file may have been unlinked by the run that just finished: lock the one on disk.
     struct stat a, b;
-    if (::fstat(fd, &a) == 0 && ::stat(s.lock_path.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
+    if (::fstat(fd, &a) == 0 && ::stat(lock_path.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
         a.st_ino == b.st_ino) {
-      s.lock_fd = fd;
-      break;
+      lock_fd = fd;
+      lock_slot.store(keep(lock_path));
+      return;
     }
     ::close(fd);
   }
-  if (s.lock_fd < 0) throw OutputWriteError(s.lock_path + ": cannot take the lock");
-  s.lock_slot.store(s.keep(s.lock_path));
+  throw OutputWriteError(lock_path + ": cannot take the lock; run again");
+}
+
+// "TOOL, pid N, since T" in the lock file, for the message of a run it refuses.
+void OutputSet::Impl::write_lock_note() {
   char when[32] = "";
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
   if (gmtime_r(&now, &tm)) std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S UTC", &tm);
-  const std::string who = s.tool + ", pid " + std::to_string(static_cast<long>(::getpid())) +
+  const std::string who = tool + ", pid " + std::to_string(static_cast<long>(::getpid())) +
                           ", since " + when + "\n";
-  if (::ftruncate(s.lock_fd, 0) == 0) {
+  if (::ftruncate(lock_fd, 0) == 0) {
     try {
-      write_all(s.lock_fd, reinterpret_cast<const std::uint8_t*>(who.data()), who.size());
+      write_all(lock_fd, reinterpret_cast<const std::uint8_t*>(who.data()), who.size());
     } catch (int) {
       // The lock holds without its note; the other run then says "pid not known".
     }
@@ -551,6 +633,11 @@ void OutputSet::write_with(const std::string& path,
 
 void OutputSet::commit() {
   Impl& s = *impl_;
+  if (s.committed) throw std::logic_error("OutputSet: committed twice");
+  if (s.outputs.empty()) {  // nothing to write: done (never armed, nothing to hold)
+    s.committed = true;
+    return;
+  }
   for (const Impl::Output& o : s.outputs)
     if (o.temp.empty()) throw std::logic_error("OutputSet: " + o.path + " was never written");
   // Everything that can be seen before the first rename.
@@ -563,10 +650,7 @@ void OutputSet::commit() {
       throw OutputWriteError(o.path + ": the folder " + folder_of(o.path) + " is not writable");
   }
   sigset_t old_mask;
-  block_signals(&old_mask);
-  int expected = kWriting;
-  if (!s.state.compare_exchange_strong(expected, kCommitting))
-    for (;;) ::pause();  // a signal handler in another thread is cleaning up and exiting
+  if (!s.hold(&old_mask)) throw std::logic_error("OutputSet: commit() of a set not writing");
 
   // Older files kept as hard links, so a failed rename can be undone.
   std::vector<std::string> backup(s.outputs.size());
@@ -620,16 +704,18 @@ void OutputSet::commit() {
                        " not written" + (kept.empty() ? "" : "; " + join(kept)) +
                        "; run again to write them together.";
     }
-    s.state.store(kWriting);
-    pthread_sigmask(SIG_SETMASK, &old_mask, nullptr);
+    s.release(kWriting, old_mask);
     throw OutputWriteError(failed.path + ": cannot rename the temporary file " + failed.temp +
                            " into place: " + errno_text(err) +
                            (stuck.empty() ? "; the files already renamed were put back" : ""));
   }
   s.n_files.store(0);  // the temps are the targets now
+  for (const Impl::Input& r : s.retired)  // still held: the stale member goes with the renames
+    if (::unlink(r.path.c_str()) == 0) s.removed.push_back(r.path);
   std::string flush_error;
   std::set<std::string> dirs;
   for (const Impl::Output& o : s.outputs) dirs.insert(folder_of(o.path));
+  for (const std::string& r : s.removed) dirs.insert(folder_of(r));
   for (const std::string& d : dirs) {
     try {
       fsync_folder(d);
@@ -643,14 +729,16 @@ void OutputSet::commit() {
     s.flush_warning = " (renamed into place, but the folder could not be flushed to disk: " +
                       flush_error + "; a power cut now may lose them)";
   s.n_dirs.store(0);  // the folders hold the new set: keep them
-  s.state.store(kDone);
-  pthread_sigmask(SIG_SETMASK, &old_mask, nullptr);  // a held-back signal arrives here
-  if (const int signo = s.deferred.load()) on_signal(signo);
+  s.release(kDone, old_mask);
 }
 
 std::string OutputSet::written_line() const {
   const Impl& s = *impl_;
-  if (s.committed) return "Wrote " + join(outputs()) + s.flush_warning + ".";
+  if (s.committed)
+    return "Wrote " + join(outputs()) + s.flush_warning +
+           (s.removed.empty() ? "" : "; removed the older " + join(s.removed) +
+                                         ", which this run's set does not include") +
+           ".";
   if (!s.partial_line.empty()) return s.partial_line;
   return s.nothing_line();
 }

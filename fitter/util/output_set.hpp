@@ -13,10 +13,12 @@
 // Temp files are `.NAME.tmp-PID-K` beside their target; the lock file `.NAME.lock` beside
 // the first output. From the first lock() or write() until the set is destroyed, SIGINT,
 // SIGTERM and SIGHUP remove the temps, the lock file and the folders lock() created, print
-// one line and exit with status 128 + signal. During the renames the signals are held back
-// and delivered once the new set is complete, so an interruption leaves the old set or the
-// new one, never a mix. Only SIGKILL or a power cut during the renames (microseconds) can
-// leave a mix; an older file is then kept as `.NAME.old-PID`.
+// one line and exit with status 128 + signal; a signal the caller ignores (nohup) stays
+// ignored. While the lock is taken and during the renames the signals are held back and
+// delivered once the disk and the cleanup lists agree, so an interruption leaves the old
+// set or the new one, never a mix, and no folder or lock file of this run. Only SIGKILL or
+// a power cut during the renames (microseconds) can leave a mix; an older file is then kept
+// as `.NAME.old-PID`.
 //
 // Not thread-safe: one thread drives a set. Only one set at a time handles signals (the
 // first one armed); a set armed while another is active writes the same way but leaves its
@@ -63,6 +65,10 @@ class OutputSet {
   void output(const std::string& path, const std::string& what, const std::string& option);
   // A folder that lock() creates with its parents when it is absent (carm-sim -o OUTDIR).
   void folder(const std::string& dir);
+  // A file of an older set that this run's set does not include (carm-sim's holdout.json
+  // without --holdout): commit() removes it with the renames, so no stale member is left
+  // beside the new ones. check() refuses it when it is an input.
+  void retire(const std::string& path, const std::string& what);
 
   // Throws OutputPathError for the first bad output (rules above). Symlinks are followed:
   // an output that is, or whose folder path leads to, an input's file by path or by
@@ -92,7 +98,8 @@ class OutputSet {
   // still fails, the files already renamed are put back (their older copies are kept as
   // hard links until the set is complete), so the old set is restored. Throws
   // OutputWriteError; written_line() then says exactly what is on disk. Every declared
-  // output must have been written.
+  // output must have been written (std::logic_error otherwise, or on a second commit); a
+  // set without outputs commits nothing.
   void commit();
 
   // "Wrote A, B." after commit(); otherwise "Nothing was written." or "Nothing was

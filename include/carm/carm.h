@@ -295,8 +295,9 @@ carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_d
  * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NONFINITE_INPUT (X not finite),
  * CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite and > 0, u0 or v0 not finite, or R or t
  * not finite: e.g. a NaN rotation), CARM_ERR_BEHIND_SOURCE (z <= 0: at or behind the plane
- * through the source parallel to the detector), CARM_ERR_NONFINITE_RESULT (X_cam or the
- * pixel overflows: e.g. a point at 1e308 mm, or one just in front of the source). */
+ * through the source parallel to the detector), CARM_ERR_NONFINITE_RESULT (a component
+ * of X_cam, or the pixel, overflows: a point near the largest carm_real, e.g. 1e308 mm in
+ * double, or one just in front of the source plane and far off its axis). */
 CARM_WARN_UNUSED CARM_NONNULL(1, 2, 3)
 carm_status carm_project(const carm_pose *pose, const carm_real X[3], carm_real uv[2]);
 

@@ -79,6 +79,26 @@ TEST(InputChecks, AnglesNotRecordedAreNamed) {
   EXPECT_TRUE(has(w, "views[0] (alpha 0.00 deg")) << w;
 }
 
+// A narrow sweep (alpha -12..12, beta -12..12 deg) given in radians spans 0.42: too little
+// for the file-side radians check, so it is judged here, from the images, and the message
+// must name radians as a likely cause, not only "not recorded".
+TEST(InputChecks, NarrowSweepInRadiansIsNamed) {
+  SimOptions so;
+  so.orientations.clear();
+  for (double a : {-12.0, -6.0, 0.0, 6.0, 12.0})
+    for (double b : {-12.0, 0.0, 12.0}) so.orientations.push_back({a, b});
+  Dataset d = simulate(default_carm(), so);
+  for (DatasetView& v : d.views) {
+    v.alpha_deg *= kRadPerDeg;
+    v.beta_deg *= kRadPerDeg;
+  }
+  const std::string w = fit_error(d);
+  EXPECT_TRUE(has(w, "look like radians")) << w;
+  // All at (0, 0): not radians, and the message does not say so.
+  for (DatasetView& v : d.views) v.alpha_deg = v.beta_deg = 0;
+  EXPECT_FALSE(has(fit_error(d), "radians"));
+}
+
 TEST(InputChecks, OneSidInCmIsNamedNotSilentlyM3) {
   Dataset d = good();
   d.views[5].sid_mm = 100.0;  // 1000 mm in cm

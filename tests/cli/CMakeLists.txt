@@ -44,7 +44,8 @@ if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET 
    AND TARGET carm-board AND TARGET carm-xray-sim)
   foreach(case fit_refused fit_folder_output detect_refused board_refused sim_refused fit_lock
                fit_signal_each_rename fit_signal_each_fsync fit_error_each_rename
-               fit_error_each_fsync fit_interrupt_during_fit fit_concurrent sim_together)
+               fit_error_each_fsync fit_interrupt_during_fit fit_concurrent sim_together
+               sim_stale_holdout)
     add_test(NAME outputs_${case}
              COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/outputs_e2e.py ${case}
                      --bin $<TARGET_FILE_DIR:carm-fit>

@@ -222,6 +222,7 @@ TEST(TruthFile, StrictJsonFormatAndVersionAreChecked) {
   const std::pair<std::string, std::string> cases[] = {
       {R"({"format": "carm-dataset", "views": [)" + view + P + "]}", "format"},
       {R"({"version": 2, "views": [)" + view + P + "]}", "version"},
+      {R"({"version": 1.5, "views": [)" + view + P + "]}", "version: 1.5 is not"},
       {R"({"views": [)" + view + "[[NaN, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 1]]}]}", "views[0].P"},
       {R"({"views": [)" + view + P + "]} trailing", "top level"},
   };

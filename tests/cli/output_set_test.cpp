@@ -1,8 +1,10 @@
 // OutputSet (fitter/util/output_set.hpp): refused paths, commit, the checks before the
 // first rename, the lock and the cleanup. The tools' end-to-end cases are outputs_e2e.py.
 #include "util/output_set.hpp"
+#include "util/file_io.hpp"
 
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -174,6 +176,63 @@ TEST_F(OutputSetTest, AnUncommittedSetLeavesNoTraceNotEvenItsFolders) {
     s.write(path("new/sub/a"), std::string("x"));
   }
   EXPECT_TRUE(listing().empty());
+}
+
+// A signal the caller ignores (nohup, a background job of a script) stays ignored while a
+// set is armed: a hang-up must not throw away an hour's fit.
+TEST_F(OutputSetTest, AnIgnoredSignalStaysIgnored) {
+  EXPECT_EXIT(
+      {
+        ::signal(SIGHUP, SIG_IGN);
+        OutputSet s("test");
+        s.output(path("m.carm"), "the model", "-o");
+        s.lock();
+        ::raise(SIGHUP);
+        std::_Exit(fs::exists(path(".m.carm.lock")) ? 0 : 3);
+      },
+      ::testing::ExitedWithCode(0), "");
+}
+
+// A set with nothing to write commits nothing, and a second commit is a programming error;
+// neither may hang (alarm: the test fails instead of waiting forever).
+TEST_F(OutputSetTest, CommitWithoutWritesDoesNotHang) {
+  EXPECT_EXIT(
+      {
+        ::alarm(5);
+        write_files_atomic({});
+        OutputSet s("test");
+        s.output(path("a"), "a", "-o");
+        s.write(path("a"), std::string("x"));
+        s.commit();
+        try {
+          s.commit();
+        } catch (const std::logic_error&) {
+          std::_Exit(0);
+        }
+        std::_Exit(3);
+      },
+      ::testing::ExitedWithCode(0), "");
+}
+
+// "link/.." is the link's parent as the kernel reads it, not the folder the name is in.
+TEST_F(OutputSetTest, ADotDotAfterASymlinkIsResolvedLikeTheKernel) {
+  fs::create_directories(dir / "x" / "y");
+  fs::create_directories(dir / "sub");
+  fs::create_directory_symlink(dir / "x" / "y", dir / "sub" / "link");  // sub/link/.. = x
+  OutputSet s("test");
+  s.output(path("sub/link/../a"), "the model", "-o");
+  s.output(path("x/a"), "the report", "--report");
+  EXPECT_NE(refusal(s).find("are one file"), std::string::npos) << refusal(s);
+}
+
+// A folder the set creates covers the outputs inside it, not those of a folder whose name
+// merely starts the same way ("out2" is not in "out").
+TEST_F(OutputSetTest, ADeclaredFolderCoversOnlyItsOwnOutputs) {
+  OutputSet s("test");
+  s.folder(path("out"));
+  s.output(path("out/a"), "a", "-o");
+  s.output(path("out2/b"), "b", "-o");
+  EXPECT_NE(refusal(s).find("does not exist"), std::string::npos) << refusal(s);
 }
 
 }  // namespace

@@ -220,6 +220,9 @@ def case_board_refused(env):
     check(p.returncode == 0, "carm-board --json failed:\n" + p.stderr)
     env.refused(d, [board, "--in", b, "--json", b], [b])
     env.refused(d, [board, "--in", b, "--svg", os.path.join(d, ".svg")], [".svg"])
+    # Usage errors say what was written too.
+    env.refused(d, [board, "--json"], ["--json"])
+    env.refused(d, [board, "--bogus"], ["--bogus"])
 
 
 def case_sim_refused(env):
@@ -330,6 +333,15 @@ def case_fit_lock(env):
     p = run(fit_cmd(env, d, 2))
     check(p.returncode == 0, "a stale lock file blocked the run:\n" + p.stderr)
     check(not os.path.exists(lock), "the lock file was left behind")
+    # A signal just after the lock file is opened and locked (before the run lists it for
+    # its cleanup): exit 143, the older set intact, no lock file left.
+    if shutil.which("strace"):
+        old = fit_set(d)  # the stale-lock run's set
+        p = strace(fit_cmd(env, d, 2), os.path.join(env.work, "fit_lock.trace"),
+                   "flock:signal=SIGTERM:when=1", trace="flock")
+        check(p.returncode == 143, "SIGTERM at flock: exit %d, expected 143\n%s" %
+              (p.returncode, p.stderr))
+        check(old_or_new(d, old, "SIGTERM at flock") == "old", "the set changed")
 
 
 def wait_for_lock(lock, proc):
@@ -387,6 +399,13 @@ def case_sim_together(env):
     env.sim(out, "--seed", "1")
     old = snapshot(out)
     log = os.path.join(env.work, "sim_together.trace")
+    # A signal just after the output folder is made: the folder is removed with the rest.
+    fresh_out = os.path.join(d, "new", "out")
+    p = strace([env.exe("carm-sim"), "-o", fresh_out], log,
+               "mkdir,mkdirat:signal=SIGTERM:when=1", trace="mkdir,mkdirat")
+    check(p.returncode == 143, "SIGTERM at mkdir: exit %d\n%s" % (p.returncode, p.stderr))
+    check(not os.path.exists(os.path.join(d, "new")), "SIGTERM at mkdir left %s behind" %
+          os.listdir(d))
     cmd = [env.exe("carm-sim"), "-o", out, "--seed", "2"]
     for how, code in (("signal=SIGTERM", 143), ("error=EIO", 1)):
         for k in (1, 2):
@@ -399,6 +418,22 @@ def case_sim_together(env):
             check(len(same) in (0, 2), "%s: a mix (unchanged: %s)" % (what, same))
             check(not leftovers(out), "%s: left behind: %s" % (what, leftovers(out)))
             old = now
+
+
+def case_sim_stale_holdout(env):
+    # A run without --holdout over an older run with it: the older holdout.json (views of
+    # another truth) goes with the new set, and the closing line says so.
+    d = env.fresh("sim_stale_holdout")
+    out = os.path.join(d, "out")
+    env.sim(out, "--seed", "1", "--holdout")
+    check(os.path.isfile(os.path.join(out, "holdout.json")), "--holdout wrote no holdout.json")
+    p = run([env.exe("carm-sim"), "-o", out, "--seed", "2"])
+    check(p.returncode == 0, "the second run failed:\n" + p.stderr)
+    check(not os.path.exists(os.path.join(out, "holdout.json")),
+          "the older holdout.json was left beside the new dataset and truth")
+    check("removed the older" in p.stdout and "holdout.json" in p.stdout,
+          "the closing line does not name the removed file:\n" + p.stdout)
+    check(not leftovers(out), "left behind: %s" % leftovers(out))
 
 
 CASES = {n[5:]: f for n, f in globals().items() if n.startswith("case_")}

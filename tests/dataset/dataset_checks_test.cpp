@@ -72,6 +72,18 @@ TEST(DatasetPhysics, WrappedAlphaIsUnwrappedWithAWarning) {
   EXPECT_FALSE(has_warning(e, {"0..360"}));
 }
 
+// An RAO-only run in 0..360 (every alpha above 180): unwrapping shifts the whole set, so its
+// spread stays the same; it is still one sweep and must unwrap, not be refused as cut.
+TEST(DatasetPhysics, WrappedSetAllAbove180IsUnwrapped) {
+  Json doc = base_doc();
+  const double alphas[] = {300, 330, 350, 340};
+  for (int j = 0; j < 4; ++j) set_view_number(doc.get(), j, "alpha_deg", alphas[j]);
+  const Dataset d = read_text(print(doc.get()), "wrapped_rao");
+  EXPECT_EQ(d.views[0].alpha_deg, -60);
+  EXPECT_EQ(d.views[2].alpha_deg, -10);
+  EXPECT_TRUE(has_warning(d, {"views[0].alpha_deg, ", "0..360"}));
+}
+
 TEST(DatasetPhysics, WrappedBetaIsUnwrappedWithAWarning) {
   Json doc = base_doc();
   set_view_number(doc.get(), 1, "beta_deg", 5);
@@ -100,6 +112,30 @@ TEST(DatasetPhysics, AnglesInRadiansAreRefused) {
     set_view_number(still.get(), j, "sid_mm", 900 + 100 * j);
   }
   EXPECT_NO_THROW(read_text(print(still.get()), "small_angles"));
+}
+
+// Small angles that cannot be radians of a sweep: plate-on-detector views (their angles do
+// not move the image) with a console's read-out jitter, and one motion orientation whose
+// read-out jitters by 0.2 deg (radians would be an 11 deg sweep; the fit-side check judges
+// that from the images).
+TEST(DatasetPhysics, SmallAngleJitterIsNotRadians) {
+  Json plate = base_doc();
+  for (int j = 0; j < 4; ++j) {
+    set_view_number(plate.get(), j, "alpha_deg", 0);
+    set_view_number(plate.get(), j, "beta_deg", j == 0 ? 0 : 0.1 * j);
+    set_view_number(plate.get(), j, "sid_mm", 900 + 100 * j);
+    if (j > 0)
+      cJSON_ReplaceItemInObject(view(plate.get(), j), "setup",
+                                cJSON_CreateString("plate-on-detector"));
+  }
+  EXPECT_NO_THROW(read_text(print(plate.get()), "plate_jitter"));
+  Json still = base_doc();
+  for (int j = 0; j < 4; ++j) {
+    set_view_number(still.get(), j, "alpha_deg", 2.0 + 0.1 * (j % 3));
+    set_view_number(still.get(), j, "beta_deg", 1);
+    set_view_number(still.get(), j, "sid_mm", 900 + 100 * j);
+  }
+  EXPECT_NO_THROW(read_text(print(still.get()), "m1_jitter"));
 }
 
 TEST(DatasetPhysics, EveryMotionViewAtOnePoseIsRefused) {

@@ -415,6 +415,46 @@ TEST(ImageLimits, HugeTiffIsRefusedFromItsHeader) {
   std::remove(p.c_str());
 }
 
+// A header that passes the checks over pixel data that is cut short: OpenCV's imread prints
+// its decoder's raw text to stderr itself; the tools' message must be the only line.
+TEST(ImageLimits, TruncatedPixelDataGivesOneMessageAndNoOpenCvText) {
+  const std::string pgm = testing::TempDir() + "carm_cut.pgm";
+  const std::string tif = testing::TempDir() + "carm_cut.tif";
+  write_bytes(pgm, std::string("P5 3 3 255\n\x00", 12));
+  // 64 x 64 grey, one 4096-byte strip at byte 200 of which the file holds 100 bytes
+  std::string t = std::string("II*\0", 4) + le32(8) + le16(9);
+  const std::uint16_t entries[9][3] = {{256, 4, 64}, {257, 4, 64}, {258, 3, 8},
+                                       {259, 3, 1},  {262, 3, 1},  {273, 4, 200},
+                                       {277, 3, 1},  {278, 4, 64}, {279, 4, 4096}};
+  for (const auto& en : entries) t += le16(en[0]) + le16(en[1]) + le32(1) + le32(en[2]);
+  t += le32(0);
+  t.resize(200, '\0');
+  write_bytes(tif, t + std::string(100, '\x40'));
+  for (const std::string& p : {pgm, tif}) {
+    testing::internal::CaptureStderr();
+    const std::string e = refusal(p);
+    const std::string printed = testing::internal::GetCapturedStderr();
+    EXPECT_EQ(e.rfind(p + ": ", 0), 0u) << e;
+    EXPECT_NE(e.find("pixel data: cannot be decoded"), std::string::npos) << e;
+    EXPECT_EQ(printed, "") << p;
+  }
+  std::remove(pgm.c_str());
+  std::remove(tif.c_str());
+}
+
+// DCMTK logs what it finds in a damaged file ("W: DcmItem: Length of element (0101,0101) is
+// odd", "E: DcmElement: ...") to stderr by itself; the tools' message must be the only line.
+TEST(DicomContent, DamagedFileGivesOneMessageAndNoDcmtkLog) {
+  const std::string p = testing::TempDir() + "carm_damaged.dcm";
+  write_bytes(p, std::string(128, '\0') + "DICM" + std::string(64, '\x01'));
+  testing::internal::CaptureStderr();
+  const std::string e = refusal(p);
+  const std::string printed = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(e.rfind(p + ": not a readable DICOM file", 0), 0u) << e;
+  EXPECT_EQ(printed, "");
+  std::remove(p.c_str());
+}
+
 TEST(ImageLimits, HugeDicomIsRefusedFromRowsColumnsAndFrames) {
   const std::string p = testing::TempDir() + "carm_huge.dcm";
   write_xa(p);

@@ -98,12 +98,15 @@ add_library(carm_header_c99_f32 OBJECT header_c99.c)
 carm_rt_strict(carm_header_c99_f32)
 target_include_directories(carm_header_c99_f32 PRIVATE ${CARM_RT_DIR}/../../include)
 target_compile_definitions(carm_header_c99_f32 PRIVATE CARM_SINGLE_PRECISION)
-add_library(carm_header_cxx17 OBJECT header_cxx17.cpp)
-set_target_properties(carm_header_cxx17 PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
-                                                   CXX_EXTENSIONS OFF)
-target_include_directories(carm_header_cxx17 PRIVATE ${CARM_RT_DIR}/../../include)
-target_compile_options(carm_header_cxx17 PRIVATE
-  $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang,AppleClang>:-pedantic -Wall -Wextra -Werror>)
+foreach(t carm_header_cxx17 carm_header_cxx17_f32)
+  add_library(${t} OBJECT header_cxx17.cpp)
+  set_target_properties(${t} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+                                        CXX_EXTENSIONS OFF)
+  target_include_directories(${t} PRIVATE ${CARM_RT_DIR}/../../include)
+  target_compile_options(${t} PRIVATE
+    $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang,AppleClang>:-pedantic -Wall -Wextra -Werror>)
+endforeach()
+target_compile_definitions(carm_header_cxx17_f32 PRIVATE CARM_SINGLE_PRECISION)
 
 # The libraries import no heap, stdio or process services. The probe library proves that the
 # check fails when they do.

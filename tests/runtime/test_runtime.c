@@ -734,15 +734,37 @@ static void test_project_nonfinite(void) {
   bad_pose.source_w[2] = (carm_real)NAN;
   CHECK_EQ_INT(carm_backproject(&bad_pose, uv, o, d), CARM_ERR_BAD_POSE);
 
-  /* a point at 1e308 mm: R X + t overflows */
+  /* a point at 1e308 mm: each |X_cam| component is at most sqrt(3) 1e308, still finite, so
+   * the answer is a finite pixel or CARM_ERR_NONFINITE_RESULT, never a non-finite CARM_OK */
   X[0] = X[1] = X[2] = big;
-  CHECK_EQ_INT(carm_project(&pose, X, uv), CARM_ERR_NONFINITE_RESULT);
-  CHECK(uv[0] == 7 && uv[1] == 7);
-  /* a point a hair in front of the source plane, far off the axis: x / z overflows */
+  uv[0] = uv[1] = 7;
+  if (carm_project(&pose, X, uv) == CARM_OK)
+    CHECK(isfinite(uv[0]) && isfinite(uv[1]));
+  else
+    CHECK(uv[0] == 7 && uv[1] == 7);
+  /* the rest in the camera frame: R = I, t = 0 */
   bad_pose = pose;
   memset(bad_pose.R, 0, sizeof bad_pose.R);
   memset(bad_pose.t, 0, sizeof bad_pose.t);
   bad_pose.R[0][0] = bad_pose.R[1][1] = bad_pose.R[2][2] = 1;
+  /* R X + t overflows: x = big + big */
+  bad_pose.t[0] = big;
+  X[0] = big;
+  X[1] = 0;
+  X[2] = 1;
+  uv[0] = uv[1] = 7;
+  CHECK_EQ_INT(carm_project(&bad_pose, X, uv), CARM_ERR_NONFINITE_RESULT);
+  CHECK(uv[0] == 7 && uv[1] == 7);
+  bad_pose.t[0] = 0;
+  /* a finite X_cam whose components' sum overflows still gives its finite pixel
+   * (x / z = y / z = 1e8) */
+  X[0] = X[1] = big;
+  X[2] = big * (carm_real)1e-8;
+  if (CHECK(carm_project(&bad_pose, X, uv) == CARM_OK)) {
+    CHECK(isfinite(uv[0]) && isfinite(uv[1]));
+    CHECK_NEAR(uv[0], pose.K[0][0] * 1e8 + pose.K[0][2], 1e-5 * pose.K[0][0] * 1e8);
+  }
+  /* a point a hair in front of the source plane, far off the axis: x / z overflows */
   X[0] = sizeof(carm_real) == 4 ? (carm_real)1e30 : (carm_real)1e200;
   X[1] = 0;
   X[2] = sizeof(carm_real) == 4 ? (carm_real)1e-30 : (carm_real)1e-200;

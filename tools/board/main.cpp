@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     auto value = [&](std::string* out) {
       if (i + 1 >= argc) {
-        std::fprintf(stderr, "carm-board: %s needs a file name\n", a.c_str());
+        std::fprintf(stderr, "carm-board: %s needs a file name\nNothing was written.\n", a.c_str());
         std::exit(2);
       }
       *out = argv[++i];
@@ -45,12 +45,14 @@ int main(int argc, char** argv) {
       usage();
       return 0;
     } else {
-      std::fprintf(stderr, "carm-board: unknown argument '%s' (see --help)\n", a.c_str());
+      std::fprintf(stderr, "carm-board: unknown argument '%s' (see --help)\nNothing was written.\n",
+                   a.c_str());
       return 2;
     }
   }
   if (json.empty() && svg.empty()) {
     usage();
+    std::fprintf(stderr, "carm-board: give --json, --svg or both\nNothing was written.\n");
     return 2;
   }
   OutputSet out("carm-board");

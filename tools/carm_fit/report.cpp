@@ -176,7 +176,7 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
 }
 
 std::string summary_text(const FitResult& fit, const ReportContext& ctx,
-                         const std::string& report_path) {
+                         const std::string& /*report_path: named by main's closing line*/) {
   std::ostringstream os;
   int n_held = 0;
   std::string held;
@@ -215,8 +215,7 @@ std::string summary_text(const FitResult& fit, const ReportContext& ctx,
     os << "held out   mean " << fmt("%.4f", ctx.truth_holdout->mean_px) << " px, worst view mean "
        << fmt("%.4f", ctx.truth_holdout->worst_view_mean_px) << " px over "
        << ctx.truth_holdout->views.size() << " held-out views of the truth file\n";
-  os << "wrote      " << ctx.blob_path << ", " << ctx.json_path << ", " << report_path << "\n";
-  return os.str();
+  return os.str();  // main() adds the plots and what OutputSet actually wrote
 }
 
 }  // namespace carm::fit

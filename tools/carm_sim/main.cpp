@@ -147,7 +147,10 @@ int main(int argc, char** argv) {
     output.folder(out);
     output.output(ds_path, "the dataset", "-o");
     output.output(truth_path, "the truth file", "-o");
-    if (holdout) output.output(holdout_path, "the held-out dataset", "-o");
+    if (holdout)
+      output.output(holdout_path, "the held-out dataset", "-o");
+    else  // an older run's held-out views would not match the new truth
+      output.retire(holdout_path, "the held-out dataset");
     output.lock();
     SimTruth truth;
     const Dataset d = simulate(carm, opt, &truth);

@@ -18,7 +18,8 @@ struct Program {
 
   // Prints "NAME: MESSAGE\n" and the usage text to stderr, then exits with status 2.
   [[noreturn]] void usage_error(const std::string& message) const {
-    std::fprintf(stderr, "%s: %s\n%s", name, message.c_str(), usage);
+    // Usage errors come before any output is opened: say so, as every failure does.
+    std::fprintf(stderr, "%s: %s\nNothing was written.\n%s", name, message.c_str(), usage);
     std::exit(2);
   }
 
