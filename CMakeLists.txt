@@ -1,13 +1,32 @@
 cmake_minimum_required(VERSION 3.20)
-project(carm VERSION 0.1.0 DESCRIPTION "C-arm geometric calibration" LANGUAGES C CXX)
+project(carm VERSION 0.1.0 DESCRIPTION "C-arm geometric calibration" LANGUAGES C)
 
-# Cross builds (Cortex-M, qemu-user targets) compile only the runtime and its tests:
-# they pass -DCARM_BUILD_FITTER=OFF.
-option(CARM_BUILD_FITTER "Build the C++ fitter, the simulator and the host tools" ON)
+# -DCARM_RUNTIME_ONLY=ON: the C99 runtime, carm-query and their tests, with a C compiler
+# alone (docs/runtime.md, "Building and installing"). Cross builds (Cortex-M, qemu-user
+# targets) build the same set.
+option(CARM_RUNTIME_ONLY "Build only the C99 runtime, carm-query and their tests" OFF)
+if(CARM_RUNTIME_ONLY)
+  set(_carm_full OFF)
+else()
+  set(_carm_full ON)
+endif()
+option(CARM_BUILD_FITTER "Build the C++ fitter, the simulator and the host tools" ${_carm_full})
 option(CARM_BUILD_TESTS "Build the tests and register them with CTest" ON)
-option(CARM_BUILD_BENCH "Build the benchmarks in bench/" ON)
-option(CARM_TARGET_TESTS "Register the cross-compiled emulator tests (needs qemu)" ON)
+option(CARM_BUILD_BENCH "Build the benchmarks in bench/" ${_carm_full})
+option(CARM_TARGET_TESTS "Register the cross-compiled emulator tests (needs qemu)" ${_carm_full})
 option(CARM_SANITIZE "Build the runtime tests with ASan and UBSan" OFF)
+
+# C++ is for the fitter, and for the runtime tests' C++17 header check where a C++ compiler
+# exists; the runtime itself needs only C.
+if(CARM_BUILD_FITTER)
+  enable_language(CXX)
+elseif(NOT CARM_RUNTIME_ONLY)
+  include(CheckLanguage)
+  check_language(CXX)
+  if(CMAKE_CXX_COMPILER)
+    enable_language(CXX)
+  endif()
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)

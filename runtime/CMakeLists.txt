@@ -14,7 +14,9 @@ set(CARM_RUNTIME_SOURCES
   carm_status.c
   carm_version.c)
 
-# carm.h's CARM_VERSION_* must be the project version (carm_version() reports them).
+# The runtime's version is carm.h's CARM_VERSION_* (carm_version() reports them). In carm's
+# own build it must equal project(carm)'s; a program that takes only this folder with
+# add_subdirectory(carm/runtime) has another project, and the header is the version then.
 file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/../include/carm/carm.h _carm_version_lines
      REGEX "^#define CARM_VERSION_(MAJOR|MINOR|PATCH) ")
 set(_carm_header_version "")
@@ -22,10 +24,10 @@ foreach(_part MAJOR MINOR PATCH)
   string(REGEX MATCH "CARM_VERSION_${_part} ([0-9]+)" _m "${_carm_version_lines}")
   list(APPEND _carm_header_version "${CMAKE_MATCH_1}")
 endforeach()
-list(JOIN _carm_header_version "." _carm_header_version)
-if(NOT _carm_header_version STREQUAL PROJECT_VERSION)
-  message(FATAL_ERROR "include/carm/carm.h says version ${_carm_header_version}, the project "
-                      "${PROJECT_VERSION}: update CARM_VERSION_* and CARM_VERSION_STRING")
+list(JOIN _carm_header_version "." CARM_RUNTIME_VERSION)
+if(DEFINED carm_VERSION AND NOT CARM_RUNTIME_VERSION STREQUAL carm_VERSION)
+  message(FATAL_ERROR "include/carm/carm.h says version ${CARM_RUNTIME_VERSION}, the project "
+                      "${carm_VERSION}: update CARM_VERSION_* and CARM_VERSION_STRING")
 endif()
 
 # libm: always on bare metal (newlib / picolibc ship it), elsewhere only where it exists.
@@ -82,6 +84,6 @@ include(CMakePackageConfigHelpers)
 configure_package_config_file(carmConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/carmConfig.cmake
   INSTALL_DESTINATION ${CARM_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/carmConfigVersion.cmake
-  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+  VERSION ${CARM_RUNTIME_VERSION} COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/carmConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/carmConfigVersion.cmake DESTINATION ${CARM_CMAKE_DIR})

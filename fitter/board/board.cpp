@@ -373,7 +373,7 @@ Board read_board(const std::string& path) {
 void write_board(const Board& b, const std::string& path) {
   validate_board(b, path);
   try {
-    write_file_atomic(path, board_to_json(b));  // util/output_set.hpp's commit
+    write_file_atomic(path, board_to_json(b));  // util/file_io.hpp, through one OutputSet
   } catch (const std::runtime_error& e) {
     throw BoardError(e.what());
   }

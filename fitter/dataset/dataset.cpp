@@ -438,7 +438,7 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
 
 void write_dataset(const Dataset& d, const std::string& path) {
   try {
-    write_file_atomic(path, dataset_to_json(d, path));  // util/output_set.hpp's commit
+    write_file_atomic(path, dataset_to_json(d, path));  // util/file_io.hpp, through one OutputSet
   } catch (const std::runtime_error& e) {
     throw DatasetError(e.what());
   }

@@ -1,7 +1,7 @@
 // check_dataset_physics: what can be judged from the file alone, before any fit: the
 // physical ranges of physical_ranges.hpp, angles in 0..360 or in radians, a phantom in
 // metres, every view at one pose, views given twice, and the limits of the blob the fit will
-// be written to. The fit-side checks (image motion, focal length) are in fitter/calib.
+// be written to. The fit-side checks (image motion, focal length) are in fitter/init/input_checks.*.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

@@ -99,6 +99,9 @@ carm_rt_strict(carm_header_c99_f32)
 target_include_directories(carm_header_c99_f32 PRIVATE ${CARM_RT_DIR}/../../include)
 target_compile_definitions(carm_header_c99_f32 PRIVATE CARM_SINGLE_PRECISION)
 foreach(t carm_header_cxx17 carm_header_cxx17_f32)
+  if(NOT CMAKE_CXX_COMPILER_LOADED)  # a C-only runtime build (CARM_RUNTIME_ONLY)
+    break()
+  endif()
   add_library(${t} OBJECT header_cxx17.cpp)
   set_target_properties(${t} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
                                         CXX_EXTENSIONS OFF)
@@ -106,7 +109,9 @@ foreach(t carm_header_cxx17 carm_header_cxx17_f32)
   target_compile_options(${t} PRIVATE
     $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang,AppleClang>:-pedantic -Wall -Wextra -Werror>)
 endforeach()
-target_compile_definitions(carm_header_cxx17_f32 PRIVATE CARM_SINGLE_PRECISION)
+if(TARGET carm_header_cxx17_f32)
+  target_compile_definitions(carm_header_cxx17_f32 PRIVATE CARM_SINGLE_PRECISION)
+endif()
 
 # The libraries import no heap, stdio or process services. The probe library proves that the
 # check fails when they do.
@@ -187,5 +192,27 @@ if(CARM_ON_HOST_OS)
       set_tests_properties(carm_query_${case} PROPERTIES FIXTURES_REQUIRED carm_query_blobs
                                                          SKIP_REGULAR_EXPRESSION "SKIPPED:")
     endforeach()
+  endif()
+endif()
+
+# The integrator's two ways in (docs/runtime.md, "Using the runtime from CMake"): a C-only
+# program that adds carm/runtime as a subdirectory, and one that finds the installed
+# package. Host builds only: they configure a project of their own.
+if(NOT CMAKE_CROSSCOMPILING AND NOT CARM_SANITIZE)
+  foreach(mode IN ITEMS subdirectory package)
+    add_test(NAME carm_runtime_consumer_${mode}
+             COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DSRC=${CMAKE_SOURCE_DIR}
+                     -DBUILD=${CMAKE_BINARY_DIR}
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_${mode}
+                     -P ${CARM_RT_DIR}/consumer/run_consumer.cmake)
+    set_tests_properties(carm_runtime_consumer_${mode} PROPERTIES LABELS runtime TIMEOUT 300)
+  endforeach()
+  if(CARM_BUILD_FITTER)  # from the full build: the C-only build must stand on its own
+    add_test(NAME carm_runtime_only_build
+             COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} "-DGENERATOR=${CMAKE_GENERATOR}"
+                     -DCMAKE_CTEST_COMMAND=${CMAKE_CTEST_COMMAND}
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/runtime_only
+                     -P ${CARM_RT_DIR}/consumer/run_runtime_only.cmake)
+    set_tests_properties(carm_runtime_only_build PROPERTIES LABELS runtime TIMEOUT 600)
   endif()
 endif()

@@ -144,10 +144,13 @@ at all: on any failure nothing is written.
 
 Exit status:
   0  the model was written
-  1  bad input (dataset, truth file) or the fit failed; the message names the input
-  2  usage error (bad or missing option)
+  1  bad input (dataset, truth file, images) or the fit failed, the message naming the
+     input; or a failed write, or another run holds the lock (.MODEL.carm.lock)
+  2  usage error (bad or missing option), or an output path refused before any work:
+     one that would replace an input, two outputs on one file, a folder, a missing folder
   4  the fit ran but the quality gate refused it (the message gives the figures and the
      likeliest causes); nothing was written; --accept-poor-fit writes it anyway
+  130, 143  interrupted by SIGINT, SIGTERM: the older files are as they were
 )";
 }
 

@@ -34,7 +34,8 @@ static int parse_double(const char *s, double *out) {
   char *end;
   errno = 0;
   *out = strtod(s, &end);
-  return end != s && *end == '\0' && errno != ERANGE;
+  /* ERANGE: overflow is refused; an underflow (1e-400) is a number, read as about 0 */
+  return end != s && *end == '\0' && (errno != ERANGE || fabs(*out) < 1.0);
 }
 
 /* A JSON number, or null for a non-finite value (JSON has no NaN). */

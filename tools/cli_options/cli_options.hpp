@@ -34,6 +34,17 @@ struct Program {
     return v;
   }
 
+  // `text` as a whole number in [lo, hi] (a seed, a count): "1.5", "-1" for a seed, or
+  // "1e30" are usage errors naming the option, never a silent truncation.
+  long long integer(const std::string& option, const std::string& text, long long lo,
+                    long long hi) const {
+    const double v = number(option, text);
+    if (v != std::floor(v) || v < double(lo) || v > double(hi))
+      usage_error(option + ": expected a whole number in [" + std::to_string(lo) + ", " +
+                  std::to_string(hi) + "], got \"" + text + "\"");
+    return static_cast<long long>(v);
+  }
+
   // The value after argv[*i] (advancing *i), or the usage error "OPTION needs a value".
   const char* value(int argc, char** argv, int* i) const {
     if (*i + 1 >= argc) usage_error(std::string(argv[*i]) + " needs a value");

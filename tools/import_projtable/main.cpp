@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
     if (in.empty() || out.empty()) throw std::invalid_argument("need PROJTABLE.txt and --out DIR");
     opt.validate();
   } catch (const std::exception& e) {
-    std::cerr << "carm-import-projtable: " << e.what() << "\n" << kUsage;
+    std::cerr << "carm-import-projtable: " << e.what() << "\nNothing was written.\n" << kUsage;
     return 2;
   }
   OutputSet output("carm-import-projtable");

@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
     else if (a == "--board")
       board_path = val();
     else if (a == "--seed")
-      seed = std::uint64_t(kCli.number(a, val()));
+      seed = std::uint64_t(kCli.integer(a, val(), 0, 1LL << 53));  // exact in a double
     else if (a == "--random")
       random = true;
     else if (a == "--sid")
@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
     else if (a == "--photons")
       xo.photons = kCli.number(a, val());
     else if (a == "--supersample")
-      xo.supersample = int(kCli.number(a, val()));
+      xo.supersample = int(kCli.integer(a, val(), 1, 16));
     else if (a == "--blur")
       xo.detector_blur_px = kCli.number(a, val());
     else if (a == "--intensifier")
@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
     else if (a == "--clutter")
       xo.clutter = kCli.number(a, val());
     else if (a == "--bits")
-      xo.bits = int(kCli.number(a, val()));
+      xo.bits = int(kCli.integer(a, val(), 1, 16));
     else if (a == "--dicom")
       dicom = true;
     else if (a == "--monochrome1")
