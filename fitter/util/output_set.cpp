@@ -575,8 +575,10 @@ void OutputSet::Impl::write_lock_note() {
 }
 
 void OutputSet::Impl::finish_temp(Output& o, int fd) {
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const int err = errno;
+  // close() even when fsync() failed, so that the descriptor is not leaked
+  int err = ::fsync(fd) != 0 ? errno : 0;
+  if (::close(fd) != 0 && err == 0) err = errno;
+  if (err != 0) {
     ::unlink(o.temp.c_str());
     throw OutputWriteError(o.path + ": cannot flush the temporary file " + o.temp + ": " +
                            errno_text(err) + "; check the free space");
