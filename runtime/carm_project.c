@@ -48,8 +48,7 @@ carm_status carm_backproject(const carm_pose *pose, const carm_real uv[2], carm_
   int i;
   if (!pose || !uv || !origin_w || !dir_w) return CARM_ERR_NULL_ARGUMENT;
   if (!isfinite(uv[0]) || !isfinite(uv[1])) return CARM_ERR_NONFINITE_INPUT;
-  if (!pose_ok(pose)) return CARM_ERR_BAD_POSE;
-  if (!pose_finite(pose, 1)) return CARM_ERR_BAD_POSE;
+  if (!pose_ok(pose) || !pose_finite(pose, 1)) return CARM_ERR_BAD_POSE;
   d[0] = (uv[0] - pose->K[0][2]) / pose->K[0][0];
   d[1] = (uv[1] - pose->K[1][2]) / pose->K[1][1];
   d[2] = 1;

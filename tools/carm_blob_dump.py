@@ -61,7 +61,7 @@ class Reader:
     def angle(self, o, field):
         v = self.f64(o, field)
         if not abs(v) <= MAX_ANGLE:
-            raise Invalid(o, field, f"must be within +-360 degrees, is {v!r}")
+            raise Invalid(o, field, f"must be within +-{MAX_ANGLE:g} degrees, is {v!r}")
         return v
 
     def f64s(self, o, n, field):
@@ -279,7 +279,7 @@ def decode(buf):
                 raise Invalid(s, "META." + name, "string length runs past the section")
             ln = rd.u16(s)
             if ln > MAX_STRING:
-                raise Invalid(s, "META." + name, f"is {ln} bytes; at most 255")
+                raise Invalid(s, "META." + name, f"is {ln} bytes; at most {MAX_STRING}")
             if meta_end - s - 2 < ln:
                 raise Invalid(s, "META." + name, "string runs past the section")
             raw = buf[s + 2:s + 2 + ln]

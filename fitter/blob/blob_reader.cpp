@@ -343,7 +343,8 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
       if (meta_end - s < 2) bad(s, field, "string length runs past the section");
       const std::uint16_t len = b.u16(s);
       if (len > kBlobMaxStringBytes)
-        bad(s, field, "is " + std::to_string(len) + " bytes; at most 255");
+        bad(s, field,
+            "is " + std::to_string(len) + " bytes; at most " + std::to_string(kBlobMaxStringBytes));
       if (meta_end - s - 2 < len) bad(s, field, "string runs past the section");
       out->assign(reinterpret_cast<const char*>(b.at(s + 2)), len);
       if (!is_valid_utf8(*out)) bad(s + 2, field, "is not valid UTF-8 without NUL");

@@ -32,7 +32,8 @@ void check_finite(const std::string& field, double v) {
 void check_angle(const std::string& field, double v) {
   check_finite(field, v);
   if (!(std::fabs(v) <= kMaxAngleDeg))
-    reject(field, "must be within +-360 degrees, is " + num(v) + "; give degrees, unwrapped");
+    reject(field, "must be within +-" + num(kMaxAngleDeg) + " degrees, is " + num(v) +
+                      "; give degrees, unwrapped");
 }
 void check_positive(const std::string& field, double v) {
   check_finite(field, v);
@@ -72,7 +73,8 @@ Vec3 canonical_axis(const std::string& field, const Vec3& a) {
 
 void check_string(const std::string& field, const std::string& s) {
   if (s.size() > kBlobMaxStringBytes)
-    reject(field, "is " + std::to_string(s.size()) + " bytes; at most 255");
+    reject(field, "is " + std::to_string(s.size()) + " bytes; at most " +
+                      std::to_string(kBlobMaxStringBytes));
   if (!is_valid_utf8(s)) reject(field, "is not valid UTF-8 (or holds a NUL byte)");
 }
 

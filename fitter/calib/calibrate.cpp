@@ -49,8 +49,9 @@ bool has_plate_series(const Dataset& d) {
 // than by the blob writer after it.
 void check_blob_limits(const Dataset& d, ModelKind kind, double sid_main) {
   const std::size_t n_main = usable_motion_views(d, sid_main, false).size();
-  const std::size_t n_all = usable_motion_views(d, 0, true).size();
-  const std::size_t n_domain = kind == ModelKind::M3 ? n_all : n_main;
+  // M3 covers every SID; the other models the views at sid_main.
+  const std::size_t n_domain =
+      kind == ModelKind::M3 ? usable_motion_views(d, 0, true).size() : n_main;
   if (n_domain > kBlobMaxViews)
     throw FitError("the model would list " + std::to_string(n_domain) +
                    " calibrated views; the blob format holds at most " +

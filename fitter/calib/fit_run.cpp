@@ -78,19 +78,17 @@ void FitContext::hold_r_if_not_estimated(const InitResult& init, Fit* fit) {
 // pose from the initial chain (it does not depend on the SID), then its own f, u0, v0 by
 // linear least squares (u = f x / z + u0, v = f y / z + v0).
 void FitContext::check_other_sids(const InitResult& init, double sid_main) {
+  // The views usable_motion_views(data_, 0, true) adds to init.views, each judged once.
   // initialize() names the degenerate views at its SID; these are the others'.
-  for (std::size_t j = 0; j < data_.views.size(); ++j) {
+  std::vector<ViewFocal> extra;
+  for (int j = 0; j < static_cast<int>(data_.views.size()); ++j) {
     const DatasetView& v = data_.views[j];
     if (v.setup != Setup::Motion || std::fabs(v.sid_mm - sid_main) <= 0.5) continue;
-    const std::string why = degenerate_view_reason(data_, static_cast<int>(j));
-    if (!why.empty())
-      note("init: " + describe_view_in_file(data_, static_cast<int>(j)) +
-           " skipped as degenerate: " + why);
-  }
-  std::vector<ViewFocal> extra;
-  for (int j : usable_motion_views(data_, 0, true)) {
-    const DatasetView& v = data_.views[j];
-    if (std::fabs(v.sid_mm - sid_main) <= 0.5) continue;
+    const std::string why = degenerate_view_reason(data_, j);
+    if (!why.empty()) {
+      note("init: " + describe_view_in_file(data_, j) + " skipped as degenerate: " + why);
+      continue;
+    }
     const Mat4 T = T_w_cam(init.kin, v.alpha_deg, v.beta_deg);
     const Mat3 R = T.topLeftCorner<3, 3>().transpose();
     const Vec3 t = -R * T.topRightCorner<3, 1>();
@@ -107,6 +105,7 @@ void FitContext::check_other_sids(const InitResult& init, double sid_main) {
       b(2 * n + 1) = p.v;
       ++n;
     }
+    if (n < 8) continue;  // too few points of known id (usable_motion_views)
     const Eigen::Vector3d x = A.topRows(2 * n).colPivHouseholderQr().solve(b.head(2 * n));
     extra.push_back({j, x(0)});
   }

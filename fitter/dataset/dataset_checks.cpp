@@ -11,8 +11,8 @@
 
 #include "blob/blob.hpp"
 #include "dataset.hpp"
-#include "json/json_strict.hpp"
 #include "physical_ranges.hpp"
+#include "util/utf8.hpp"
 
 namespace carm::fit {
 

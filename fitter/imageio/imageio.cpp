@@ -1,5 +1,6 @@
 #include "imageio/imageio.hpp"
 
+#include "dataset/physical_ranges.hpp"
 #include "imageio/image_header.hpp"
 #include "util/file_io.hpp"
 #include "util/output_set.hpp"
@@ -154,16 +155,20 @@ ImageMeta meta_of(DcmDataset* ds, const std::string& path) {
   check_pixel_limits(path, size_fields(m),
                      {std::uint64_t(cols), std::uint64_t(rows), std::uint64_t(m.frames)});
   // The physical ranges every carm tool uses (docs/dataset-format.md).
-  m.alpha_tag = read_number_tag(ds, DCM_PositionerPrimaryAngle, -185, 185, "deg", &m.alpha_deg);
-  m.beta_tag = read_number_tag(ds, DCM_PositionerSecondaryAngle, -95, 95, "deg", &m.beta_deg);
-  m.sid_tag = read_number_tag(ds, DCM_DistanceSourceToDetector, 300, 2000, "mm", &m.sid_mm);
-  m.spacing_tag = read_number_tag(ds, DCM_ImagerPixelSpacing, 0.05, 2.0, "mm",
-                                  &m.pixel_spacing_mm);
+  m.alpha_tag = read_number_tag(ds, DCM_PositionerPrimaryAngle, -kAlphaMaxAbsDeg,
+                                kAlphaMaxAbsDeg, "deg", &m.alpha_deg);
+  m.beta_tag = read_number_tag(ds, DCM_PositionerSecondaryAngle, -kBetaMaxAbsDeg,
+                               kBetaMaxAbsDeg, "deg", &m.beta_deg);
+  m.sid_tag = read_number_tag(ds, DCM_DistanceSourceToDetector, kSidMinMm, kSidMaxMm, "mm",
+                              &m.sid_mm);
+  m.spacing_tag = read_number_tag(ds, DCM_ImagerPixelSpacing, kPixelPitchMinMm,
+                                  kPixelPitchMaxMm, "mm", &m.pixel_spacing_mm);
   // Pixel Spacing (0028,0030) is the detector pitch only when no calibration to an object
   // is declared (Pixel Spacing Calibration Type (0028,0A02) absent); some consoles write
   // only it.
   if (m.spacing_tag.status == TagStatus::missing && !ds->tagExists(DCM_PixelSpacingCalibrationType))
-    m.spacing_tag = read_number_tag(ds, DCM_PixelSpacing, 0.05, 2.0, "mm", &m.pixel_spacing_mm);
+    m.spacing_tag = read_number_tag(ds, DCM_PixelSpacing, kPixelPitchMinMm, kPixelPitchMaxMm,
+                                    "mm", &m.pixel_spacing_mm);
   m.has_alpha = m.alpha_tag.status == TagStatus::ok;
   m.has_beta = m.beta_tag.status == TagStatus::ok;
   m.has_sid = m.sid_tag.status == TagStatus::ok;
@@ -206,9 +211,7 @@ bool dicom_without_image(const std::string& path) {
 
 ImageMeta read_dicom_meta(const std::string& path) {
   DcmFileFormat ff;
-  register_codecs_once();
-  OFCondition st = ff.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, 4096);
-  if (!st.good()) throw ImageError(path + ": not a readable DICOM file (" + st.text() + ")");
+  load(&ff, path);  // large elements (Pixel Data) are left on disk
   return meta_of(ff.getDataset(), path);
 }
 
@@ -340,16 +343,19 @@ void require_geometry(ImageMeta* m, const std::string& path, const GeometryOverr
     double* value;
     const TagReading& tag;
     DcmTagKey key;
-    const char* option;  // carm-detect's flag and the dataset key
+    const char* flag;  // carm-detect's option
+    const char* field;  // the dataset view's key
   };
   const Need needs[3] = {
       {ov.alpha_deg, &m->has_alpha, &m->alpha_deg, m->alpha_tag, DCM_PositionerPrimaryAngle,
-       "--alpha DEG / \"alpha_deg\""},
+       "--alpha DEG", "\"alpha_deg\""},
       {ov.beta_deg, &m->has_beta, &m->beta_deg, m->beta_tag, DCM_PositionerSecondaryAngle,
-       "--beta DEG / \"beta_deg\""},
+       "--beta DEG", "\"beta_deg\""},
       {ov.sid_mm, &m->has_sid, &m->sid_mm, m->sid_tag, DCM_DistanceSourceToDetector,
-       "--sid MM / \"sid_mm\""}};
-  std::vector<std::string> problems, options;
+       "--sid MM", "\"sid_mm\""}};
+  std::vector<std::string> problems;
+  std::string flags, fields;  // of the values still needed, ", "-separated
+  int needed = 0;
   for (const Need& n : needs) {
     if (!std::isnan(n.supplied)) {  // a supplied value replaces the tag, whatever it held
       *n.value = n.supplied;
@@ -362,7 +368,9 @@ void require_geometry(ImageMeta* m, const std::string& path, const GeometryOverr
       case TagStatus::invalid: problems.push_back(label + ": present but invalid: " + n.tag.detail); break;
       default: problems.push_back(label + ": missing"); break;
     }
-    options.push_back(n.option);
+    flags += (needed ? ", " : "") + std::string(n.flag);
+    fields += (needed ? ", " : "") + std::string(n.field);
+    ++needed;
   }
   // A pitch tag that holds nonsense is named too: the dataset would carry it silently.
   const bool bad_spacing = m->spacing_tag.status == TagStatus::invalid;
@@ -374,17 +382,12 @@ void require_geometry(ImageMeta* m, const std::string& path, const GeometryOverr
     msg += std::string(m->format.empty() ? "this" : "a " + m->format) +
            " file carries no acquisition geometry (no DICOM tags): ";
   for (size_t i = 0; i < problems.size(); ++i) msg += (i ? "; " : "") + problems[i];
-  if (!options.empty()) {
-    msg += "; supply the value" + std::string(options.size() > 1 ? "s" : "") + " (carm-detect ";
-    for (size_t i = 0; i < options.size(); ++i)
-      msg += (i ? ", " : "") + options[i].substr(0, options[i].find(" / "));
-    msg += " or --angles-from DATASET.json; or ";
-    for (size_t i = 0; i < options.size(); ++i)
-      msg += (i ? ", " : "") + options[i].substr(options[i].find(" / ") + 3);
-    msg += " in a dataset view naming this image)";
-  }
+  if (needed)
+    msg += "; supply the value" + std::string(needed > 1 ? "s" : "") +
+           " (carm-detect " + flags + " or --angles-from DATASET.json; or " + fields +
+           " in a dataset view naming this image)";
   if (bad_spacing)
-    msg += std::string(options.empty() ? "; " : "; and ") +
+    msg += std::string(needed ? "; and " : "; ") +
            "correct the console's pixel spacing export (carm takes the pitch only from the "
            "tag)";
   throw ImageError(msg);

@@ -1,6 +1,6 @@
 #include "init/initialize.hpp"
+#include "init/so3.hpp"
 
-#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,6 +16,9 @@
 namespace carm::fit {
 
 namespace {
+using init_detail::log_so3;
+using init_detail::project_to_so3;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 constexpr std::size_t kMinPointsPerView = 8;
@@ -37,23 +40,10 @@ Mat4 inverse_rigid(const Mat4& T) {
   return rigid(Rt, -Rt * T.topRightCorner<3, 1>());
 }
 
-Vec3 log_so3(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 Mat3 exp_so3(const Vec3& w) {
   const double th = w.norm();
   if (th < 1e-300) return Mat3::Identity();
   return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
-}
-
-// The rotation nearest (Frobenius) to M: the chordal L2 mean of rotations whose sum is M.
-Mat3 project_to_so3(const Mat3& M) {
-  Eigen::JacobiSVD<Mat3> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat3 D = Mat3::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
-  return svd.matrixU() * D * svd.matrixV().transpose();
 }
 
 Mat3 rot_x(double rad) {
@@ -258,6 +248,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
 
   // Which views: motion views at this SID with enough labelled points.
   std::vector<int> used;
+  std::string skipped;  // the degenerate views, for the error when too few remain
   double sid_min = 1e300, sid_max = -1e300;
   for (std::size_t j = 0; j < data.views.size(); ++j) {
     const DatasetView& v = data.views[j];
@@ -276,22 +267,19 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     if (!why.empty()) {
       res.notes.push_back(describe_view_in_file(data, int(j)) + " skipped as degenerate: " + why);
       res.skipped_degenerate.push_back(int(j));
+      skipped += (skipped.empty() ? "; skipped as degenerate: " : "; ") +
+                 describe_view(data, int(j)) + ": " + why;
       continue;
     }
     sid_min = std::min(sid_min, v.sid_mm);
     sid_max = std::max(sid_max, v.sid_mm);
     used.push_back(int(j));
   }
-  if (used.size() < 3) {
-    std::string skipped;
-    for (int j : res.skipped_degenerate)
-      skipped += (skipped.empty() ? "; skipped as degenerate: " : "; ") + describe_view(data, j) +
-                 ": " + degenerate_view_reason(data, j);
+  if (used.size() < 3)
     throw InitError("initialize: " + std::to_string(used.size()) + " usable motion views " +
                     (sid_mm > 0 ? fmt("at SID %.1f mm", sid_mm) : std::string("(any SID)")) +
                     "; Zhang's method needs at least 3 views with 8 or more points each" +
                     skipped);
-  }
   if (sid_max - sid_min > 1.0)
     throw InitError("initialize: the motion views span SIDs " +
                     fmt("%.1f to %.1f mm", sid_min, sid_max) +

@@ -1,7 +1,7 @@
 #include "init/input_checks.hpp"
+#include "init/so3.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +9,9 @@
 namespace carm::fit {
 
 namespace {
+using init_detail::log_so3;
+using init_detail::project_to_so3;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 constexpr double kMaxPhantomMm = 1e5;  // 100 m: beyond any phantom, before overflow
@@ -44,18 +47,12 @@ double rot_angle_deg(const Mat3& R) {
   return std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0)) / kDeg;
 }
 
-Vec3 log_so3(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 Mat3 rot(const Vec3& axis, double deg) {
   return Eigen::AngleAxisd(deg * kDeg, axis).toRotationMatrix();
 }
 
 // How the recorded (alpha, beta) are read under one hypothesis.
 struct Reading {
-  const char* name;
   bool swap;
   double scale;
 };
@@ -94,13 +91,7 @@ Mismatch mismatch(const Dataset& data, const PoseSet& ps, const std::vector<std:
       if (ap < 1 || ap > 150 || am < 1 || am > 150) continue;
       H += log_so3(p) * log_so3(m).transpose();
     }
-    Mat3 Q = Mat3::Identity();
-    if (H.norm() > 0) {
-      Eigen::JacobiSVD<Mat3> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Mat3 D = Mat3::Identity();
-      if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
-      Q = svd.matrixV() * D * svd.matrixU().transpose();
-    }
+    const Mat3 Q = H.norm() > 0 ? project_to_so3(H.transpose()) : Mat3(Mat3::Identity());
     Mismatch m;
     double ss = 0, worst = -1;
     for (const auto& [i, j] : pairs) {
@@ -213,9 +204,9 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
   }
   for (const auto& [i, j] : pairs)
     img_max = std::max(img_max, rot_angle_deg(ps.R[i] * ps.R[j].transpose()));
-  const Reading as_given{"as given", false, 1.0};
-  const Reading as_radians{"in radians", false, 1.0 / kDeg};
-  const Reading readings[] = {{"alpha and beta swapped", true, 1.0}, as_radians};
+  const Reading as_given{false, 1.0};
+  const Reading as_radians{false, 1.0 / kDeg};
+  const Reading readings[] = {{true, 1.0}, as_radians};  // swapped, radians
   if (amax - amin < 0.5 && bmax - bmin < 0.5) {
     if (img_max > 2.0) {
       // A narrow sweep in radians also records "one orientation" (the file-side check

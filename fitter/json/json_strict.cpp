@@ -13,6 +13,8 @@
 #include <cstring>
 #include <unordered_set>
 
+#include "util/utf8.hpp"
+
 namespace carm::fit {
 
 namespace {
@@ -29,35 +31,6 @@ bool plain_key(const std::string& k) {
   for (unsigned char c : k)
     if (!(std::isalnum(c) || c == '_' || c == '-')) return false;
   return !std::isdigit(static_cast<unsigned char>(k[0]));
-}
-
-// The length of the UTF-8 sequence that starts `s`, 0 when it is not one: overlong forms,
-// surrogates (U+D800..DFFF) and code points above U+10FFFF are refused (RFC 3629).
-std::size_t utf8_sequence_length(std::string_view s) {
-  const auto b = [&](std::size_t i) {
-    return i < s.size() ? static_cast<unsigned char>(s[i]) : 0u;
-  };
-  const unsigned c = b(0);
-  if (c < 0x80) return s.empty() ? 0 : 1;
-  std::size_t n = 0;
-  unsigned lo = 0x80, hi = 0xBF;  // the second byte's range (excludes overlongs, surrogates)
-  if (c >= 0xC2 && c <= 0xDF)
-    n = 2;
-  else if (c == 0xE0)
-    n = 3, lo = 0xA0;
-  else if (c == 0xED)
-    n = 3, hi = 0x9F;
-  else if (c >= 0xE1 && c <= 0xEF)
-    n = 3;
-  else if (c == 0xF0)
-    n = 4, lo = 0x90;
-  else if (c >= 0xF1 && c <= 0xF3)
-    n = 4;
-  else if (c == 0xF4)
-    n = 4, hi = 0x8F;
-  bool ok = n > 0 && b(1) >= lo && b(1) <= hi;
-  for (std::size_t i = 2; ok && i < n; ++i) ok = b(i) >= 0x80 && b(i) <= 0xBF;
-  return ok ? n : 0;
 }
 
 class Scanner {
@@ -437,15 +410,6 @@ std::vector<JsonSpan> check_strict_json(std::string_view text, const std::string
   return Scanner(text, file, limits, &keep).run();
 }
 
-bool valid_utf8(std::string_view s) {
-  for (std::size_t i = 0; i < s.size();) {
-    const std::size_t n = utf8_sequence_length(s.substr(i));
-    if (n == 0) return false;
-    i += n;
-  }
-  return true;
-}
-
 void blank_json_spans(std::string& text, const std::vector<JsonSpan>& spans) {
   for (const JsonSpan& sp : spans) {
     if (sp.end > text.size() || sp.end < sp.begin + 4) continue;  // "null" itself or shorter
@@ -474,11 +438,12 @@ std::string read_json_text(const std::string& path, const JsonLimits& limits) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw JsonError(path + ": cannot open: " + std::strerror(errno));
   struct stat st{};
-  if (::fstat(::fileno(f), &st) == 0 && S_ISDIR(st.st_mode)) {
+  const bool have_stat = ::fstat(::fileno(f), &st) == 0;
+  if (have_stat && S_ISDIR(st.st_mode)) {
     std::fclose(f);
     throw JsonError(path + ": is a folder, not a file");
   }
-  if (::fstat(::fileno(f), &st) == 0 && S_ISREG(st.st_mode) &&
+  if (have_stat && S_ISREG(st.st_mode) &&
       static_cast<unsigned long long>(st.st_size) > limits.max_file_bytes) {
     std::fclose(f);
     throw too_big(std::to_string(static_cast<long long>(st.st_size)));

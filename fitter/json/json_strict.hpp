@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "util/json_write.hpp"
+#include "util/utf8.hpp"  // valid_utf8: for strings that did not come through check_strict_json
 
 namespace carm::fit {
 
@@ -55,10 +56,6 @@ std::vector<JsonSpan> check_strict_json(std::string_view text, const std::string
 // Replaces each span by `null` and spaces (same length, so line and column numbers of later
 // errors do not move). The spans must come from check_strict_json on this text.
 void blank_json_spans(std::string& text, const std::vector<JsonSpan>& spans);
-
-// true when `s` is valid UTF-8 (RFC 3629: no overlong forms, no surrogates, at most
-// U+10FFFF). For strings that did not come through check_strict_json.
-bool valid_utf8(std::string_view s);
 
 // check_strict_json, then cJSON's parse of the same text. Throws JsonError.
 json::Tree parse_strict_json(std::string_view text, const std::string& file,

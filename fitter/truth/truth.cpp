@@ -173,7 +173,6 @@ Truth read_truth_json(const std::string& path) {
   } catch (const JsonError& e) {
     throw TruthFileError(e.what());
   }
-  if (!root) fail(path, "not valid JSON");
   if (!cJSON_IsObject(root.get())) fail(path, "the top level is not a JSON object");
   // Optional in the file (carm-import-projtable writes neither); when given, they must say so.
   if (const cJSON* f = cJSON_GetObjectItemCaseSensitive(root.get(), "format")) {

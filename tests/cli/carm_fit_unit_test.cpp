@@ -504,7 +504,7 @@ TEST(Report, HoldsEveryFieldOfTheFit) {
   EXPECT_EQ(cJSON_GetArraySize(get(get(j, "truth"), "views")), 1);
   cJSON_Delete(j);
 
-  const std::string s = summary_text(r, ctx, "m.report.json");
+  const std::string s = summary_text(r, ctx);
   EXPECT_NE(s.find("m2"), std::string::npos);
   EXPECT_NE(s.find("E0.rx"), std::string::npos);  // the held parameter is named
   EXPECT_NE(s.find("dumay"), std::string::npos);

@@ -236,7 +236,7 @@ int run(const CliOptions& cli, OutputSet& out) {
   out.write(svg_path, svg);
   out.commit();
   if (!cli.quiet)
-    std::cout << summary_text(fit, ctx, cli.report) << "plots      " << svg_path << "\n"
+    std::cout << summary_text(fit, ctx) << "plots      " << svg_path << "\n"
               << out.written_line() << "\n";
   return kExitOk;
 }

@@ -175,8 +175,7 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
   return json::print(o, "report: out of memory while printing the JSON");
 }
 
-std::string summary_text(const FitResult& fit, const ReportContext& ctx,
-                         const std::string& /*report_path: named by main's closing line*/) {
+std::string summary_text(const FitResult& fit, const ReportContext& ctx) {
   std::ostringstream os;
   int n_held = 0;
   std::string held;

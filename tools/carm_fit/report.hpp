@@ -39,7 +39,6 @@ struct ReportContext {
 std::string report_json(const FitResult& fit, const ReportContext& ctx);
 
 // The short human summary carm-fit prints on stdout.
-std::string summary_text(const FitResult& fit, const ReportContext& ctx,
-                         const std::string& report_path);
+std::string summary_text(const FitResult& fit, const ReportContext& ctx);
 
 }  // namespace carm::fit

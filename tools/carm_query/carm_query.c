@@ -270,26 +270,22 @@ int main(int argc, char **argv) {
       const char *c = line;
       carm_pose p;
       ++line_no;
-      if (has_nul) { /* checked first: a NUL would hide the rest of the line from parsing */
-        printf("{\"line\":%ld,\"status\":\"parse_error\"}\n", line_no);
-        fprintf(stderr, "carm-query: stdin line %ld: holds a NUL byte; give text lines "
-                "\"alpha beta sid\"\n", line_no);
-        if (!failures++) first_bad = line_no;
-        continue;
-      }
       while (*c == ' ' || *c == '\t') ++c;
-      if (!too_long && (*c == '\0' || *c == '\r' || *c == '#')) continue;
-      if (too_long) {
-        printf("{\"line\":%ld,\"status\":\"line_too_long\"}\n", line_no);
-        fprintf(stderr, "carm-query: stdin line %ld: longer than %lu bytes\n", line_no,
-                (unsigned long)sizeof line - 1);
-        if (!failures++) first_bad = line_no;
-        continue;
-      }
-      if (!parse_line(line, v)) {
-        printf("{\"line\":%ld,\"status\":\"parse_error\"}\n", line_no);
-        fprintf(stderr, "carm-query: stdin line %ld: expected three numbers \"alpha beta sid\"\n",
-                line_no);
+      if (!has_nul && !too_long && (*c == '\0' || *c == '\r' || *c == '#')) continue;
+      /* a NUL first: it would hide the rest of the line from the blank test and the parse */
+      if (has_nul || too_long || !parse_line(line, v)) {
+        printf("{\"line\":%ld,\"status\":\"%s\"}\n", line_no,
+               !has_nul && too_long ? "line_too_long" : "parse_error");
+        if (has_nul)
+          fprintf(stderr, "carm-query: stdin line %ld: holds a NUL byte; give text lines "
+                  "\"alpha beta sid\"\n", line_no);
+        else if (too_long)
+          fprintf(stderr, "carm-query: stdin line %ld: longer than %lu bytes\n", line_no,
+                  (unsigned long)sizeof line - 1);
+        else
+          fprintf(stderr,
+                  "carm-query: stdin line %ld: expected three numbers \"alpha beta sid\"\n",
+                  line_no);
         if (!failures++) first_bad = line_no;
         continue;
       }

@@ -131,7 +131,6 @@ int main(int argc, char** argv) {
   std::vector<std::string> bad = {
       range_error("--sid", sid, kSidMinMm, kSidMaxMm, "mm"),
       range_error("--photons", xo.photons, 0, 1e12),
-      range_error("--supersample", xo.supersample, 1, 16),
       range_error("--blur", xo.detector_blur_px, 0, 100, "px"),
       range_error("--bits", xo.bits, 8, 16),
       collimate_given ? range_error("--collimate", xo.collimate, 0.05, 1) : "",
