@@ -32,6 +32,10 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CARM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "The read-only shared folder (paper, MODEL.md, data/) beside the project")
+# The project's Python environment that tools/setup creates (numpy, pytest, itk-rtk,
+# the carm binding). Tests that need it are skipped, with a message, where it is absent.
+set(CARM_VENV_PYTHON "${CMAKE_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH
+    "Python of the project's virtual environment (tools/setup creates it)")
 
 add_subdirectory(runtime)
 
