@@ -13,3 +13,7 @@ gtest_discover_tests(test_calibrate PROPERTIES TIMEOUT 120)
 add_executable(test_input_checks test_input_checks.cpp)
 target_link_libraries(test_input_checks PRIVATE carm_calib carm_sim GTest::gtest_main)
 gtest_discover_tests(test_input_checks PROPERTIES TIMEOUT 120)
+
+add_executable(test_uncertainty test_uncertainty.cpp)
+target_link_libraries(test_uncertainty PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
+gtest_discover_tests(test_uncertainty PROPERTIES TIMEOUT 300)
