@@ -220,6 +220,7 @@ std::pair<int, int> ChainProblem::block(const std::string& name) const {
   if (name == "a") return {7, 2};
   if (name == "p") return {9, 2};
   if (name == "Eac") return {11, 3};
+  if (name == "kinematics") return {0, 14};  // E0 .. Eac: the chain, the same in every model
   if (name == "f") return {off_focal_, fixed_f ? 1 : 0};
   if (name == "k") return {off_focal_, fixed_f ? 0 : 1};
   if (name == "delta") return {off_focal_ + 1, fixed_f ? 0 : 1};

@@ -67,11 +67,12 @@ class ChainProblem final : public solve::BlockProblem {
   const ChainState& state() const { return state_; }
   void set_state(const ChainState& s) { state_ = s; }
   const ChainConfig& config() const { return cfg_; }
+  const ChainData& data() const { return *data_; }
 
   // Name of each global tangent index ("E0.rot.x", "a.d1", "u0[3]", ...).
   std::vector<std::string> names() const;
-  // Offset and size of a block by name: "E0.rot", "E0.t", "r", "a", "p", "Eac", "f", "k",
-  // "delta", "u0", "v0"; size 0 when the block is absent.
+  // Offset and size of a block by name: "E0.rot", "E0.t", "E0", "r", "a", "p", "Eac",
+  // "kinematics" (E0 to Eac), "f", "k", "delta", "u0", "v0"; size 0 when the block is absent.
   std::pair<int, int> block(const std::string& name) const;
   // Global mask with the named blocks fixed.
   std::vector<bool> mask(const std::vector<std::string>& fixed_blocks) const;

@@ -1,10 +1,10 @@
 // calibrate()'s model-by-model flow: M1 first (every model starts from it), then the model
 // asked for, then the report (covariance, axis check, uncertainty, the Model for the blob).
+#include "calib/fit_finish.hpp"
 #include "calib/fit_tools.hpp"
 
 #include "init/initialize.hpp"
 #include "init/input_checks.hpp"
-#include "truth/truth.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,48 +13,6 @@
 #include <sstream>
 
 namespace carm::fit {
-
-namespace {
-
-Vec3 rotation_vector(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
-// World -> homogeneous px of view j of a problem at its current state.
-Mat34 camera_of(const ChainProblem& p, const ChainView& v, int j) {
-  const Mat4 T = T_w_cam(p.state().kin, v.alpha_deg, v.beta_deg);
-  const Mat3 R = T.topLeftCorner<3, 3>().transpose();
-  const Vec3 t = -R * T.topRightCorner<3, 1>();
-  const double f = p.focal(v);
-  const Eigen::Vector2d pp = p.principal_point(j);
-  Mat3 K;
-  K << f, 0, pp.x(), 0, f, pp.y(), 0, 0, 1;
-  Mat34 P;
-  P.leftCols<3>() = K * R;
-  P.col(3) = K * t;
-  return P;
-}
-
-class JacobianRows final : public solve::ResidualSink {
- public:
-  JacobianRows(int ng, int nl) : ng_(ng), nl_(nl) {}
-  void add(int, int, const double*, const double* Jg, const double* Jl) override {
-    Eigen::MatrixXd g(2, ng_), l = Eigen::MatrixXd::Zero(2, std::max(nl_, 1));
-    for (int r = 0; r < 2; ++r) {
-      for (int c = 0; c < ng_; ++c) g(r, c) = Jg[r * ng_ + c];
-      for (int c = 0; c < nl_; ++c) l(r, c) = Jl[r * nl_ + c];
-    }
-    G.push_back(g);
-    L.push_back(l);
-  }
-  std::vector<Eigen::MatrixXd> G, L;
-
- private:
-  int ng_, nl_;
-};
-
-}  // namespace
 
 // initialize() found no two views of one alpha with betas a degree or more apart, so it held
 // r. The solve holds it too: a drift of a fraction of a degree (the CONRAD run's secondary
@@ -159,7 +117,6 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
   robust_fit(&m1, {{"r", "a", "p", "Eac"}, {}}, {}, "m1", true);
 
   Fit final_fit;
-  std::vector<PerViewCamera> cams;
   if (kind == ModelKind::M1 || kind == ModelKind::PerView) {
     final_fit = m1;
   } else if (kind == ModelKind::M2 || kind == ModelKind::M3) {
@@ -168,6 +125,9 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
     std::vector<double> cu, cv;
     cross_validate(m1, &du, &dv, &cu, &cv, frame1);
     Fit m;
+    m.cfg.pp_per_view = false;
+    m.cfg.deg_u = du;
+    m.cfg.deg_v = dv;
     if (kind == ModelKind::M2) {
       m.data = build_chain_data(data_, init.views, frame1, du, dv);
       m.cfg.focal = FocalKind::Fixed;
@@ -212,15 +172,9 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
         m.state.delta = 0;
       }
       if (sids.size() < 2) {
-        m.fixed = std::vector<bool>();  // set below, once the problem exists
         note("motion views at one SID: f = k (sid + delta) there fixes only their product; "
              "k held at the plate-series value " + fmt(m.state.k, 5) + " px/mm, delta refined");
-      }
-      m.cfg.deg_u = du;
-      m.cfg.deg_v = dv;
-      m.cfg.pp_per_view = false;
-      ChainProblem tmp(&m.data, m.cfg, m.state);
-      if (sids.size() < 2) {
+        const ChainProblem tmp(&m.data, m.cfg, m.state);
         m.fixed = tmp.mask({"k"});
         HeldParam h;
         h.index = tmp.block("k").first;
@@ -230,9 +184,6 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
         m.held.push_back(h);
       }
     }
-    m.cfg.pp_per_view = false;
-    m.cfg.deg_u = du;
-    m.cfg.deg_v = dv;
     m.state.kin = m1.state.kin;
     m.state.cu = cu;
     m.state.cv = cv;
@@ -240,8 +191,9 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
     {
       ChainProblem tmp(&m.data, m.cfg, m.state);
       std::vector<bool> mk = tmp.mask({});
-      for (const HeldParam& h : m1.held)
-        if (h.index < 14) mk[h.index] = true;  // kinematic holds carry over
+      const auto [kin_begin, kin_size] = tmp.block("kinematics");
+      for (const HeldParam& h : m1.held)  // kinematic holds carry over
+        if (h.index >= kin_begin && h.index < kin_begin + kin_size) mk[h.index] = true;
       if (!m.fixed.empty())
         for (std::size_t i = 0; i < mk.size(); ++i) mk[i] = mk[i] || m.fixed[i];
       m.fixed = mk;
@@ -283,375 +235,54 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
 void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitResult* res) {
   Fit fit = fit_in;
   ChainProblem prob(&fit.data, fit.cfg, fit.state);
-  const int ng = prob.global_dim(), nl = prob.local_dim();
-  const int nviews = static_cast<int>(fit.data.views.size());
-
-  // After the fit: the same identifiability check at the solution; a new undetermined
-  // direction (rare: the init looked fine) is held and the model refitted.
-  {
-    std::vector<bool> m = fit.fixed;
-    std::vector<HeldParam> extra;
-    solve::SolveOptions so = solve_options(fit);
-    hold_undetermined(prob, so, &m, &extra, design_words(fit.data));
-    if (!extra.empty()) {
-      for (const HeldParam& h : extra) note("held after the fit: " + h.name + " (" + h.why + ")");
-      fit.held.insert(fit.held.end(), extra.begin(), extra.end());
-      fit.fixed = m;
-      stage_ = std::string(model_kind_name(kind)) + ".held";
-      solve::solve(prob, solve_options(fit));
-      fit.state = prob.state();
-    }
-  }
+  recheck_identifiability(kind, &fit, &prob);
   for (const HeldParam& h : fit.held)
     note("held " + h.name + " at its starting value: " + h.why);
 
-  std::vector<PerViewCamera> cams;
+  // Per-view cameras: the model for PerView, the quality gate's baseline and the axis
+  // check's input for all.
   std::vector<bool> pv_active;
-  std::vector<solve::SolveSummary> pv_sums;
-  cams = per_view_fits(fit, &pv_active, &pv_sums);
-
-  // Residuals of the per-view cameras: the model for PerView, the gate's baseline for all.
-  std::vector<Eigen::Vector2d> r_pv(fit.data.X.size(), Eigen::Vector2d::Zero());
-  for (int j = 0; j < nviews; ++j) {
-    const ChainView& v = fit.data.views[j];
-    Mat34 P;
-    Mat3 K;
-    K << cams[j].f, 0, cams[j].u0, 0, cams[j].f, cams[j].v0, 0, 0, 1;
-    P.leftCols<3>() = K * cams[j].R;
-    P.col(3) = K * cams[j].t;
-    for (int i = v.begin; i < v.end; ++i) {
-      Eigen::Vector2d uv;
-      if (!project(P, fit.data.X[i], &uv)) uv = Eigen::Vector2d(1e6, 1e6);
-      r_pv[i] = uv - fit.data.uv[i];
-    }
-  }
-  {
-    double ss = 0;
-    int cnt = 0;
-    for (std::size_t i = 0; i < r_pv.size(); ++i)
-      if (pv_active[i]) {
-        ss += r_pv[i].squaredNorm();
-        ++cnt;
-      }
-    res->per_view_rms_px = cnt ? std::sqrt(ss / cnt) : 0;
-  }
-
-  // Residual figures of the final model (the per-view cameras for PerView).
-  std::vector<Eigen::Vector2d> r;
-  std::vector<bool> active = fit.active;
+  const std::vector<PerViewCamera> cams = per_view_fits(fit, &pv_active);
+  const std::vector<Eigen::Vector2d> r_pv = per_view_residuals(fit.data, cams);
+  res->per_view_rms_px = rms_of_active(r_pv, pv_active);
   if (kind == ModelKind::PerView) {
-    r = r_pv;
-    active = pv_active;
     note("per-view: each view has its own E (6) and u0, v0; f is held at the M1 value " +
          fmt(fit.state.f, 2) + " px because a single planar view cannot separate f from "
          "the distance to the board");
+    residual_figures(fit.data, r_pv, pv_active, res);
   } else {
-    r = residuals(prob);
+    residual_figures(fit.data, residuals(prob), fit.active, res);
   }
-  double s2 = 0, sum = 0, mx = 0;
-  int n = 0;
-  for (int j = 0; j < nviews; ++j) {
-    const ChainView& v = fit.data.views[j];
-    ViewReport vr;
-    vr.dataset_index = v.dataset_index;
-    vr.alpha_deg = v.alpha_deg;
-    vr.beta_deg = v.beta_deg;
-    vr.sid_mm = v.sid_mm;
-    double vs = 0;
-    for (int i = v.begin; i < v.end; ++i) {
-      ++vr.n_points;
-      const double e = r[i].norm();
-      if (!active[i]) {
-        ++vr.n_rejected;
-        res->rejected.push_back({v.dataset_index, fit.data.point_id[i], e});
-        continue;
-      }
-      vs += e;
-      vr.max_px = std::max(vr.max_px, e);
-      s2 += e * e;
-      sum += e;
-      mx = std::max(mx, e);
-      ++n;
-    }
-    const int used = vr.n_points - vr.n_rejected;
-    vr.mean_px = used > 0 ? vs / used : 0;
-    res->views.push_back(vr);
-  }
-  res->n_points = n;
-  res->rms_px = n ? std::sqrt(s2 / n) : 0;
-  res->mean_px = n ? sum / n : 0;
-  res->max_px = mx;
 
-  // Covariance and the parameter table.
-  solve::SolveOptions so = solve_options(fit);
-  const solve::Covariance cov = solve::covariance(prob, so);
-  int n_free = 0;
-  for (int i = 0; i < ng; ++i) n_free += fit.fixed.empty() || !fit.fixed[i];
-  n_free += nl * nviews;
-  res->n_params = kind == ModelKind::PerView ? 8 * nviews : n_free;
+  const solve::Covariance cov = solve::covariance(prob, solve_options(fit));
   if (!cov.ok) note("the covariance could not be computed (singular normal matrix)");
-  const std::vector<std::string> names = prob.names();
-  auto held_why = [&](int idx) -> const HeldParam* {
-    for (const HeldParam& h : fit.held)
-      if (h.index == idx) return &h;
-    return nullptr;
-  };
-  auto sig = [&](int i) { return cov.ok ? std::sqrt(std::max(0.0, cov.global(i, i))) : 0.0; };
-  auto push = [&](const std::string& name, double value, double sigma, int idx) {
-    ParamReport p;
-    p.name = name;
-    p.value = value;
-    p.sigma = sigma;
-    if (idx >= 0)
-      if (const HeldParam* h = held_why(idx)) {
-        p.held = true;
-        p.why = h->why;
-        p.sigma = 0;
-      }
-    res->params.push_back(p);
-  };
-  if (kind != ModelKind::PerView) {
-    const ChainState& s = prob.state();
-    const Vec3 w0 = rotation_vector(s.kin.E0_R), wac = rotation_vector(s.kin.Eac);
-    const char* ax = "xyz";
-    for (int i = 0; i < 3; ++i) push(std::string("E0.rot.") + ax[i], w0(i), sig(i), i);
-    for (int i = 0; i < 3; ++i) push(std::string("E0.t.") + ax[i], s.kin.E0_t(i), sig(3 + i), 3 + i);
-    push("r", s.kin.r, sig(6), 6);
-    const Eigen::Matrix<double, 3, 2> B = tangent_basis(s.kin.a);
-    Eigen::Matrix3d ca = Eigen::Matrix3d::Zero();
-    if (cov.ok) ca = B * cov.global.block<2, 2>(7, 7) * B.transpose();
-    for (int i = 0; i < 3; ++i)
-      push(std::string("a.") + ax[i], s.kin.a(i), std::sqrt(std::max(0.0, ca(i, i))),
-           held_why(7) ? 7 : (held_why(8) ? 8 : -1));
-    if (!fit.cfg.tie_p_to_r) {
-      push("p.x", s.kin.p.x(), sig(9), 9);
-      push("p.z", s.kin.p.z(), sig(10), 10);
-    }
-    for (int i = 0; i < 3; ++i) push(std::string("Eac.rot.") + ax[i], wac(i), sig(11 + i), 11 + i);
-    for (int i = 14; i < ng; ++i) {
-      double v = 0;
-      if (names[i] == "f") v = s.f;
-      else if (names[i] == "k") v = s.k;
-      else if (names[i] == "delta") v = s.delta;
-      else if (names[i][0] == 'u') v = s.cu[std::stoi(names[i].substr(3))];
-      else v = s.cv[std::stoi(names[i].substr(3))];
-      push(names[i], v, sig(i), i);
-    }
-    for (int j = 0; j < nviews && nl == 2; ++j) {
-      const double su = cov.ok ? std::sqrt(std::max(0.0, cov.local[j](0, 0))) : 0;
-      const double sv = cov.ok ? std::sqrt(std::max(0.0, cov.local[j](1, 1))) : 0;
-      push("pp[" + std::to_string(j) + "].u0", s.pp[j].x(), su, -1);
-      push("pp[" + std::to_string(j) + "].v0", s.pp[j].y(), sv, -1);
-    }
+  const int nviews = static_cast<int>(fit.data.views.size());
+  if (kind == ModelKind::PerView) {
+    res->n_params = 8 * nviews;  // 6 pose + u0, v0 per view
+  } else {
+    int n_free = prob.local_dim() * nviews;
+    for (int i = 0; i < prob.global_dim(); ++i) n_free += fit.fixed.empty() || !fit.fixed[i];
+    res->n_params = n_free;
+    res->params = parameter_table(prob, cov, fit.held);
   }
-
-  // Axis check (32)-(33) from each view's own extrinsic.
-  const Kinematics& kin = prob.state().kin;
-  for (int j = 0; j < nviews; ++j) {
-    const ChainView& v = fit.data.views[j];
-    Mat4 Ti = Mat4::Identity();
-    Ti.topLeftCorner<3, 3>() = cams[j].R.transpose();
-    Ti.topRightCorner<3, 1>() = -cams[j].R.transpose() * cams[j].t;
-    Mat4 E0 = Mat4::Identity(), Eac = Mat4::Identity();
-    E0.topLeftCorner<3, 3>() = kin.E0_R;
-    E0.topRightCorner<3, 1>() = kin.E0_t;
-    Eac.topLeftCorner<3, 3>() = kin.Eac;
-    const Mat4 Ea = E0.inverse() * Ti * Eac.inverse() * ebeta(kin.r, v.beta_deg).inverse();
-    const Mat4 Eb = ealpha(kin, v.alpha_deg).inverse() * E0.inverse() * Ti * Eac.inverse();
-    AxisCheckRow row;
-    row.dataset_index = v.dataset_index;
-    row.alpha_deg = v.alpha_deg;
-    row.beta_deg = v.beta_deg;
-    const Eigen::AngleAxisd aa(Mat3(Ea.topLeftCorner<3, 3>()));
-    Vec3 axa = aa.axis();
-    double anga = aa.angle() / kDeg;
-    if (axa.dot(kin.a) < 0) {
-      axa = -axa;
-      anga = -anga;
-    }
-    row.alpha_angle_err_deg = std::fabs(anga - v.alpha_deg);
-    if (std::fabs(v.alpha_deg) > 0.5)
-      row.alpha_axis_err_deg = std::acos(std::min(1.0, axa.dot(kin.a))) / kDeg;
-    const Eigen::AngleAxisd bb(Mat3(Eb.topLeftCorner<3, 3>()));
-    Vec3 axb = bb.axis();
-    double angb = bb.angle() / kDeg;
-    if (axb.x() < 0) {
-      axb = -axb;
-      angb = -angb;
-    }
-    row.beta_angle_err_deg = std::fabs(angb - v.beta_deg);
-    if (std::fabs(v.beta_deg) > 0.5)
-      row.beta_axis_err_deg = std::acos(std::min(1.0, axb.x())) / kDeg;
-    res->axis_check.push_back(row);
-  }
-
-  // Projection uncertainty at a grid inside and beyond the calibrated domain.
-  double amin = 1e300, amax = -1e300, bmin = 1e300, bmax = -1e300, smin = 1e300, smax = -1e300;
-  for (const ChainView& v : fit.data.views) {
-    amin = std::min(amin, v.alpha_deg);
-    amax = std::max(amax, v.alpha_deg);
-    bmin = std::min(bmin, v.beta_deg);
-    bmax = std::max(bmax, v.beta_deg);
-    smin = std::min(smin, v.sid_mm);
-    smax = std::max(smax, v.sid_mm);
-  }
-  std::vector<Ray> rays;
-  for (int j = 0; j < nviews; ++j) rays.push_back(central_ray(camera_of(prob, fit.data.views[j], j)));
-  const Vec3 centre = rays_centre(rays);
-  const std::vector<Vec3> lattice = lattice_around(centre, 100.0, 5);
+  res->axis_check = axis_check(fit.data, prob.state().kin, cams);
   if (kind != ModelKind::PerView && cov.ok) {
-    const AnglePoly frame = poly_frame(
-        [&] {
-          std::vector<ViewKey> k;
-          for (const ChainView& v : fit.data.views) k.push_back({v.alpha_deg, v.beta_deg, v.sid_mm});
-          return k;
-        }(),
-        0);
-    const double as[5] = {amin - 15, amin, 0.5 * (amin + amax), amax, amax + 15};
-    const double bs[5] = {bmin - 15, bmin, 0.5 * (bmin + bmax), bmax, bmax + 15};
-    for (double a : as)
-      for (double b : bs) {
-        const Dataset none;
-        ChainData u;
-        ChainView v;
-        v.alpha_deg = a;
-        v.beta_deg = b;
-        v.sid_mm = sid_main;
-        AnglePoly fu = frame, fv = frame;
-        fu.degree = fit.cfg.deg_u;
-        fv.degree = fit.cfg.deg_v;
-        v.basis_u = fu.basis(a, b);
-        v.basis_v = fv.basis(a, b);
-        v.begin = 0;
-        v.end = static_cast<int>(lattice.size());
-        u.views.push_back(v);
-        u.X = lattice;
-        u.uv.assign(lattice.size(), Eigen::Vector2d::Zero());
-        u.point_id.assign(lattice.size(), 0);
-        ChainState st = prob.state();
-        int near = 0;
-        if (nl == 2) {
-          double best = 1e300;
-          for (int j = 0; j < nviews; ++j) {
-            const double d = std::hypot(fit.data.views[j].alpha_deg - a, fit.data.views[j].beta_deg - b);
-            if (d < best) {
-              best = d;
-              near = j;
-            }
-          }
-          st.pp = {prob.state().pp[near]};
-        }
-        ChainProblem up(&u, fit.cfg, st);
-        JacobianRows jr(ng, nl);
-        up.evaluate(true, jr);
-        UncertaintyRow row;
-        row.alpha_deg = a;
-        row.beta_deg = b;
-        row.sid_mm = sid_main;
-        row.inside_domain = a >= amin && a <= amax && b >= bmin && b <= bmax;
-        double ss = 0;
-        int cnt = 0;
-        for (std::size_t i = 0; i < jr.G.size(); ++i) {
-          Eigen::Matrix2d S = jr.G[i] * cov.global * jr.G[i].transpose();
-          if (nl == 2) {
-            const Eigen::Matrix2d X = jr.G[i] * cov.cross[near] * jr.L[i].transpose();
-            S += X + X.transpose() + jr.L[i] * cov.local[near] * jr.L[i].transpose();
-          }
-          const double s1 = std::sqrt(std::max(0.0, S.trace()));
-          ss += s1 * s1;
-          row.max_px = std::max(row.max_px, s1);
-          ++cnt;
-        }
-        row.rms_px = cnt ? std::sqrt(ss / cnt) : 0;
-        res->uncertainty.push_back(row);
-      }
-    if (nl == 2)
+    res->uncertainty = projection_uncertainty(prob, cov, sid_main);
+    if (prob.local_dim() == 2)
       note("projection uncertainty of m1 away from the calibrated views uses the nearest "
            "view's principal point (as the runtime does)");
   }
 
-  // The Model for the blob.
-  Model& m = res->model;
-  m.kind = kind;
-  m.flags = 0;
-  if (data_.width > 0) m.image_width = static_cast<std::uint32_t>(data_.width);
-  if (data_.height > 0) m.image_height = static_cast<std::uint32_t>(data_.height);
-  const ChainState& s = prob.state();
-  m.kin = s.kin;
-  m.domain.alpha_min_deg = amin;
-  m.domain.alpha_max_deg = amax;
-  m.domain.beta_min_deg = bmin;
-  m.domain.beta_max_deg = bmax;
-  m.domain.sid_min_mm = smin;
-  m.domain.sid_max_mm = smax;
-  m.domain.angle_tol_deg = 0.5;
-  m.domain.sid_tol_mm = 0.5;
-  for (const ChainView& v : fit.data.views) m.domain.views.push_back({v.alpha_deg, v.beta_deg, v.sid_mm});
-  AnglePoly frame = poly_frame(m.domain.views, 0);
-  m.u0_poly = frame;
-  m.v0_poly = frame;
-  if (fit.cfg.focal == FocalKind::Fixed) {
-    m.focal_kind = FocalKind::Fixed;
-    m.f_px = s.f;
-    m.sid_cal_mm = sid_main;
-    m.pixel_pitch_mm = data_.pixel_spacing_mm > 0 ? data_.pixel_spacing_mm : sid_main / s.f;
-    if (!(data_.pixel_spacing_mm > 0))
-      note("the dataset gives no pixel spacing: pixel_pitch_mm set to sid / f = " +
-           fmt(m.pixel_pitch_mm, 5) + " mm");
-  } else {
-    m.focal_kind = FocalKind::LinearSid;
-    m.k_px_per_mm = s.k;
-    m.delta_mm = s.delta;
-    m.pixel_pitch_mm = 1.0 / s.k;
-    // Plate views count in the SID domain of M3: their SIDs fixed the focal law.
-    for (const DatasetView& v : data_.views)
-      if (v.setup == Setup::PlateOnDetector) {
-        m.domain.sid_min_mm = std::min(m.domain.sid_min_mm, v.sid_mm);
-        m.domain.sid_max_mm = std::max(m.domain.sid_max_mm, v.sid_mm);
-      }
-  }
-  if (!fit.cfg.pp_per_view) {
-    m.u0_poly.degree = fit.cfg.deg_u;
-    m.u0_poly.coef = s.cu;
-    m.v0_poly.degree = fit.cfg.deg_v;
-    m.v0_poly.coef = s.cv;
-  } else {
-    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (const auto& pp : s.pp) mean += pp;
-    mean /= std::max(1, nviews);
-    m.u0_poly.coef = {mean.x()};
-    m.v0_poly.coef = {mean.y()};
-  }
-  if (kind == ModelKind::M1) m.view_pp = s.pp;
-  if (kind == ModelKind::PerView) {
-    m.view_cams = cams;
-    m.focal_kind = FocalKind::Fixed;
-  }
-  m.meta.created_unix_s = static_cast<std::int64_t>(std::time(nullptr));
-  m.meta.rms_px = res->rms_px;
-  m.meta.mean_px = res->mean_px;
-  m.meta.max_px = res->max_px;
-  m.meta.n_points = static_cast<std::uint32_t>(res->n_points);
-  m.meta.n_rejected = static_cast<std::uint32_t>(res->rejected.size());
-  m.meta.seed = opt_.seed;
-  m.meta.device = data_.device;
-  m.meta.phantom = data_.phantom_name;
-  m.meta.fitter_version = "carm-fit 0.1.0";
+  res->model = build_model(kind, prob, data_, sid_main, cams, &notes_);
+  Metadata& meta = res->model.meta;
+  meta.rms_px = res->rms_px;
+  meta.mean_px = res->mean_px;
+  meta.max_px = res->max_px;
+  meta.n_points = static_cast<std::uint32_t>(res->n_points);
+  meta.n_rejected = static_cast<std::uint32_t>(res->rejected.size());
+  meta.seed = opt_.seed;
 
-  // Never hand back a model that explains a minority of the data, or a negative radius:
-  // both mean the data and the model kind disagree, not that the points are outliers.
-  const std::size_t n_all = res->rejected.size() + static_cast<std::size_t>(res->n_points);
-  if (2 * res->rejected.size() > n_all)
-    throw FitError("model " + std::string(model_kind_name(kind)) + " rejected " +
-                   std::to_string(res->rejected.size()) + " of " + std::to_string(n_all) +
-                   " points: the data does not follow this model (check that the angles are "
-                   "continuous, e.g. not wrapped at +-180 deg, and that the SIDs are right)");
-  if (kind != ModelKind::PerView && !(m.kin.r > 0))
-    throw FitError("the fitted source-circle radius r = " + fmt(m.kin.r, 1) +
-                   " mm is not positive: the beta range (" + fmt(m.domain.beta_min_deg, 2) +
-                   " .. " + fmt(m.domain.beta_max_deg, 2) +
-                   " deg) is too narrow to place the beta axis; acquire views over a wider "
-                   "beta range, or set beta constant so that r is held");
+  refuse_implausible(kind, *res);
   if (!res->rejected.empty())
     note(std::to_string(res->rejected.size()) + " points rejected beyond " +
          fmt(opt_.reject_sigmas, 1) + " robust sigmas (1.4826 MAD)");
@@ -659,6 +290,39 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   res->log = log_;
   res->cv = cv_rows_;
   res->notes = notes_;
+}
+
+// After the fit: the same identifiability check at the solution; a new undetermined
+// direction (rare: the init looked fine) is held and the model refitted.
+void FitContext::recheck_identifiability(ModelKind kind, Fit* fit, ChainProblem* prob) {
+  std::vector<bool> m = fit->fixed;
+  std::vector<HeldParam> extra;
+  hold_undetermined(*prob, solve_options(*fit), &m, &extra, design_words(fit->data));
+  if (extra.empty()) return;
+  for (const HeldParam& h : extra) note("held after the fit: " + h.name + " (" + h.why + ")");
+  fit->held.insert(fit->held.end(), extra.begin(), extra.end());
+  fit->fixed = m;
+  stage_ = std::string(model_kind_name(kind)) + ".held";
+  solve::solve(*prob, solve_options(*fit));
+  fit->state = prob->state();
+}
+
+// Never hand back a model that explains a minority of the data, or a negative radius:
+// both mean the data and the model kind disagree, not that the points are outliers.
+void FitContext::refuse_implausible(ModelKind kind, const FitResult& res) const {
+  const std::size_t n_all = res.rejected.size() + static_cast<std::size_t>(res.n_points);
+  if (2 * res.rejected.size() > n_all)
+    throw FitError("model " + std::string(model_kind_name(kind)) + " rejected " +
+                   std::to_string(res.rejected.size()) + " of " + std::to_string(n_all) +
+                   " points: the data does not follow this model (check that the angles are "
+                   "continuous, e.g. not wrapped at +-180 deg, and that the SIDs are right)");
+  const Model& m = res.model;
+  if (kind != ModelKind::PerView && !(m.kin.r > 0))
+    throw FitError("the fitted source-circle radius r = " + fmt(m.kin.r, 1) +
+                   " mm is not positive: the beta range (" + fmt(m.domain.beta_min_deg, 2) +
+                   " .. " + fmt(m.domain.beta_max_deg, 2) +
+                   " deg) is too narrow to place the beta axis; acquire views over a wider "
+                   "beta range, or set beta constant so that r is held");
 }
 
 void FitContext::quality_gate(ModelKind kind, FitResult* res) {

@@ -417,10 +417,14 @@ void FitContext::cross_validate(const Fit& m1, int* du_out, int* dv_out,
   *cv_out = fit_poly(bv, 1, all);
 }
 
-std::vector<PerViewCamera> FitContext::per_view_fits(const Fit& base, std::vector<bool>* active,
-                                                     std::vector<solve::SolveSummary>* sums) {
+std::vector<PerViewCamera> FitContext::per_view_fits(const Fit& base, std::vector<bool>* active) {
   std::vector<PerViewCamera> cams;
-  quiet_ = true;
+  // No iteration log for the per-view fits, restored also when one throws.
+  struct Quiet {
+    bool& flag;
+    explicit Quiet(bool& f) : flag(f) { flag = true; }
+    ~Quiet() { flag = false; }
+  } quiet(quiet_);
   ChainProblem bp(&base.data, base.cfg, base.state);
   active->assign(base.data.X.size(), true);
   for (std::size_t j = 0; j < base.data.views.size(); ++j) {
@@ -453,9 +457,7 @@ std::vector<PerViewCamera> FitContext::per_view_fits(const Fit& base, std::vecto
     c.R = f.state.kin.E0_R.transpose();
     c.t = -c.R * f.state.kin.E0_t;
     cams.push_back(c);
-    if (sums) sums->push_back(f.summary);
   }
-  quiet_ = false;
   return cams;
 }
 

@@ -87,9 +87,13 @@ class FitContext {
   std::string design_words(const ChainData& d) const;
   void cross_validate(const Fit& m1, int* du, int* dv, std::vector<double>* cu,
                       std::vector<double>* cv, const AnglePoly& frame);
-  std::vector<PerViewCamera> per_view_fits(const Fit& base, std::vector<bool>* active,
-                                           std::vector<solve::SolveSummary>* sums);
+  // One camera per view (own pose and principal point, the model's f); `active` gets each
+  // point's inlier flag from its view's own robust fit.
+  std::vector<PerViewCamera> per_view_fits(const Fit& base, std::vector<bool>* active);
+  // The report and the Model of a fitted chain (fit_finish.hpp has the jobs it calls).
   void finish(const Fit& fit, ModelKind kind, double sid_main, FitResult* res);
+  void recheck_identifiability(ModelKind kind, Fit* fit, ChainProblem* prob);
+  void refuse_implausible(ModelKind kind, const FitResult& res) const;
 
   const Dataset& data_;
   const FitOptions& opt_;
