@@ -4,6 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
 find_package(NLopt REQUIRED)
 find_package(cJSON REQUIRED)
 
+add_subdirectory(geometry) # rotations, rigid transforms, projection, rays, lattices
 add_subdirectory(json)     # strict JSON for every input file: check, then cJSON parses
 add_subdirectory(model)    # model types and the Eigen reference evaluation
 add_subdirectory(dataset)  # the dataset file format, read and write

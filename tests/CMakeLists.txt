@@ -17,6 +17,7 @@ endif()
 add_subdirectory(runtime)  # the C99 runtime: golden vectors, validation, fuzz corpus, carm-query
 add_subdirectory(blob)     # .carm writer/reader, JSON twin, Python decoder, golden files (guards itself)
 if(CARM_BUILD_FITTER)
+  add_subdirectory(geometry) # fitter/geometry: rotations, rigid transforms, rays, lattices
   add_subdirectory(solve)    # the block LM engine: values, Schur vs dense, FD checker
   add_subdirectory(calib)    # calibrate(): gradients, values, acceptance against the simulator
   add_subdirectory(plot)     # the SVG fit report: cells, curves, escaping, XML well-formedness

@@ -7,4 +7,4 @@ add_library(carm::calib ALIAS carm_calib)
 target_include_directories(carm_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_calib PUBLIC cxx_std_17)
 target_link_libraries(carm_calib PUBLIC carm_model carm_solve Eigen3::Eigen
-                      PRIVATE carm_init carm_truth carm_blob)
+                      PRIVATE carm_init carm_blob)

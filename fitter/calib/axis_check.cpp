@@ -9,18 +9,11 @@ namespace carm::fit {
 
 namespace {
 
-Mat4 rigid(const Mat3& R, const Vec3& t) {
-  Mat4 T = Mat4::Identity();
-  T.topLeftCorner<3, 3>() = R;
-  T.topRightCorner<3, 1>() = t;
-  return T;
-}
-
 // Angle (deg) and axis of the rotation part of T, the axis turned to the side of `sense`.
 void angle_axis(const Mat4& T, const Vec3& sense, double* angle_deg, Vec3* axis) {
   const Eigen::AngleAxisd aa(Mat3(T.topLeftCorner<3, 3>()));
   *axis = aa.axis();
-  *angle_deg = aa.angle() / kDeg;
+  *angle_deg = aa.angle() / kDegToRad;
   if (axis->dot(sense) < 0) {
     *axis = -*axis;
     *angle_deg = -*angle_deg;
@@ -50,10 +43,10 @@ std::vector<AxisCheckRow> axis_check(const ChainData& d, const Kinematics& kin,
     angle_axis(Eb, Vec3::UnitX(), &angb, &axb);
     row.alpha_angle_err_deg = std::fabs(anga - v.alpha_deg);
     if (std::fabs(v.alpha_deg) > kAxisVisibleDeg)
-      row.alpha_axis_err_deg = std::acos(std::min(1.0, axa.dot(kin.a))) / kDeg;
+      row.alpha_axis_err_deg = std::acos(std::min(1.0, axa.dot(kin.a))) / kDegToRad;
     row.beta_angle_err_deg = std::fabs(angb - v.beta_deg);
     if (std::fabs(v.beta_deg) > kAxisVisibleDeg)
-      row.beta_axis_err_deg = std::acos(std::min(1.0, axb.x())) / kDeg;
+      row.beta_axis_err_deg = std::acos(std::min(1.0, axb.x())) / kDegToRad;
     rows.push_back(row);
   }
   return rows;

@@ -5,13 +5,6 @@
 namespace carm::fit {
 
 namespace {
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
-
-Mat3 skew(const Vec3& v) {
-  Mat3 S;
-  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return S;
-}
 
 // Rotation of angle b about the x axis (the Ebeta of model.cpp).
 Mat3 rot_x(double b) {
@@ -31,20 +24,6 @@ Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& a) {
   Eigen::Matrix<double, 3, 2> B;
   B << b1, b2;
   return B;
-}
-
-Mat3 so3_exp(const Vec3& w) {
-  const double th = w.norm();
-  if (th < 1e-12) return Mat3::Identity() + skew(w);
-  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
-}
-
-Mat3 so3_right_jacobian(const Vec3& phi) {
-  const double th = phi.norm();
-  const Mat3 S = skew(phi);
-  if (th < 1e-8) return Mat3::Identity() - 0.5 * S;
-  return Mat3::Identity() - (1 - std::cos(th)) / (th * th) * S +
-         (th - std::sin(th)) / (th * th * th) * S * S;
 }
 
 ChainProblem::ChainProblem(const ChainData* data, const ChainConfig& cfg,
@@ -92,9 +71,9 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
 
   for (int j = 0; j < static_cast<int>(data_->views.size()); ++j) {
     const ChainView& v = data_->views[j];
-    const double al = v.alpha_deg * kDeg, be = v.beta_deg * kDeg;
+    const double al = v.alpha_deg * kDegToRad, be = v.beta_deg * kDegToRad;
     const Vec3 phi = al * k.a;
-    const Mat3 Rat = so3_exp(phi).transpose();
+    const Mat3 Rat = exp_so3(phi).transpose();
     const Mat3 Rbt = rot_x(be).transpose();
     const double f = focal(v);
     const Eigen::Vector2d pp = principal_point(j);
@@ -171,7 +150,7 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
 
 void ChainProblem::plus(const double* dg, const double* dl) {
   Kinematics& k = state_.kin;
-  k.E0_R = k.E0_R * so3_exp(Vec3(dg[0], dg[1], dg[2]));
+  k.E0_R = k.E0_R * exp_so3(Vec3(dg[0], dg[1], dg[2]));
   k.E0_t += Vec3(dg[3], dg[4], dg[5]);
   k.r += dg[6];
   k.a = (k.a + tangent_basis(k.a) * Eigen::Vector2d(dg[7], dg[8])).normalized();
@@ -182,7 +161,7 @@ void ChainProblem::plus(const double* dg, const double* dl) {
     k.p.z() += dg[10];
     k.p.y() = 0;
   }
-  k.Eac = k.Eac * so3_exp(Vec3(dg[11], dg[12], dg[13]));
+  k.Eac = k.Eac * exp_so3(Vec3(dg[11], dg[12], dg[13]));
   if (cfg_.focal == FocalKind::Fixed) {
     state_.f += dg[off_focal_];
   } else {

@@ -47,9 +47,6 @@ struct ChainState {
 // Orthonormal basis (3 x 2) of the plane orthogonal to the unit vector a; a deterministic
 // function of a, so the Jacobian and plus() agree.
 Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& a);
-// Right Jacobian of the rotation-vector exponential.
-Mat3 so3_right_jacobian(const Vec3& phi);
-Mat3 so3_exp(const Vec3& w);
 
 class ChainProblem final : public solve::BlockProblem {
  public:

@@ -51,11 +51,6 @@ double median(std::vector<double> v) {
   return v[m];
 }
 
-Vec3 rotation_vector(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 std::vector<ViewKey> keys_of(const ChainData& d) {
   std::vector<ViewKey> k;
   for (const ChainView& v : d.views) k.push_back({v.alpha_deg, v.beta_deg, v.sid_mm});

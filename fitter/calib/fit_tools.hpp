@@ -14,8 +14,6 @@
 
 namespace carm::fit {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;  // radians per degree
-
 // v with `prec` digits after the point: the numbers of notes and reasons.
 std::string fmt(double v, int prec = 3);
 

@@ -7,15 +7,6 @@
 
 namespace carm::fit {
 
-namespace {
-
-Vec3 rotation_vector(const Mat3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
-}  // namespace
-
 std::vector<ParamReport> parameter_table(const ChainProblem& p, const solve::Covariance& cov,
                                          const std::vector<HeldParam>& held) {
   std::vector<ParamReport> out;
@@ -48,7 +39,7 @@ std::vector<ParamReport> parameter_table(const ChainProblem& p, const solve::Cov
   const char* ax = "xyz";
   auto push_rotation = [&](const char* block, const Mat3& R) {
     const int off = p.block(block).first;
-    const Vec3 w = rotation_vector(R);
+    const Vec3 w = log_so3(R);
     for (int i = 0; i < 3; ++i)
       push(std::string(block) + ".rot." + ax[i], w(i), sigma(off + i), off + i);
   };

@@ -2,7 +2,6 @@
 // chain's analytic Jacobian, on a lattice of points around the isocentre, inside and beyond
 // the calibrated orientations. tests/calib/test_uncertainty.cpp checks it against refits.
 #include "calib/fit_finish.hpp"
-#include "truth/truth.hpp"
 
 #include <algorithm>
 #include <cmath>

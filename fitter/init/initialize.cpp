@@ -1,5 +1,4 @@
 #include "init/initialize.hpp"
-#include "init/so3.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -16,34 +15,12 @@
 namespace carm::fit {
 
 namespace {
-using init_detail::log_so3;
-using init_detail::project_to_so3;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr std::size_t kMinPointsPerView = 8;
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-Mat4 rigid(const Mat3& R, const Vec3& t) {
-  Mat4 T = Mat4::Identity();
-  T.topLeftCorner<3, 3>() = R;
-  T.topRightCorner<3, 1>() = t;
-  return T;
-}
-
-Mat4 inverse_rigid(const Mat4& T) {
-  const Mat3 Rt = T.topLeftCorner<3, 3>().transpose();
-  return rigid(Rt, -Rt * T.topRightCorner<3, 1>());
-}
-
-Mat3 exp_so3(const Vec3& w) {
-  const double th = w.norm();
-  if (th < 1e-300) return Mat3::Identity();
-  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
 }
 
 Mat3 rot_x(double rad) {
@@ -342,7 +319,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   for (std::size_t j = 0; j < used.size(); ++j) {
     const DatasetView& v = data.views[used[j]];
     const Mat4 E = rigid(z.R[j], z.t[j]);
-    vs.push_back({used[j], v.alpha_deg, v.beta_deg, inverse_rigid(E)});
+    vs.push_back({used[j], v.alpha_deg, v.beta_deg, rigid_inverse(E)});
   }
 
   // Group by alpha: views within tol of each other share an alpha.
@@ -367,9 +344,9 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     for (std::size_t x = 0; x < g.size(); ++x)
       for (std::size_t y = x + 1; y < g.size(); ++y) {
         const UsedView &vi = vs[g[x]], &vj = vs[g[y]];
-        const double d = (vj.beta_deg - vi.beta_deg) * kDeg;
-        if (std::fabs(d) < opt.min_beta_step_deg * kDeg) continue;
-        const Mat4 E12 = inverse_rigid(vi.T) * vj.T;
+        const double d = (vj.beta_deg - vi.beta_deg) * kDegToRad;
+        if (std::fabs(d) < opt.min_beta_step_deg * kDegToRad) continue;
+        const Mat4 E12 = rigid_inverse(vi.T) * vj.T;
         pairs.push_back({d, log_so3(E12.topLeftCorner<3, 3>()), E12.topRightCorner<3, 1>()});
       }
   Kinematics& kin = res.kin;
@@ -398,11 +375,11 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   Mat3 Rsum = Mat3::Zero();
   Vec3 tsum = Vec3::Zero();
   for (std::size_t j : groups[base]) {
-    const Mat4 F = vs[j].T * inverse_rigid(ebeta(kin.r, vs[j].beta_deg) * Eac4);
+    const Mat4 F = vs[j].T * rigid_inverse(ebeta(kin.r, vs[j].beta_deg) * Eac4);
     Rsum += F.topLeftCorner<3, 3>();
     tsum += F.topRightCorner<3, 1>();
   }
-  const Mat4 F = rigid(project_to_so3(Rsum), tsum / double(groups[base].size()));
+  const Mat4 F = rigid(nearest_rotation(Rsum), tsum / double(groups[base].size()));
   const double g_used = base_is_zero ? 0.0 : g_alpha;
   if (!base_is_zero)
     res.notes.push_back("no alpha = 0 view: E0 taken from the " + fmt("%.2f deg", g_alpha) +
@@ -413,12 +390,12 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   std::vector<Mat3> Ra;
   std::vector<Vec3> ta;
   Vec3 asum = Vec3::Zero();
-  const Mat4 Finv = inverse_rigid(F);
+  const Mat4 Finv = rigid_inverse(F);
   for (std::size_t g = 0; g < groups.size(); ++g) {
     if (g == base) continue;
     for (std::size_t j : groups[g]) {
-      const Mat4 A = Finv * vs[j].T * inverse_rigid(ebeta(kin.r, vs[j].beta_deg) * Eac4);
-      const double d = (vs[j].alpha_deg - g_used) * kDeg;
+      const Mat4 A = Finv * vs[j].T * rigid_inverse(ebeta(kin.r, vs[j].beta_deg) * Eac4);
+      const double d = (vs[j].alpha_deg - g_used) * kDegToRad;
       dal.push_back(d);
       Ra.push_back(A.topLeftCorner<3, 3>());
       ta.push_back(A.topRightCorner<3, 1>());
@@ -451,12 +428,12 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     if (std::fabs(kin.a.y()) < 0.3)
       res.notes.push_back("the alpha axis is far from the ref y axis (a_y = " +
                           fmt("%.2f", kin.a.y()) + "): p on the x-z plane is poorly conditioned");
-    if (worst > 2.0 * kDeg)
+    if (worst > 2.0 * kDegToRad)
       res.notes.push_back("the alpha rotation of some view differs from its console angle by " +
-                          fmt("%.2f deg", worst / kDeg) + ": check the angle read-outs");
+                          fmt("%.2f deg", worst / kDegToRad) + ": check the angle read-outs");
   }
   // E0 = F Ealpha(g)^-1 (F itself when the base group is alpha = 0).
-  const Mat4 E0 = base_is_zero ? F : F * inverse_rigid(ealpha(kin, g_alpha));
+  const Mat4 E0 = base_is_zero ? F : F * rigid_inverse(ealpha(kin, g_alpha));
   kin.E0_R = E0.topLeftCorner<3, 3>();
   kin.E0_t = E0.topRightCorner<3, 1>();
 

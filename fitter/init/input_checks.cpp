@@ -1,5 +1,4 @@
 #include "init/input_checks.hpp"
-#include "init/so3.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -9,11 +8,7 @@
 namespace carm::fit {
 
 namespace {
-using init_detail::log_so3;
-using init_detail::project_to_so3;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr double kMaxPhantomMm = 1e5;  // 100 m: beyond any phantom, before overflow
 
 std::string num(double v, int prec) {
@@ -44,11 +39,11 @@ Eigen::Matrix<double, D, 1> spreads(const std::vector<Eigen::Matrix<double, D, 1
 }
 
 double rot_angle_deg(const Mat3& R) {
-  return std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0)) / kDeg;
+  return std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0)) / kDegToRad;
 }
 
 Mat3 rot(const Vec3& axis, double deg) {
-  return Eigen::AngleAxisd(deg * kDeg, axis).toRotationMatrix();
+  return Eigen::AngleAxisd(deg * kDegToRad, axis).toRotationMatrix();
 }
 
 // How the recorded (alpha, beta) are read under one hypothesis.
@@ -91,7 +86,7 @@ Mismatch mismatch(const Dataset& data, const PoseSet& ps, const std::vector<std:
       if (ap < 1 || ap > 150 || am < 1 || am > 150) continue;
       H += log_so3(p) * log_so3(m).transpose();
     }
-    const Mat3 Q = H.norm() > 0 ? project_to_so3(H.transpose()) : Mat3(Mat3::Identity());
+    const Mat3 Q = H.norm() > 0 ? nearest_rotation(H.transpose()) : Mat3(Mat3::Identity());
     Mismatch m;
     double ss = 0, worst = -1;
     for (const auto& [i, j] : pairs) {
@@ -205,7 +200,7 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
   for (const auto& [i, j] : pairs)
     img_max = std::max(img_max, rot_angle_deg(ps.R[i] * ps.R[j].transpose()));
   const Reading as_given{false, 1.0};
-  const Reading as_radians{false, 1.0 / kDeg};
+  const Reading as_radians{false, 1.0 / kDegToRad};
   const Reading readings[] = {{true, 1.0}, as_radians};  // swapped, radians
   if (amax - amin < 0.5 && bmax - bmin < 0.5) {
     if (img_max > 2.0) {

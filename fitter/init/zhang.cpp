@@ -14,25 +14,6 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat36 = Eigen::Matrix<double, 3, 6>;
 
-Mat3 skew(const Vec3& v) {
-  Mat3 S;
-  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return S;
-}
-
-Mat3 exp_so3(const Vec3& w) {
-  const double th = w.norm();
-  if (th < 1e-300) return Mat3::Identity();
-  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
-}
-
-Mat3 nearest_rotation(const Mat3& M) {
-  Eigen::JacobiSVD<Mat3> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat3 D = Mat3::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
-  return svd.matrixU() * D * svd.matrixV().transpose();
-}
-
 // Hartley-normalised DLT homography, board (X, Y) -> image.
 Mat3 homography(const std::vector<Vec3>& X, const std::vector<Vec2>& x) {
   const std::size_t n = X.size();

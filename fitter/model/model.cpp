@@ -6,14 +6,6 @@
 namespace carm::fit {
 
 namespace {
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-
-Mat4 rigid(const Mat3& R, const Vec3& t) {
-  Mat4 T = Mat4::Identity();
-  T.topLeftCorner<3, 3>() = R;
-  T.topRightCorner<3, 1>() = t;
-  return T;
-}
 
 // Index of the calibrated view nearest to (alpha, beta) among those whose SID matches
 // within sid_tol (any SID when sid_tol < 0); -1 when none does. Lowest index wins a tie.
@@ -142,13 +134,6 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
     pose.flags |= kOutsideDomain;
   *out = pose;
   return EvalStatus::Ok;
-}
-
-bool project(const Mat34& P, const Vec3& X, Eigen::Vector2d* uv) {
-  const Vec3 h = P.leftCols<3>() * X + P.col(3);
-  if (!(h.z() > 0.0)) return false;
-  *uv = h.hnormalized();
-  return true;
 }
 
 }  // namespace carm::fit

@@ -3,8 +3,7 @@
 // is written for clarity, not speed.
 #pragma once
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>
+#include "geometry/geometry.hpp"
 
 #include <array>
 #include <cstdint>
@@ -12,11 +11,6 @@
 #include <vector>
 
 namespace carm::fit {
-
-using Mat3 = Eigen::Matrix3d;
-using Vec3 = Eigen::Vector3d;
-using Mat34 = Eigen::Matrix<double, 3, 4>;
-using Mat4 = Eigen::Matrix4d;
 
 // Numbers fixed by docs/blob-format.md; they never change meaning.
 enum class ModelKind : std::uint32_t { M1 = 1, M2 = 2, M3 = 3, Dumay = 4, PerView = 5 };
@@ -120,8 +114,5 @@ enum class EvalStatus { Ok, BadInput, SidNotCalibrated };
 // docs/blob-format.md section 5, literally. `out` is written only on Ok.
 EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, double sid_mm,
                           Pose* out);
-
-// Pixel (u, v) of world point X under P; returns false when X is not in front (Z <= 0).
-bool project(const Mat34& P, const Vec3& X, Eigen::Vector2d* uv);
 
 }  // namespace carm::fit

@@ -15,45 +15,6 @@
 
 namespace carm::fit {
 
-Ray central_ray(const Mat34& P) {
-  const Mat3 M = P.leftCols<3>();
-  const double det = M.determinant();
-  if (!std::isfinite(det) || det == 0.0)
-    throw std::invalid_argument("central_ray: singular camera matrix");
-  Ray ray;
-  ray.origin = -M.partialPivLu().solve(P.col(3));
-  // For P = s K [R | t] the last row of M is s * (the camera z axis in the world) and
-  // det M has the sign of s.
-  ray.direction = (det > 0 ? 1.0 : -1.0) * M.row(2).transpose().normalized();
-  return ray;
-}
-
-Vec3 rays_centre(const std::vector<Ray>& rays) {
-  if (rays.empty()) throw std::invalid_argument("rays_centre: no rays");
-  Mat3 A = Mat3::Zero();
-  Vec3 b = Vec3::Zero();
-  for (const Ray& r : rays) {
-    const Mat3 Q = Mat3::Identity() - r.direction * r.direction.transpose();
-    A += Q;
-    b += Q * r.origin;
-  }
-  A += 1e-9 * static_cast<double>(rays.size()) * Mat3::Identity();  // pull towards 0
-  return A.ldlt().solve(b);
-}
-
-std::vector<Vec3> lattice_around(const Vec3& centre, double half_span_mm, int n) {
-  if (n < 2) throw std::invalid_argument("lattice_around: n must be >= 2");
-  std::vector<Vec3> pts;
-  pts.reserve(static_cast<std::size_t>(n) * n * n);
-  const double step = 2.0 * half_span_mm / (n - 1);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j)
-      for (int k = 0; k < n; ++k)
-        pts.push_back(centre + Vec3(-half_span_mm + i * step, -half_span_mm + j * step,
-                                    -half_span_mm + k * step));
-  return pts;
-}
-
 TruthError truth_error_px(const Mat34& P_true, const Mat34& P_fit,
                           const std::vector<Vec3>& lattice) {
   // project() tests Z > 0, which assumes a positive scale; normalise the sign first.

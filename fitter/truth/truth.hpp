@@ -18,21 +18,8 @@
 
 namespace carm::fit {
 
-// The central ray of a 3x4 camera matrix of any nonzero scale: the source (camera
-// centre) in world mm, and the unit direction from the source towards the scene.
-struct Ray {
-  Vec3 origin = Vec3::Zero(), direction = Vec3::UnitZ();
-};
-Ray central_ray(const Mat34& P);
-
-// The point nearest to all rays (least squares on the squared distances). A 1e-9
-// relative pull towards the world origin makes it defined when the rays are parallel
-// (one view): then it is the point of the rays' line nearest to the origin.
-Vec3 rays_centre(const std::vector<Ray>& rays);
-
-// n x n x n points at pitch 2 half_span / (n - 1), spanning +-half_span mm around `centre`
-// along the world axes. n >= 2.
-std::vector<Vec3> lattice_around(const Vec3& centre, double half_span_mm = 100.0, int n = 5);
+// The lattice itself and the rays are geometry/geometry.hpp's (lattice_around,
+// central_ray, rays_centre).
 
 struct TruthError {
   double mean_px = 0, max_px = 0;

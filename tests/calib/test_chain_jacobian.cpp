@@ -15,12 +15,12 @@ namespace {
 // A non-ideal chain with all parameters away from special values.
 ChainState odd_state() {
   ChainState s;
-  s.kin.E0_R = so3_exp(Vec3(0.2, -0.1, 0.3));
+  s.kin.E0_R = exp_so3(Vec3(0.2, -0.1, 0.3));
   s.kin.E0_t = Vec3(10, -20, -700);
   s.kin.r = 760;
   s.kin.a = Vec3(0.02, 0.999, -0.03).normalized();
   s.kin.p = Vec3(3, 0, 755);
-  s.kin.Eac = so3_exp(Vec3(0.01, -0.02, 1.5));
+  s.kin.Eac = exp_so3(Vec3(0.01, -0.02, 1.5));
   s.f = 2500;
   s.k = 2.5;
   s.delta = 4.5;
@@ -180,8 +180,8 @@ TEST(ChainGradients, AxisNearCoordinateAxesAndSmallAngles) {
 TEST(ChainGradients, RightJacobianOfExp) {
   // so3_right_jacobian: Exp(phi + d) ~ Exp(phi) Exp(Jr d).
   const Vec3 phi(0.3, -0.4, 0.5), d(1e-6, -2e-6, 1.5e-6);
-  const Mat3 lhs = so3_exp(phi + d);
-  const Mat3 rhs = so3_exp(phi) * so3_exp(so3_right_jacobian(phi) * d);
+  const Mat3 lhs = exp_so3(phi + d);
+  const Mat3 rhs = exp_so3(phi) * exp_so3(so3_right_jacobian(phi) * d);
   EXPECT_LT((lhs - rhs).norm(), 1e-11);
 }
 

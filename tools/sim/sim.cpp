@@ -13,8 +13,6 @@ namespace carm::fit {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 
 // Rotation of v by angle_rad about the unit axis n (Rodrigues' formula, written out).
 Vec3 rotate(const Vec3& n, double angle_rad, const Vec3& v) {
@@ -25,7 +23,7 @@ Vec3 rotate(const Vec3& n, double angle_rad, const Vec3& v) {
 Mat3 rotation(const Vec3& axis, double angle_deg) {
   const Vec3 n = axis.normalized();
   Mat3 R;
-  for (int i = 0; i < 3; ++i) R.col(i) = rotate(n, angle_deg * kDeg, Vec3::Unit(i));
+  for (int i = 0; i < 3; ++i) R.col(i) = rotate(n, angle_deg * kDegToRad, Vec3::Unit(i));
   return R;
 }
 
@@ -37,16 +35,16 @@ Mat3 rot_z(double angle_deg) {
 // `tilt_deg` about the in-plane direction `tilt_dir_deg`, and turned in plane by `spin_deg`.
 void place_board(Kinematics* k, const Vec3& board_in_ref, double tilt_deg, double tilt_dir_deg,
                  double spin_deg) {
-  const Vec3 tilt_axis(std::cos(tilt_dir_deg * kDeg), std::sin(tilt_dir_deg * kDeg), 0.0);
+  const Vec3 tilt_axis(std::cos(tilt_dir_deg * kDegToRad), std::sin(tilt_dir_deg * kDegToRad), 0.0);
   k->E0_R = rotation(tilt_axis, tilt_deg) * rot_z(spin_deg);
   k->E0_t = -k->E0_R * board_in_ref;  // the board origin maps to world (0, 0, 0)
 }
 
 Vec3 alpha_axis(double tilt_deg, double tilt_dir_deg, double sense) {
   // Tilted from +y (or -y) towards the direction tilt_dir in the ref x-z plane.
-  const Vec3 towards(std::cos(tilt_dir_deg * kDeg), 0.0, std::sin(tilt_dir_deg * kDeg));
+  const Vec3 towards(std::cos(tilt_dir_deg * kDegToRad), 0.0, std::sin(tilt_dir_deg * kDegToRad));
   const Vec3 tilt_axis = Vec3::UnitY().cross(towards);
-  return (sense * rotate(tilt_axis.normalized(), tilt_deg * kDeg, Vec3::UnitY())).normalized();
+  return (sense * rotate(tilt_axis.normalized(), tilt_deg * kDegToRad, Vec3::UnitY())).normalized();
 }
 
 }  // namespace
@@ -105,14 +103,14 @@ std::map<int, Vec3> paper_board() {
 // The C-arm
 
 double PrincipalPointSag::u0(double alpha_deg, double beta_deg) const {
-  const double sa = std::sin(alpha_deg * kDeg), ca = std::cos(alpha_deg * kDeg);
-  const double sb = std::sin(beta_deg * kDeg), cb = std::cos(beta_deg * kDeg);
+  const double sa = std::sin(alpha_deg * kDegToRad), ca = std::cos(alpha_deg * kDegToRad);
+  const double sb = std::sin(beta_deg * kDegToRad), cb = std::cos(beta_deg * kDegToRad);
   return cu + su[0] * sa * cb + su[1] * sb + su[2] * sa * sb + su[3] * (1.0 - ca * cb);
 }
 
 double PrincipalPointSag::v0(double alpha_deg, double beta_deg) const {
-  const double sa = std::sin(alpha_deg * kDeg), ca = std::cos(alpha_deg * kDeg);
-  const double sb = std::sin(beta_deg * kDeg), cb = std::cos(beta_deg * kDeg);
+  const double sa = std::sin(alpha_deg * kDegToRad), ca = std::cos(alpha_deg * kDegToRad);
+  const double sb = std::sin(beta_deg * kDegToRad), cb = std::cos(beta_deg * kDegToRad);
   return cv + sv[0] * sb + sv[1] * sa * cb + sv[2] * sa * sb + sv[3] * (1.0 - ca * cb);
 }
 
@@ -128,8 +126,8 @@ Mat4 SimCarm::T_w_cam(double alpha_deg, double beta_deg) const {
   const Vec3 a = kin.a.normalized();
   auto cam_to_world = [&](const Vec3& x_cam) {
     const Vec3 x_mot = kin.Eac * x_cam;
-    const Vec3 x_beta = O + rotate(Vec3::UnitX(), beta_deg * kDeg, x_mot - O);
-    const Vec3 x_ref = kin.p + rotate(a, alpha_deg * kDeg, x_beta - kin.p);
+    const Vec3 x_beta = O + rotate(Vec3::UnitX(), beta_deg * kDegToRad, x_mot - O);
+    const Vec3 x_ref = kin.p + rotate(a, alpha_deg * kDegToRad, x_beta - kin.p);
     return Vec3(kin.E0_R * x_ref + kin.E0_t);
   };
   Mat4 T = Mat4::Identity();
@@ -197,7 +195,7 @@ SimCarm random_carm(std::uint64_t seed, const RandomCarmOptions& opt) {
   const double tilt = rng.uniform(0.5, 3.0), tilt_dir = rng.uniform(0.0, 360.0);
   place_board(&c.kin, board, tilt, tilt_dir, rng.uniform(-10.0, 10.0));
   const double ac_dir = rng.uniform(0.0, 360.0);
-  const Vec3 ac_axis(std::cos(ac_dir * kDeg), std::sin(ac_dir * kDeg), 0.0);
+  const Vec3 ac_axis(std::cos(ac_dir * kDegToRad), std::sin(ac_dir * kDegToRad), 0.0);
   const double ac_tilt = rng.uniform(0.2, 1.0), ac_roll = rng.uniform(-1.0, 1.0);
   c.kin.Eac = rotation(ac_axis, ac_tilt) * rot_z((opt.roll90 ? 90.0 : 0.0) + ac_roll);
   c.pixel_pitch_mm = 0.4;
