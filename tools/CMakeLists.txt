@@ -9,6 +9,7 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(board)      # carm-board, the default board JSON and SVG
   add_subdirectory(import_projtable) # carm-import-projtable, a real C-arm's geometry (CONRAD)
   add_subdirectory(carm_check) # carm-check (a calibration against new views) + carm_verify
+  add_subdirectory(carm_diff)  # carm-diff, where two models disagree
 endif()
 add_subdirectory(golden)       # carm-make-golden, the golden vectors of the blob format
 if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
