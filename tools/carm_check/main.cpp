@@ -4,6 +4,7 @@
 #include "check.hpp"
 #include "check_report.hpp"
 #include "model_file.hpp"
+#include "tool_main.hpp"
 
 #include "cli_options/cli_options.hpp"
 #include "dataset_input.hpp"
@@ -23,8 +24,7 @@ namespace carm::fit {
 namespace {
 
 constexpr const char* kVersion = "carm-check 0.1.0";
-constexpr int kExitPass = 0, kExitFailure = 1, kExitUsage = 2, kExitModel = 3, kExitWarn = 5,
-              kExitFail = 6;
+constexpr int kExitPass = 0, kExitWarn = 5, kExitFail = 6;  // and tool_main.hpp's 1, 2, 3
 
 constexpr const char* kUsage =
     "usage: carm-check MODEL.carm INPUT [options]\n"
@@ -52,12 +52,6 @@ struct Options {
   long long min_points = 6;
   CheckThresholds limits;
 };
-
-std::string stem(const std::string& path, const std::string& ext) {
-  return path.size() > ext.size() && path.compare(path.size() - ext.size(), ext.size(), ext) == 0
-             ? path.substr(0, path.size() - ext.size())
-             : path;
-}
 
 Options parse(int argc, char** argv) {
   Options o;
@@ -96,7 +90,7 @@ Options parse(int argc, char** argv) {
                      " argument(s)");
   o.model = positional[0];
   o.input = positional[1];
-  if (o.report.empty()) o.report = stem(o.model, ".carm") + ".check.json";
+  if (o.report.empty()) o.report = path_stem(o.model, ".carm") + ".check.json";
   try {
     o.limits.validate();
   } catch (const std::invalid_argument& e) {
@@ -134,7 +128,7 @@ int run(const Options& o, OutputSet& out) {
   out.input(o.model, "the model");
   out.input(o.input, "the input");
   out.input(o.phantom, "the board file (--phantom)");
-  const std::string svg = stem(o.report, ".json") + ".svg";
+  const std::string svg = path_stem(o.report, ".json") + ".svg";
   out.output(o.report, "the check report", "--report");
   out.output(svg, "the check report's plots (named after --report)", "--report");
   out.lock();
@@ -164,27 +158,13 @@ int main(int argc, char** argv) {
   using namespace carm::fit;
   const Options o = parse(argc, argv);
   OutputSet out("carm-check");
-  auto fail = [&](const std::string& message) {
-    std::cerr << "carm-check: " << message << "\n" << out.written_line() << "\n";
-  };
-  try {
-    return run(o, out);
-  } catch (const ModelLoadError& e) {
-    fail(e.what());
-    return kExitModel;
-  } catch (const OutputPathError& e) {
-    fail(e.what());
-    return kExitUsage;
-  } catch (const DatasetError& e) {
-    fail("bad input: " + std::string(e.what()) + " (format: docs/dataset-format.md)");
-  } catch (const CheckInputError& e) {
-    fail("cannot check: " + std::string(e.what()));
-  } catch (const ImageError& e) {
-    fail("cannot read an image: " + std::string(e.what()));
-  } catch (const BoardError& e) {
-    fail("bad board file: " + std::string(e.what()) + " (format: docs/board.md)");
-  } catch (const std::exception& e) {
-    fail("failed on " + o.input + ": " + e.what());
-  }
-  return kExitFailure;
+  return run_tool("carm-check", out, [&] { return run(o, out); }, [&](const std::exception& e) {
+    if (dynamic_cast<const DatasetError*>(&e))
+      return "bad input: " + std::string(e.what()) + " (format: docs/dataset-format.md)";
+    if (dynamic_cast<const CheckInputError*>(&e)) return "cannot check: " + std::string(e.what());
+    if (dynamic_cast<const ImageError*>(&e)) return "cannot read an image: " + std::string(e.what());
+    if (dynamic_cast<const BoardError*>(&e))
+      return "bad board file: " + std::string(e.what()) + " (format: docs/board.md)";
+    return "failed on " + o.input + ": " + e.what();
+  });
 }

@@ -1,6 +1,7 @@
 // carm-diff A.carm B.carm: where and by how much two models disagree (docs/check.md).
 #include "diff_report.hpp"
 #include "model_diff.hpp"
+#include "tool_main.hpp"
 
 #include "cli_options/cli_options.hpp"
 #include "util/output_set.hpp"
@@ -14,7 +15,7 @@ namespace carm::fit {
 namespace {
 
 constexpr const char* kVersion = "carm-diff 0.1.0";
-constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 2, kExitModel = 3;
+constexpr int kExitOk = 0;  // and tool_main.hpp's 1, 2, 3
 
 constexpr const char* kUsage =
     "usage: carm-diff A.carm B.carm [options]\n"
@@ -37,12 +38,6 @@ struct Options {
   DiffOptions diff;
   bool quiet = false;
 };
-
-std::string stem(const std::string& path, const std::string& ext) {
-  return path.size() > ext.size() && path.compare(path.size() - ext.size(), ext.size(), ext) == 0
-             ? path.substr(0, path.size() - ext.size())
-             : path;
-}
 
 Options parse(int argc, char** argv) {
   Options o;
@@ -79,7 +74,7 @@ Options parse(int argc, char** argv) {
                      " argument(s)");
   o.a = positional[0];
   o.b = positional[1];
-  if (o.report.empty()) o.report = stem(o.a, ".carm") + ".diff.json";
+  if (o.report.empty()) o.report = path_stem(o.a, ".carm") + ".diff.json";
   return o;
 }
 
@@ -87,7 +82,7 @@ int run(const Options& o, OutputSet& out) {
   const ModelFile a(o.a), b(o.b);  // ModelLoadError: exit 3
   out.input(o.a, "model A");
   out.input(o.b, "model B");
-  const std::string svg = stem(o.report, ".json") + ".svg";
+  const std::string svg = path_stem(o.report, ".json") + ".svg";
   out.output(o.report, "the diff report", "--report");
   out.output(svg, "the heat maps (named after --report)", "--report");
   out.lock();
@@ -107,21 +102,8 @@ int main(int argc, char** argv) {
   using namespace carm::fit;
   const Options o = parse(argc, argv);
   OutputSet out("carm-diff");
-  auto fail = [&](const std::string& message) {
-    std::cerr << "carm-diff: " << message << "\n" << out.written_line() << "\n";
-  };
-  try {
-    return run(o, out);
-  } catch (const ModelLoadError& e) {
-    fail(e.what());
-    return kExitModel;
-  } catch (const OutputPathError& e) {
-    fail(e.what());
-    return kExitUsage;
-  } catch (const DiffRefusal& e) {
-    fail("cannot compare: " + std::string(e.what()));
-  } catch (const std::exception& e) {
-    fail("failed on " + o.a + " and " + o.b + ": " + e.what());
-  }
-  return kExitFailure;
+  return run_tool("carm-diff", out, [&] { return run(o, out); }, [&](const std::exception& e) {
+    if (dynamic_cast<const DiffRefusal*>(&e)) return "cannot compare: " + std::string(e.what());
+    return "failed on " + o.a + " and " + o.b + ": " + e.what();
+  });
 }
