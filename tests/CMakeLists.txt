@@ -21,4 +21,5 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(calib)    # calibrate(): gradients, values, acceptance against the simulator
   add_subdirectory(plot)     # the SVG fit report: cells, curves, escaping, XML well-formedness
   add_subdirectory(realdata) # the fit against a real C-arm's geometry (CONRAD projTable)
+  add_subdirectory(export)   # carm-export: formats, bad inputs, RTK reading the export
 endif()

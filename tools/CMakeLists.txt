@@ -8,6 +8,7 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(carm_detect) # carm-detect, images -> dataset
   add_subdirectory(board)      # carm-board, the default board JSON and SVG
   add_subdirectory(import_projtable) # carm-import-projtable, a real C-arm's geometry (CONRAD)
+  add_subdirectory(carm_export) # carm-export, a model as RTK XML, CONRAD projtable, CSV, JSON
 endif()
 add_subdirectory(golden)       # carm-make-golden, the golden vectors of the blob format
 if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")

@@ -1,0 +1,43 @@
+"""Reads an RTK geometry XML with RTK itself and prints what RTK made of it, as JSON.
+
+Usage: PYTHON rtk_read.py GEOMETRY.xml   (PYTHON: the project venv with itk-rtk)
+Prints {"rtk_version": ..., "projections": [{"matrix": 3x4, "sid", "sdd", "source": [x, y, z]}]}.
+Exit 77 (CTest's skip) when itk or its RTK module cannot be imported.
+One process for every RTK call: importing itk's RTK takes about 12 s.
+"""
+import json
+import sys
+
+try:
+    import itk
+    from itk import RTK as rtk
+except Exception as e:  # ImportError, or a broken wheel
+    print("SKIP: itk-rtk is not importable here (%s: %s); run tools/setup for the venv"
+          % (type(e).__name__, e), file=sys.stderr)
+    sys.exit(77)
+
+
+def main(path):
+    reader = rtk.ThreeDCircularProjectionGeometryXMLFileReader.New()
+    reader.SetFilename(path)
+    reader.GenerateOutputInformation()  # raises on a file RTK refuses (e.g. Matrix mismatch)
+    g = reader.GetOutputObject()
+    sid = list(g.GetSourceToIsocenterDistances())
+    sdd = list(g.GetSourceToDetectorDistances())
+    out = []
+    for i in range(len(sid)):
+        m = g.GetMatrix(i)
+        s = g.GetSourcePosition(i)
+        out.append({"matrix": [[float(m(r, c)) for c in range(4)] for r in range(3)],
+                    "sid": sid[i], "sdd": sdd[i],
+                    "source": [float(s[k]) / float(s[3]) for k in range(3)]})
+    try:
+        from importlib.metadata import version
+        rtk_version = version("itk-rtk")
+    except Exception:
+        rtk_version = "unknown"
+    print(json.dumps({"rtk_version": rtk_version, "projections": out}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

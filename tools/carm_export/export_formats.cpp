@@ -1,0 +1,181 @@
+#include "carm_export/export_formats.hpp"
+
+#include "carm_export/rtk_geometry.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace carm::exporter {
+
+namespace {
+
+// %.17g: every double comes back bit for bit. Poses from carm_eval are finite.
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string flags_text(std::uint32_t flags, const char* sep, const char* quote) {
+  std::string s;
+  auto add = [&](const char* name) {
+    if (!s.empty()) s += sep;
+    s += std::string(quote) + name + quote;
+  };
+  if (flags & CARM_FLAG_OUTSIDE_DOMAIN) add("outside_domain");
+  if (flags & CARM_FLAG_NOT_CALIBRATED_VIEW) add("not_calibrated_view");
+  return s;
+}
+
+std::string xml_escaped(const std::string& s) {
+  std::string o;
+  for (const char c : s) {
+    if (c == '&') o += "&amp;";
+    else if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else if (c == '-') o += "&#45;";  // "--" may not appear inside an XML comment
+    else if (static_cast<unsigned char>(c) >= 0x20) o += c;
+  }
+  return o;
+}
+
+std::string json_escaped(const std::string& s) {
+  std::string o;
+  for (const char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    o += c;
+  }
+  return o;
+}
+
+}  // namespace
+
+std::string export_csv(const std::vector<ExportView>& views) {
+  std::string o = "alpha_deg,beta_deg,sid_mm";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) o += ",P" + std::to_string(r) + std::to_string(c);
+  o += ",flags\n";
+  for (const ExportView& v : views) {
+    o += num(v.readout.alpha_deg) + "," + num(v.readout.beta_deg) + "," + num(v.readout.sid_mm);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) o += "," + num(v.pose.P[r][c]);
+    o += "," + flags_text(v.pose.flags, "|", "") + "\n";
+  }
+  return o;
+}
+
+std::string export_json(const std::vector<ExportView>& views, const ModelSummary& model) {
+  std::string o = "{\"format\": \"carm-export\", \"version\": 1,\n";
+  o += " \"model\": \"" + json_escaped(model.path) + "\", \"model_kind\": \"" + model.kind + "\",\n";
+  o += " \"image\": {\"width\": " + std::to_string(model.width) +
+       ", \"height\": " + std::to_string(model.height) +
+       ", \"pixel_pitch_mm\": " + num(model.pixel_pitch_mm) + "},\n";
+  o += " \"P\": \"world mm -> homogeneous px, centre of the top-left pixel at (0, 0), as "
+       "carm-query\",\n \"views\": [";
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const ExportView& v = views[i];
+    o += i ? ",\n  " : "\n  ";
+    o += "{\"alpha_deg\": " + num(v.readout.alpha_deg) + ", \"beta_deg\": " +
+         num(v.readout.beta_deg) + ", \"sid_mm\": " + num(v.readout.sid_mm) + ", \"P\": [";
+    for (int r = 0; r < 3; ++r) {
+      o += r ? ", [" : "[";
+      for (int c = 0; c < 4; ++c) o += (c ? ", " : "") + num(v.pose.P[r][c]);
+      o += "]";
+    }
+    o += "], \"flags\": [" + flags_text(v.pose.flags, ", ", "\"") + "]}";
+  }
+  o += "\n ]}\n";
+  return o;
+}
+
+void projtable_matrix(const carm_pose& pose, int width, double out[3][4]) {
+  // F * P with F = [[-1, 0, W - 1], [0, 1, 0], [0, 0, 1]] (tools/import_projtable flip_u).
+  for (int c = 0; c < 4; ++c) {
+    out[0][c] = -pose.P[0][c] + (width - 1.0) * pose.P[2][c];
+    out[1][c] = pose.P[1][c];
+    out[2][c] = pose.P[2][c];
+  }
+  const double depth_norm =
+      std::sqrt(out[2][0] * out[2][0] + out[2][1] * out[2][1] + out[2][2] * out[2][2]);
+  // carm's P has w = depth > 0 in front; P(2, 3) > 0 keeps that sign under the scaling.
+  const double s = out[2][3] > 1e-6 * depth_norm ? out[2][3] : depth_norm;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) out[r][c] /= s;
+}
+
+std::string export_projtable(const std::vector<ExportView>& views, const ModelSummary& model,
+                             const std::string& date) {
+  std::string o = "projtable version 3\n" + date + "\n\n";
+  o += "# format: angle / entries of projection matrices\n";
+  o += "# carm-export of " + model.path + " (" + model.kind + "), image " +
+       std::to_string(model.width) + " x " + std::to_string(model.height) + " px at " +
+       num(model.pixel_pitch_mm) + " mm; mirrored in u (u' = W - 1 - u) as CONRAD's Artis table\n";
+  o += std::to_string(views.size()) + "\n";
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const ExportView& v = views[i];
+    double P[3][4];
+    projtable_matrix(v.pose, model.width, P);
+    o += "\n@ " + std::to_string(i + 1) + "\n";
+    o += num(v.readout.alpha_deg) + " " + num(v.readout.beta_deg) + "\n";
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) o += num(P[r][c]) + " ";
+      o += "\n";
+    }
+  }
+  return o;
+}
+
+std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary& model) {
+  const double p = model.pixel_pitch_mm;
+  const double ox = -0.5 * (model.width - 1) * p, oy = -0.5 * (model.height - 1) * p;
+  std::string o = "<?xml version=\"1.0\"?>\n<!DOCTYPE RTKGEOMETRY>\n";
+  o += "<!-- carm-export of " + xml_escaped(model.path) + " (" + model.kind + "), " +
+       std::to_string(views.size()) + " views. World = the model's world frame (mm).\n"
+       "     Projection images: " + std::to_string(model.width) + " x " +
+       std::to_string(model.height) + " px, spacing " + num(p) + " mm, flipped top to bottom\n"
+       "     (carm's row v becomes row H - 1 - v), origin (" + num(ox) + ", " + num(oy) +
+       ") mm;\n     or not flipped, with direction diag(1, -1) and origin (" + num(ox) + ", " +
+       num(-oy) + ") mm. docs/export.md -->\n";
+  o += "<RTKThreeDCircularGeometry version=\"3\">\n";
+  for (const ExportView& v : views) {
+    double K[3][3], R[3][3], S[3];
+    for (int i = 0; i < 3; ++i) {
+      S[i] = v.pose.source_w[i];
+      for (int j = 0; j < 3; ++j) {
+        K[i][j] = v.pose.K[i][j];
+        R[i][j] = v.pose.R[i][j];
+      }
+    }
+    const RtkProjection g = rtk_projection(K, R, S, model.width, model.height, p, v.readout.where);
+    o += "  <Projection>\n";
+    o += "    <!-- alpha " + num(v.readout.alpha_deg) + " deg, beta " + num(v.readout.beta_deg) +
+         " deg, sid " + num(v.readout.sid_mm) + " mm" +
+         (v.pose.flags ? " (" + flags_text(v.pose.flags, ", ", "") + ")" : std::string()) +
+         " -->\n";
+    auto put = [&](const char* tag, double x) {
+      o += std::string("    <") + tag + ">" + num(x) + "</" + tag + ">\n";
+    };
+    put("SourceToIsocenterDistance", g.sid_mm);
+    put("SourceToDetectorDistance", g.sdd_mm);
+    put("GantryAngle", g.gantry_deg);
+    put("OutOfPlaneAngle", g.out_of_plane_deg);
+    put("InPlaneAngle", g.in_plane_deg);
+    put("SourceOffsetX", g.source_offset_x_mm);
+    put("SourceOffsetY", g.source_offset_y_mm);
+    put("ProjectionOffsetX", g.projection_offset_x_mm);
+    put("ProjectionOffsetY", g.projection_offset_y_mm);
+    o += "    <Matrix>\n";
+    for (int r = 0; r < 3; ++r) {
+      o += "      ";
+      for (int c = 0; c < 4; ++c) o += (c ? " " : "") + num(g.matrix[r][c]);
+      o += "\n";
+    }
+    o += "    </Matrix>\n  </Projection>\n";
+  }
+  o += "</RTKThreeDCircularGeometry>\n";
+  return o;
+}
+
+}  // namespace carm::exporter
