@@ -45,8 +45,15 @@ def main():
     run([env.exe("carm-export"), blob, "--format", "rtk", "--grid", grid, "-o", xml], expect=0)
     answers = env.query_all(blob, readouts)
 
+    # The baseline: RTK's own AddProjection(source, detector, row, column) of carm-query's
+    # poses, with the detector frame of docs/export.md (row = camera x, column = -camera y,
+    # detector at the image centre).
+    poses = os.path.join(d, "poses.json")
+    with open(poses, "w") as f:
+        json.dump([{"source": q["source_w"], "detector": q["detector_centre_w"],
+                    "row": q["R"][0], "column": [-x for x in q["R"][1]]} for q in answers], f)
     r = run([a.python, os.path.join(os.path.dirname(os.path.abspath(__file__)), "rtk_read.py"),
-             xml], timeout=600)
+             xml, poses], timeout=600)
     if r.returncode == 77:
         print(r.stderr.strip())
         return 77
@@ -57,12 +64,13 @@ def main():
 
     # RTK's detector mm -> carm's pixels (docs/export.md, "rtk").
     pixel_from_rtk = [[1 / p, 0, (W - 1) / 2], [0, -1 / p, (H - 1) / 2], [0, 0, 1]]
-    worst_rel = worst_px = worst_src = worst_sdd = 0.0
+    worst_rel = worst_px = worst_src = worst_sdd = worst_base = 0.0
     for i, (pr, q) in enumerate(zip(projs, answers)):
         check(q["status"] == "ok", "carm-query at %r: %s" % (readouts[i], q["status"]))
         P_carm = q["P"]
         P_rtk = matmul(pixel_from_rtk, pr["matrix"])
         worst_rel = max(worst_rel, rel_diff(P_carm, P_rtk))
+        worst_base = max(worst_base, rel_diff(P_carm, matmul(pixel_from_rtk, rtk["general_form"][i])))
         worst_px = max(worst_px, max_pixel_diff(P_carm, P_rtk, (0.0, 0.0, 0.0)))
         S = q["source_w"]
         worst_src = max(worst_src, max(abs(x - y) for x, y in zip(pr["source"], S)) /
@@ -73,10 +81,15 @@ def main():
         worst_sdd = max(worst_sdd, abs(pr["sdd"] / (q["K"][0][0] * p) - 1))
     print("RTK %s read %d projections of %s" % (rtk["rtk_version"], len(projs), grid))
     print("max relative difference of P (RTK matrix mapped to pixels vs carm-query): %.3g" % worst_rel)
+    print("baseline, RTK's own AddProjection(source, detector, row, column) of the same poses: %.3g"
+          % worst_base)
+    print("ratio export / baseline: %.3g" % (worst_rel / worst_base if worst_base else float("nan")))
     print("max pixel difference over a 200 mm lattice at the world origin: %.3g px" % worst_px)
     print("max relative difference of the source position: %.3g" % worst_src)
     print("max relative difference of SDD vs f * pitch: %.3g" % worst_sdd)
     check(worst_rel <= TOL_REL, "P differs by %.3g relative > %g" % (worst_rel, TOL_REL))
+    check(worst_base <= TOL_REL, "RTK's own general form disagrees by %.3g: the convention of "
+          "docs/export.md is not RTK's" % worst_base)
     check(worst_src <= TOL_REL, "source differs by %.3g relative" % worst_src)
     check(worst_sdd <= TOL_REL, "SDD differs from f * pitch by %.3g relative" % worst_sdd)
     return 0
