@@ -6,11 +6,13 @@
 include(GNUInstallDirs)
 
 set(CARM_RUNTIME_SOURCES
+  carm_batch.c
   carm_crc32.c
   carm_eval.c
   carm_info.c
   carm_load.c
   carm_project.c
+  carm_render.c
   carm_status.c
   carm_version.c)
 
@@ -78,6 +80,8 @@ install(TARGETS carm_runtime carm_runtime_f32 EXPORT carmTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../include/carm/carm.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/../include/carm/carm_batch.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/../include/carm/carm_render.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/carm)
 install(EXPORT carmTargets NAMESPACE carm:: DESTINATION ${CARM_CMAKE_DIR})
 include(CMakePackageConfigHelpers)

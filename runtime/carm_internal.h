@@ -33,4 +33,23 @@ static inline int carm__is_loaded(const carm_model *m) {
          m->loaded_check == CARM__LOADED_CHECK(m->kind);
 }
 
+/* fx, fy finite and > 0, u0, v0 finite: the part of K that carm_project uses. */
+static inline int carm__pose_intrinsics_ok(const carm_pose *pose) {
+  const carm_real fx = pose->K[0][0], fy = pose->K[1][1];
+  return isfinite(fx) && isfinite(fy) && fx > 0 && fy > 0 && isfinite(pose->K[0][2]) &&
+         isfinite(pose->K[1][2]);
+}
+
+/* R and t (and the source, when with_source) finite. carm_project asks only after a
+ * non-finite X_cam; carm_backproject and the renderer helpers always. */
+static inline int carm__pose_finite(const carm_pose *pose, int with_source) {
+  int i, j, ok = 1;
+  for (i = 0; i < 3; ++i) {
+    for (j = 0; j < 3; ++j) ok &= isfinite(pose->R[i][j]) != 0;
+    ok &= isfinite(pose->t[i]) != 0;
+    if (with_source) ok &= isfinite(pose->source_w[i]) != 0;
+  }
+  return ok;
+}
+
 #endif

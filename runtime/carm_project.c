@@ -3,36 +3,18 @@
  * only a non-finite one pays for finding out whether the pose or the arithmetic is to blame. */
 #include "carm_internal.h"
 
-static int pose_ok(const carm_pose *pose) {
-  const carm_real fx = pose->K[0][0], fy = pose->K[1][1];
-  return isfinite(fx) && isfinite(fy) && fx > 0 && fy > 0 && isfinite(pose->K[0][2]) &&
-         isfinite(pose->K[1][2]);
-}
-
-/* R and t (and the source, when with_source) finite. carm_project asks only after a
- * non-finite X_cam; carm_backproject always (source_w is copied out unchanged). */
-static int pose_finite(const carm_pose *pose, int with_source) {
-  int i, j, ok = 1;
-  for (i = 0; i < 3; ++i) {
-    for (j = 0; j < 3; ++j) ok &= isfinite(pose->R[i][j]) != 0;
-    ok &= isfinite(pose->t[i]) != 0;
-    if (with_source) ok &= isfinite(pose->source_w[i]) != 0;
-  }
-  return ok;
-}
-
 carm_status carm_project(const carm_pose *pose, const carm_real X[3], carm_real uv[2]) {
   carm_real xc[3], u, v;
   int i;
   if (!pose || !X || !uv) return CARM_ERR_NULL_ARGUMENT;
   if (!isfinite(X[0]) || !isfinite(X[1]) || !isfinite(X[2])) return CARM_ERR_NONFINITE_INPUT;
-  if (!pose_ok(pose)) return CARM_ERR_BAD_POSE;
+  if (!carm__pose_intrinsics_ok(pose)) return CARM_ERR_BAD_POSE;
   for (i = 0; i < 3; ++i)
     xc[i] = pose->R[i][0] * X[0] + pose->R[i][1] * X[1] + pose->R[i][2] * X[2] + pose->t[i];
   /* each component, not their sum: (1e308, 1e308, 1e300) is a finite X_cam with a finite
    * pixel, while the sum overflows */
   if (!isfinite(xc[0]) || !isfinite(xc[1]) || !isfinite(xc[2]))
-    return pose_finite(pose, 0) ? CARM_ERR_NONFINITE_RESULT : CARM_ERR_BAD_POSE;
+    return carm__pose_finite(pose, 0) ? CARM_ERR_NONFINITE_RESULT : CARM_ERR_BAD_POSE;
   if (!(xc[2] > 0)) return CARM_ERR_BEHIND_SOURCE;
   u = pose->K[0][0] * (xc[0] / xc[2]) + pose->K[0][2];
   v = pose->K[1][1] * (xc[1] / xc[2]) + pose->K[1][2];
@@ -48,7 +30,7 @@ carm_status carm_backproject(const carm_pose *pose, const carm_real uv[2], carm_
   int i;
   if (!pose || !uv || !origin_w || !dir_w) return CARM_ERR_NULL_ARGUMENT;
   if (!isfinite(uv[0]) || !isfinite(uv[1])) return CARM_ERR_NONFINITE_INPUT;
-  if (!pose_ok(pose) || !pose_finite(pose, 1)) return CARM_ERR_BAD_POSE;
+  if (!carm__pose_intrinsics_ok(pose) || !carm__pose_finite(pose, 1)) return CARM_ERR_BAD_POSE;
   d[0] = (uv[0] - pose->K[0][2]) / pose->K[0][0];
   d[1] = (uv[1] - pose->K[1][2]) / pose->K[1][1];
   d[2] = 1;

@@ -216,3 +216,22 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT CARM_SANITIZE)
     set_tests_properties(carm_runtime_only_build PROPERTIES LABELS runtime TIMEOUT 600)
   endif()
 endif()
+
+# The renderer helpers and the batch evaluation (carm_render.h, carm_batch.h), both precisions.
+foreach(sfx IN ITEMS "" _f32)
+  add_executable(carm_runtime_render${sfx} test_render.c)
+  carm_rt_strict(carm_runtime_render${sfx})
+  target_link_libraries(carm_runtime_render${sfx} PRIVATE carm_rt_testlib${sfx})
+  carm_rt_add_harness_test(carm_runtime_render${sfx} carm_runtime_render${sfx})
+endforeach()
+add_library(carm_header_render_c99 OBJECT header_render_c99.c)
+carm_rt_strict(carm_header_render_c99)
+target_include_directories(carm_header_render_c99 PRIVATE ${CARM_RT_DIR}/../../include)
+if(CMAKE_CXX_COMPILER_LOADED)
+  add_library(carm_header_render_cxx17 OBJECT header_render_cxx17.cpp)
+  set_target_properties(carm_header_render_cxx17 PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+                                                             CXX_EXTENSIONS OFF)
+  target_include_directories(carm_header_render_cxx17 PRIVATE ${CARM_RT_DIR}/../../include)
+  target_compile_options(carm_header_render_cxx17 PRIVATE
+    $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang,AppleClang>:-pedantic -Wall -Wextra -Werror>)
+endif()
