@@ -15,6 +15,7 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(robustness) # the generated bad-input suite across every tool
 endif()
 add_subdirectory(runtime)  # the C99 runtime: golden vectors, validation, fuzz corpus, carm-query
+add_subdirectory(python)   # import carm: the Python package over the runtime (needs the venv)
 add_subdirectory(blob)     # .carm writer/reader, JSON twin, Python decoder, golden files (guards itself)
 if(CARM_BUILD_FITTER)
   add_subdirectory(solve)    # the block LM engine: values, Schur vs dense, FD checker
