@@ -22,12 +22,13 @@ namespace {
 using InArray = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using InPoints = nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>;
 
-// A new NumPy array of the given shape, zero-filled; *data points at its storage.
+// A new NumPy array of the given shape, not initialised (each caller writes every entry;
+// zeroing 264 MB for 1e6 poses cost a third of the batch call); *data points at it.
 template <class T>
 nb::object new_array(std::initializer_list<size_t> shape, T **data) {
   size_t count = 1;
   for (size_t s : shape) count *= s;
-  T *buf = new T[count ? count : 1]();
+  T *buf = new T[count ? count : 1];  // not zeroed: every caller writes all of it
   nb::capsule owner(buf, [](void *p) noexcept { delete[] static_cast<T *>(p); });
   *data = buf;
   return nb::ndarray<nb::numpy, T>(buf, shape, owner).cast();
