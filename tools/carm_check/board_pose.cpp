@@ -17,12 +17,6 @@ constexpr int kMaxIterations = 100;
 constexpr double kStepTolerance = 1e-12;  // relative, on the parameters
 constexpr double kCostTolerance = 1e-14;  // relative decrease
 
-Mat3 skew(const Vec3& v) {
-  Mat3 S;
-  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return S;
-}
-
 // Sum of squared residuals over every point; points behind the source cost +inf.
 double cost(const std::vector<PoseView>& views, const RigidPose& pose, std::size_t* n = nullptr) {
   double s = 0;
@@ -133,8 +127,7 @@ BoardPoseFit fit_board_pose(const std::vector<PoseView>& views) {
       const Eigen::Matrix<double, 6, 1> step = A.ldlt().solve(g);
       RigidPose next;
       const Vec3 w = step.head<3>();
-      next.R = (w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
-                             : Mat3::Identity()) * fit.pose.R;
+      next.R = exp_so3(w) * fit.pose.R;
       next.t = fit.pose.t + step.tail<3>();
       const double c = cost(views, next);
       if (c < current) {
