@@ -23,9 +23,7 @@ void angle_axis(const Mat4& T, const Vec3& sense, double* angle_deg, Vec3* axis)
 }  // namespace
 
 std::vector<AxisCheckRow> axis_check(const ChainData& d, const Kinematics& kin,
-                                     const std::vector<PerViewCamera>& cams) {
-  // An angle below this shows no axis: its direction is noise.
-  constexpr double kAxisVisibleDeg = 0.5;
+                                     const std::vector<PerViewCamera>& cams, const Tolerances& tol) {
   std::vector<AxisCheckRow> rows;
   const Mat4 E0 = rigid(kin.E0_R, kin.E0_t), Eac = rigid(kin.Eac, Vec3::Zero());
   for (std::size_t j = 0; j < d.views.size(); ++j) {
@@ -42,10 +40,10 @@ std::vector<AxisCheckRow> axis_check(const ChainData& d, const Kinematics& kin,
     angle_axis(Ea, kin.a, &anga, &axa);
     angle_axis(Eb, Vec3::UnitX(), &angb, &axb);
     row.alpha_angle_err_deg = std::fabs(anga - v.alpha_deg);
-    if (std::fabs(v.alpha_deg) > kAxisVisibleDeg)
+    if (std::fabs(v.alpha_deg) > tol.same_angle_deg)
       row.alpha_axis_err_deg = std::acos(std::min(1.0, axa.dot(kin.a))) / kDegToRad;
     row.beta_angle_err_deg = std::fabs(angb - v.beta_deg);
-    if (std::fabs(v.beta_deg) > kAxisVisibleDeg)
+    if (std::fabs(v.beta_deg) > tol.same_angle_deg)
       row.beta_axis_err_deg = std::acos(std::min(1.0, axb.x())) / kDegToRad;
     rows.push_back(row);
   }

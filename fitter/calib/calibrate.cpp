@@ -22,14 +22,14 @@ namespace carm::fit {
 
 namespace {
 
-// The SIDs of the motion views, grouped 0.5 mm apart, with their view counts.
-std::vector<std::pair<double, int>> motion_sids(const Dataset& d) {
+// The SIDs of the motion views, grouped tol.same_sid_mm apart, with their view counts.
+std::vector<std::pair<double, int>> motion_sids(const Dataset& d, const Tolerances& tol) {
   std::vector<std::pair<double, int>> out;
   for (const DatasetView& v : d.views) {
     if (v.setup != Setup::Motion) continue;
     bool found = false;
     for (auto& s : out)
-      if (std::fabs(s.first - v.sid_mm) <= 0.5) {
+      if (std::fabs(s.first - v.sid_mm) <= tol.same_sid_mm) {
         ++s.second;
         found = true;
       }
@@ -38,20 +38,25 @@ std::vector<std::pair<double, int>> motion_sids(const Dataset& d) {
   return out;
 }
 
-bool has_plate_series(const Dataset& d) {
-  std::set<long> sids;
+// Three or more distinct SIDs (tol.same_sid_mm apart) of plate views: (31) has 3 unknowns.
+bool has_plate_series(const Dataset& d, const Tolerances& tol) {
+  std::vector<double> sids;
   for (const DatasetView& v : d.views)
-    if (v.setup == Setup::PlateOnDetector) sids.insert(std::lround(v.sid_mm * 2));
-  return sids.size() >= 3;
+    if (v.setup == Setup::PlateOnDetector) sids.push_back(v.sid_mm);
+  std::sort(sids.begin(), sids.end());
+  int distinct = 0;
+  for (std::size_t i = 0; i < sids.size(); ++i)
+    distinct += i == 0 || sids[i] - sids[i - 1] > tol.same_sid_mm;
+  return distinct >= 3;
 }
 
 // What the default runtime can load (fitter/blob/blob.hpp), checked before the fit rather
 // than by the blob writer after it.
-void check_blob_limits(const Dataset& d, ModelKind kind, double sid_main) {
-  const std::size_t n_main = usable_motion_views(d, sid_main, false).size();
+void check_blob_limits(const Dataset& d, ModelKind kind, double sid_main, const Tolerances& tol) {
+  const std::size_t n_main = usable_motion_views(d, sid_main, false, tol).size();
   // M3 covers every SID; the other models the views at sid_main.
   const std::size_t n_domain =
-      kind == ModelKind::M3 ? usable_motion_views(d, 0, true).size() : n_main;
+      kind == ModelKind::M3 ? usable_motion_views(d, 0, true, tol).size() : n_main;
   if (n_domain > kBlobMaxViews)
     throw FitError("the model would list " + std::to_string(n_domain) +
                    " calibrated views; the blob format holds at most " +
@@ -87,6 +92,11 @@ void FitOptions::validate() const {
   if (!(reject_sigmas > 0) || !std::isfinite(reject_sigmas))
     bad("FitOptions::reject_sigmas must be > 0 (use a large value to keep every point)");
   if (max_iterations < 1) bad("FitOptions::max_iterations must be >= 1");
+  try {
+    tolerances.validate();
+  } catch (const std::invalid_argument& e) {
+    bad(std::string("FitOptions::") + e.what());
+  }
 }
 
 FitResult calibrate(const Dataset& data, const FitOptions& opt) {
@@ -95,10 +105,10 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
   if (data.phantom.empty()) throw FitError("the dataset has no phantom control points");
   if (const std::string why = degenerate_phantom_reason(data); !why.empty())
     throw FitError("phantom: " + why);
-  const auto sids = motion_sids(data);
+  const auto sids = motion_sids(data, opt.tolerances);
   if (sids.empty())
     throw FitError("the dataset has no motion views (setup \"motion\"): nothing to calibrate");
-  const bool plate = has_plate_series(data);
+  const bool plate = has_plate_series(data, opt.tolerances);
   int n_main = 0;
   double sid_main = 0;
   for (const auto& s : sids)
@@ -133,7 +143,7 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
              model_kind_name(kind) + " uses the " + std::to_string(n_main) +
              " views at SID " + fmt(sid_main, 1) + " mm only");
 
-  check_blob_limits(data, kind, sid_main);
+  check_blob_limits(data, kind, sid_main, opt.tolerances);
 
   FitResult res = ctx.run(kind, sid_main);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

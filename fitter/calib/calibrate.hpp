@@ -5,6 +5,7 @@
 #pragma once
 
 #include "dataset/dataset.hpp"
+#include "dataset/tolerances.hpp"
 #include "model/model.hpp"
 
 #include <functional>
@@ -23,6 +24,9 @@ struct FitOptions {
   double reject_sigmas = 5.0;     // reject points beyond this many robust sigmas
   int max_iterations = 100;
   std::uint32_t seed = 1;         // recorded in the output (fold assignment)
+  // What counts as one SID, one angle, a usable view (dataset/tolerances.hpp); every stage,
+  // the initialisation included, uses these.
+  Tolerances tolerances;
   // Return a fit the quality gate refuses (residuals far above the per-view baseline or
   // the detection noise), and the physics checks' findings, as notes instead of throwing
   // QualityGateError / FitError (carm-fit --accept-poor-fit).

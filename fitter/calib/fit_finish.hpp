@@ -39,8 +39,9 @@ std::vector<ParamReport> parameter_table(const ChainProblem& p, const solve::Cov
 
 // axis_check.cpp. (32)-(33): the alpha and beta rotations recovered from each view's own
 // camera against the fitted chain.
+// An angle within tol.same_angle_deg of 0 shows no axis (its axis error is -1).
 std::vector<AxisCheckRow> axis_check(const ChainData& d, const Kinematics& kin,
-                                     const std::vector<PerViewCamera>& cams);
+                                     const std::vector<PerViewCamera>& cams, const Tolerances& tol);
 
 // projection_uncertainty.cpp. 1-sigma reprojection uncertainty (covariance propagated
 // through the analytic Jacobian) on a lattice around the isocentre, at a 5 x 5 grid of
@@ -49,9 +50,10 @@ std::vector<AxisCheckRow> axis_check(const ChainData& d, const Kinematics& kin,
 std::vector<UncertaintyRow> projection_uncertainty(const ChainProblem& p,
                                                    const solve::Covariance& cov, double sid);
 
-// model_build.cpp. The Model the blob records. `notes` gets what was assumed (e.g. a pixel
-// pitch from sid / f when the dataset gives none).
+// model_build.cpp. The Model the blob records, its view tolerances tol.view_match_*.
+// `notes` gets what was assumed (e.g. a pixel pitch from sid / f when the dataset gives none).
 Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, double sid_main,
-                  const std::vector<PerViewCamera>& cams, std::vector<std::string>* notes);
+                  const std::vector<PerViewCamera>& cams, const Tolerances& tol,
+                  std::vector<std::string>* notes);
 
 }  // namespace carm::fit

@@ -36,12 +36,13 @@ void FitContext::hold_r_if_not_estimated(const InitResult& init, Fit* fit) {
 // pose from the initial chain (it does not depend on the SID), then its own f, u0, v0 by
 // linear least squares (u = f x / z + u0, v = f y / z + v0).
 void FitContext::check_other_sids(const InitResult& init, double sid_main) {
-  // The views usable_motion_views(data_, 0, true) adds to init.views, each judged once.
+  // The views usable_motion_views(data_, 0, true, ...) adds to init.views, each judged once.
   // initialize() names the degenerate views at its SID; these are the others'.
   std::vector<ViewFocal> extra;
   for (int j = 0; j < static_cast<int>(data_.views.size()); ++j) {
     const DatasetView& v = data_.views[j];
-    if (v.setup != Setup::Motion || std::fabs(v.sid_mm - sid_main) <= 0.5) continue;
+    if (v.setup != Setup::Motion || std::fabs(v.sid_mm - sid_main) <= opt_.tolerances.same_sid_mm)
+      continue;
     const std::string why = degenerate_view_reason(data_, j);
     if (!why.empty()) {
       note("init: " + describe_view_in_file(data_, j) + " skipped as degenerate: " + why);
@@ -63,7 +64,7 @@ void FitContext::check_other_sids(const InitResult& init, double sid_main) {
       b(2 * n + 1) = p.v;
       ++n;
     }
-    if (n < 8) continue;  // too few points of known id (usable_motion_views)
+    if (n < opt_.tolerances.min_points_per_view) continue;  // as usable_motion_views
     const Eigen::Vector3d x = A.topRows(2 * n).colPivHouseholderQr().solve(b.head(2 * n));
     extra.push_back({j, x(0)});
   }
@@ -88,6 +89,7 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
   progress("init", 0.0);
   InitResult init;
   InitOptions io;
+  io.tolerances = opt_.tolerances;
   io.physics_checks = true;
   io.physics_as_notes = opt_.accept_poor_fit;
   try {
@@ -133,18 +135,20 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
       m.cfg.focal = FocalKind::Fixed;
       m.state.f = m1.state.f;
     } else {
-      const std::vector<int> views = usable_motion_views(data_, 0, true);
+      const std::vector<int> views = usable_motion_views(data_, 0, true, opt_.tolerances);
       // One polynomial frame for all SIDs: u0, v0 do not depend on the SID in M3.
       m.data = build_chain_data(data_, views, frame1, du, dv);
       m.cfg.focal = FocalKind::LinearSid;
       std::vector<double> sids;
       for (int i : views)
         if (std::none_of(sids.begin(), sids.end(),
-                         [&](double s) { return std::fabs(s - data_.views[i].sid_mm) <= 0.5; }))
+                         [&](double s) {
+                           return std::fabs(s - data_.views[i].sid_mm) <= opt_.tolerances.same_sid_mm;
+                         }))
           sids.push_back(data_.views[i].sid_mm);
       bool have_law = false;
       try {
-        const FocalLaw law = estimate_focal_law(data_);
+        const FocalLaw law = estimate_focal_law(data_, opt_.tolerances);
         m.state.k = law.k_px_per_mm;
         m.state.delta = law.delta_mm;
         if (sids.size() < 2) {
@@ -265,7 +269,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
     res->n_params = n_free;
     res->params = parameter_table(prob, cov, fit.held);
   }
-  res->axis_check = axis_check(fit.data, prob.state().kin, cams);
+  res->axis_check = axis_check(fit.data, prob.state().kin, cams, opt_.tolerances);
   if (kind != ModelKind::PerView && cov.ok) {
     res->uncertainty = projection_uncertainty(prob, cov, sid_main);
     if (prob.local_dim() == 2)
@@ -273,7 +277,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
            "view's principal point (as the runtime does)");
   }
 
-  res->model = build_model(kind, prob, data_, sid_main, cams, &notes_);
+  res->model = build_model(kind, prob, data_, sid_main, cams, opt_.tolerances, &notes_);
   Metadata& meta = res->model.meta;
   meta.rms_px = res->rms_px;
   meta.mean_px = res->mean_px;

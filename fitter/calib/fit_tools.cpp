@@ -107,15 +107,16 @@ ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_ind
   return d;
 }
 
-std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid) {
+std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid,
+                                     const Tolerances& tol) {
   std::vector<int> out;
   for (std::size_t i = 0; i < d.views.size(); ++i) {
     const DatasetView& v = d.views[i];
     if (v.setup != Setup::Motion) continue;
-    if (!any_sid && std::fabs(v.sid_mm - sid) > 0.5) continue;
+    if (!any_sid && std::fabs(v.sid_mm - sid) > tol.same_sid_mm) continue;
     int known = 0;
     for (const ImagePoint& p : v.points) known += d.phantom.count(p.id) ? 1 : 0;
-    if (known >= 8 && degenerate_view_reason(d, static_cast<int>(i)).empty())
+    if (known >= tol.min_points_per_view && degenerate_view_reason(d, static_cast<int>(i)).empty())
       out.push_back(static_cast<int>(i));
   }
   return out;
@@ -229,12 +230,13 @@ std::string FitContext::design_words(const ChainData& d) const {
     bmin = std::min(bmin, v.beta_deg);
     bmax = std::max(bmax, v.beta_deg);
   }
+  const double still = opt_.tolerances.min_axis_step_deg;
   std::string s;
-  if (bmax - bmin < 0.5)
+  if (bmax - bmin < still)
     s += "beta never changes (" + fmt(bmin, 1) +
          " deg in every view), so r and the split of the fixed rotation between E0 and Eac "
          "are not determined; ";
-  if (amax - amin < 0.5)
+  if (amax - amin < still)
     s += "alpha never changes (" + fmt(amin, 1) +
          " deg in every view), so the alpha axis (a, p) is not determined; ";
   return s;

@@ -26,9 +26,11 @@ AnglePoly poly_frame(const std::vector<ViewKey>& views, int degree);
 ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_indices,
                            const AnglePoly& frame, int deg_u, int deg_v);
 
-// The motion views at `sid` (within 0.5 mm; any SID when any_sid) with 8 or more points of
-// known id that are not degenerate (init/input_checks.hpp): the views a model can use.
-std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid);
+// The motion views at `sid` (within tol.same_sid_mm; any SID when any_sid) with
+// tol.min_points_per_view or more points of known id that are not degenerate
+// (init/input_checks.hpp): the views a model can use.
+std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid,
+                                     const Tolerances& tol);
 
 // Per-point residuals (2 each) of a problem at its current state; inactive points too.
 std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p);

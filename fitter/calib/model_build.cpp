@@ -8,10 +8,8 @@
 namespace carm::fit {
 
 Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, double sid_main,
-                  const std::vector<PerViewCamera>& cams, std::vector<std::string>* notes) {
-  // How close a read-out must be to a calibrated one to count as that view (runtime flag
-  // NOT_CALIBRATED_VIEW), in degrees and mm.
-  constexpr double kViewAngleTolDeg = 0.5, kViewSidTolMm = 0.5;
+                  const std::vector<PerViewCamera>& cams, const Tolerances& tol,
+                  std::vector<std::string>* notes) {
   const ChainData& d = p.data();
   const ChainState& s = p.state();
   Model m;
@@ -27,8 +25,8 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
   m.domain.beta_max_deg = vr.beta_max;
   m.domain.sid_min_mm = vr.sid_min;
   m.domain.sid_max_mm = vr.sid_max;
-  m.domain.angle_tol_deg = kViewAngleTolDeg;
-  m.domain.sid_tol_mm = kViewSidTolMm;
+  m.domain.angle_tol_deg = tol.view_match_deg;
+  m.domain.sid_tol_mm = tol.view_match_mm;
   for (const ChainView& v : d.views) m.domain.views.push_back({v.alpha_deg, v.beta_deg, v.sid_mm});
   const AnglePoly frame = poly_frame(m.domain.views, 0);
   m.u0_poly = frame;

@@ -10,7 +10,7 @@
 
 namespace carm::fit {
 
-FocalLaw estimate_focal_law(const Dataset& data) {
+FocalLaw estimate_focal_law(const Dataset& data, const Tolerances& tol) {
   FocalLaw law;
   std::vector<double> sids;
   for (std::size_t j = 0; j < data.views.size(); ++j) {
@@ -73,7 +73,7 @@ FocalLaw estimate_focal_law(const Dataset& data) {
   }
   std::sort(sids.begin(), sids.end());
   for (std::size_t i = 0; i < sids.size(); ++i)
-    if (i == 0 || sids[i] - sids[i - 1] > 0.5) ++law.n_sids;
+    if (i == 0 || sids[i] - sids[i - 1] > tol.same_sid_mm) ++law.n_sids;
   if (law.n_sids < 3)
     throw InitError("estimate_focal_law: the plate-on-detector views cover " +
                     std::to_string(law.n_sids) +

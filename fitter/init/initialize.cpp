@@ -16,8 +16,6 @@ namespace carm::fit {
 
 namespace {
 
-constexpr std::size_t kMinPointsPerView = 8;
-
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -221,7 +219,7 @@ void estimate_r_eac(const std::vector<BetaPair>& pairs, double* r_out, Mat3* Rac
 InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt) {
   const auto t_start = Clock::now();
   InitResult res;
-  const double tol = opt.alpha_zero_tol_deg;
+  const double tol = opt.tolerances.same_angle_deg;
 
   // Which views: motion views at this SID with enough labelled points.
   std::vector<int> used;
@@ -230,14 +228,15 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   for (std::size_t j = 0; j < data.views.size(); ++j) {
     const DatasetView& v = data.views[j];
     if (v.setup != Setup::Motion) continue;
-    if (sid_mm > 0 && std::fabs(v.sid_mm - sid_mm) > 0.5) continue;
+    if (sid_mm > 0 && std::fabs(v.sid_mm - sid_mm) > opt.tolerances.same_sid_mm) continue;
     for (const ImagePoint& p : v.points)
       if (!data.phantom.count(p.id))
         throw InitError("initialize: view " + std::to_string(j) + " names control point " +
                         std::to_string(p.id) + ", which the phantom does not define");
-    if (v.points.size() < kMinPointsPerView) {
-      res.notes.push_back("view " + std::to_string(j) +
-                          " skipped: " + std::to_string(v.points.size()) + " points, fewer than 8");
+    if (v.points.size() < static_cast<std::size_t>(opt.tolerances.min_points_per_view)) {
+      res.notes.push_back("view " + std::to_string(j) + " skipped: " +
+                          std::to_string(v.points.size()) + " points, fewer than " +
+                          std::to_string(opt.tolerances.min_points_per_view));
       continue;
     }
     const std::string why = degenerate_view_reason(data, int(j));
@@ -308,7 +307,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     const PoseSet ps{used, z.R, z.t, z.f};
     std::string figures;
     for (const std::string& f :
-         {check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes),
+         {check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes, opt.tolerances),
           check_magnification(data, ps, opt.physics_as_notes, &res.notes),
           check_focal_against_sid(data, ps, {}, opt.physics_as_notes, &res.notes)})
       if (!f.empty()) figures += (figures.empty() ? "" : "; ") + f;
@@ -345,7 +344,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
       for (std::size_t y = x + 1; y < g.size(); ++y) {
         const UsedView &vi = vs[g[x]], &vj = vs[g[y]];
         const double d = (vj.beta_deg - vi.beta_deg) * kDegToRad;
-        if (std::fabs(d) < opt.min_beta_step_deg * kDegToRad) continue;
+        if (std::fabs(d) < opt.tolerances.min_axis_step_deg * kDegToRad) continue;
         const Mat4 E12 = rigid_inverse(vi.T) * vj.T;
         pairs.push_back({d, log_so3(E12.topLeftCorner<3, 3>()), E12.topRightCorner<3, 1>()});
       }

@@ -13,16 +13,16 @@
 #include <vector>
 
 #include "dataset/dataset.hpp"
+#include "dataset/tolerances.hpp"
 #include "model/model.hpp"
 
 namespace carm::fit {
 
 struct InitOptions {
-  // Two console alphas closer than this are the same alpha; |alpha| below it is alpha = 0.
-  double alpha_zero_tol_deg = 0.25;
-  // A pair of views whose betas differ by less than this is not used for r and Eac:
-  // its rotation axis is mostly noise.
-  double min_beta_step_deg = 1.0;
+  // Read-out tolerances (dataset/tolerances.hpp): same_angle_deg groups the alphas and
+  // finds alpha = 0; min_axis_step_deg drops beta pairs too close for r and Eac;
+  // same_sid_mm picks the views at the SID; min_points_per_view.
+  Tolerances tolerances;
   // r used when no pair of views with distinct beta exists; <= 0: 0.75 * SID.
   double r_hold_mm = 0.0;
   // Zhang's bundle adjustment: iteration cap and relative cost change (or OpenCV's EPS).
@@ -100,6 +100,6 @@ double delta_from_focal(const FocalLaw& law, double f_px, double sid_mm,
 
 // Throws InitError when there are fewer than 3 distinct SIDs among the plate views, when a
 // plate view has fewer than 4 points, or when the plate is not planar in Z = 0.
-FocalLaw estimate_focal_law(const Dataset& data);
+FocalLaw estimate_focal_law(const Dataset& data, const Tolerances& tol = {});
 
 }  // namespace carm::fit

@@ -179,7 +179,7 @@ std::string degenerate_view_reason(const Dataset& data, int view) {
 }
 
 std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, bool as_notes,
-                                std::vector<std::string>* notes) {
+                                std::vector<std::string>* notes, const Tolerances& tol) {
   const int n = int(ps.views.size());
   if (n < 2) return "";
   // All pairs, thinned to about 4000 for long runs.
@@ -202,7 +202,7 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
   const Reading as_given{false, 1.0};
   const Reading as_radians{false, 1.0 / kDegToRad};
   const Reading readings[] = {{true, 1.0}, as_radians};  // swapped, radians
-  if (amax - amin < 0.5 && bmax - bmin < 0.5) {
+  if (amax - amin < tol.min_axis_step_deg && bmax - bmin < tol.min_axis_step_deg) {
     if (img_max > 2.0) {
       // A narrow sweep in radians also records "one orientation" (the file-side check
       // needs a wider spread): named when reading the angles as radians matches the images.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dataset/dataset.hpp"
+#include "dataset/tolerances.hpp"
 #include "init/initialize.hpp"
 #include "model/model.hpp"
 
@@ -58,7 +59,7 @@ struct PoseSet {
 // `notes` instead (FitOptions::accept_poor_fit). Each returns a one-line summary of its
 // figures for the notes (the margins of docs/model.md were measured from them).
 std::string check_angles_against_poses(const Dataset& data, const PoseSet& poses, bool as_notes,
-                                std::vector<std::string>* notes);
+                                std::vector<std::string>* notes, const Tolerances& tol = {});
 std::string check_magnification(const Dataset& data, const PoseSet& poses, bool as_notes,
                          std::vector<std::string>* notes);
 // f pitch ~ SID: the views of `poses` share f_px and are judged (only when the dataset
