@@ -23,6 +23,11 @@ using namespace carm::fit;
 
 namespace {
 
+// Detector pitches of real C-arms (flat panels 0.15..0.2 mm, intensifiers with a camera up
+// to about 0.4 mm), and wire diameters a board can carry.
+constexpr double kMinPixelMm = 0.15, kMaxPixelMm = 0.4;
+constexpr double kMinWireMm = 0.1, kMaxWireMm = 5.0;
+
 const char* kUsage =
     "usage: carm-xray-sim -o OUTDIR [options]\n"
     "Writes OUTDIR/view_NNN.png (16-bit; view_NNN.dcm with --dicom), OUTDIR/dataset.json\n"
@@ -36,10 +41,29 @@ const char* kUsage =
     "  --random            a random non-ideal C-arm (default: tools/sim's fixed one)\n"
     "  --sid MM            SID (default 1000)\n"
     "  --views A:B,A:B     orientations in degrees (default: the paper's 56-view grid)\n"
-    "  --photons N         quanta per unattenuated pixel, 0 = no noise (default 20000)\n"
+    "  --photons N         quanta per unattenuated pixel, Poisson counts, 0 = no noise\n"
+    "                      (default 20000; 0 or 1..1e12)\n"
     "  --supersample S     samples per pixel per axis (default 3)\n"
-    "  --blur PX           detector blur sigma (default 0.5; focal spot adds 0.4)\n"
-    "  --bits B            output bits 8..16 (default 14)\n"
+    "  --blur PX           detector blur sigma 0..100 px (default 0.5)\n"
+    "  --focal-blur PX     focal-spot blur sigma 0..100 px (default 0.4); the image is\n"
+    "                      blurred by hypot(focal, detector), before the noise\n"
+    "  --bits B            output bits 8..16 (default 14; 12 = 0..4095 in a 16-bit PNG)\n"
+    "  --invert            PNG values stored as 2^bits - 1 - v: wires bright, as a display\n"
+    "                      image (the exact complement of the image without it)\n"
+    "  --pixel-mm P        detector pixel pitch 0.15..0.4 mm (default 0.4); the image size\n"
+    "                      is kept (the field of view scales with P), f = (sid + delta) / P\n"
+    "                      in the truth, so the dataset's points stay exact\n"
+    "  --size N            image width and height 256..4096 px (default 1024); the principal\n"
+    "                      point keeps its offset from the image centre (to keep the field\n"
+    "                      of view of 1024 px at 0.4 mm, give --size 409.6 / P)\n"
+    "  --wire-mm D         every wire's diameter (round) or width and height (flat), mm,\n"
+    "                      0.1..5 and below the grid pitch (default: the board file's)\n"
+    "  --wire-profile round|flat\n"
+    "                      wire cross-section: round rod (default) or flat bar of square\n"
+    "                      cross-section (flat top), the exact chord through either\n"
+    "                      Projected wire width in px = D * SID / (source-to-board) / P;\n"
+    "                      the default C-arm's board is 725 mm from the source, so 1 mm\n"
+    "                      wires are 3.45 px at SID 1000 and 0.4 mm (magnification 1.38)\n"
     "  --intensifier       image-intensifier field: dark outside 0.48 min(W, H), pincushion\n"
     "                      and S-distortion varying with the orientation (xray_sim.hpp);\n"
     "                      dataset.json keeps the true undistorted projections, truth.json\n"
@@ -49,6 +73,8 @@ const char* kUsage =
     "                      (dataset.json still lists the points behind the shutters)\n"
     "  --clutter A         background clutter of amplitude A (mu * length, e.g. 0.5): smooth\n"
     "                      blobs, a table gradient and 2-3 straight bars, seeded per view\n"
+    "  --no-clutter-bars   with --clutter: the smooth part only (blobs and table slab), a\n"
+    "                      soft anatomical background without catheter-like bars\n"
     "  --dicom             write each view as view_NNN.dcm instead of a PNG: XA image\n"
     "                      storage, 16 bits allocated, --bits stored, with the view's\n"
     "                      (0018,1510) alpha, (0018,1511) beta, (0018,1110) SID, (0018,1164)\n"
@@ -81,7 +107,9 @@ int main(int argc, char** argv) {
   std::string out, board_path;
   std::uint64_t seed = 1;
   bool random = false, intensifier = false, dicom = false, monochrome1 = false;
-  bool collimate_given = false;
+  bool collimate_given = false, no_clutter_bars = false;
+  double pixel_mm = 0, wire_mm = 0;  // 0: the C-arm's pitch, the board file's wires
+  long long size_px = 0;             // 0: the C-arm's image size
   double sid = 1000;
   std::vector<Orientation> views = paper_grid();
   XrayOptions xo;
@@ -107,6 +135,26 @@ int main(int argc, char** argv) {
       xo.supersample = int(kCli.integer(a, val(), 1, 16));
     else if (a == "--blur")
       xo.detector_blur_px = kCli.number(a, val());
+    else if (a == "--focal-blur")
+      xo.focal_blur_px = kCli.number(a, val());
+    else if (a == "--invert")
+      xo.invert = true;
+    else if (a == "--pixel-mm")
+      pixel_mm = kCli.number(a, val());
+    else if (a == "--size")
+      size_px = kCli.integer(a, val(), 256, 4096);
+    else if (a == "--wire-mm")
+      wire_mm = kCli.number(a, val());
+    else if (a == "--wire-profile") {
+      const std::string p = val();
+      if (p == "round")
+        xo.wire_profile = WireProfile::Round;
+      else if (p == "flat")
+        xo.wire_profile = WireProfile::Flat;
+      else
+        kCli.usage_error("--wire-profile: expected round or flat, got \"" + p + "\"");
+    } else if (a == "--no-clutter-bars")
+      no_clutter_bars = true;
     else if (a == "--intensifier")
       intensifier = true;
     else if (a == "--collimate")
@@ -127,11 +175,18 @@ int main(int argc, char** argv) {
   }
   if (out.empty()) kCli.usage_error("-o OUTDIR is required");
   if (monochrome1 && !dicom) kCli.usage_error("--monochrome1 needs --dicom");
+  if (xo.invert && dicom)
+    kCli.usage_error("--invert is for PNG output; with --dicom use --monochrome1");
+  if (no_clutter_bars && xo.clutter <= 0) kCli.usage_error("--no-clutter-bars needs --clutter A");
+  xo.clutter_bars = !no_clutter_bars;
   // Each option by name, before any work (the renderer's own checks do not name them).
   std::vector<std::string> bad = {
       range_error("--sid", sid, kSidMinMm, kSidMaxMm, "mm"),
       range_error("--photons", xo.photons, 0, 1e12),
       range_error("--blur", xo.detector_blur_px, 0, 100, "px"),
+      range_error("--focal-blur", xo.focal_blur_px, 0, 100, "px"),
+      pixel_mm ? range_error("--pixel-mm", pixel_mm, kMinPixelMm, kMaxPixelMm, "mm") : "",
+      wire_mm ? range_error("--wire-mm", wire_mm, kMinWireMm, kMaxWireMm, "mm") : "",
       range_error("--bits", xo.bits, 8, 16),
       collimate_given ? range_error("--collimate", xo.collimate, 0.05, 1) : "",
       range_error("--clutter", xo.clutter, 0, 20)};
@@ -165,8 +220,21 @@ int main(int argc, char** argv) {
       declare(&all, views.size(), &unused);
       all.check();
     }
-    const Board board = board_path.empty() ? default_board() : read_board(board_path);
-    const SimCarm carm = random ? random_carm(seed) : default_carm();
+    Board board = board_path.empty() ? default_board() : read_board(board_path);
+    if (wire_mm > 0) {
+      if (wire_mm >= board.grid.pitch_mm)
+        kCli.usage_error(range_error("--wire-mm", wire_mm, kMinWireMm, board.grid.pitch_mm, "mm") +
+                         " (the board's grid pitch; the wires would merge)");
+      for (BoardWire& w : board.wires) w.width_mm = wire_mm;
+    }
+    SimCarm carm = random ? random_carm(seed) : default_carm();
+    if (pixel_mm > 0) carm.pixel_pitch_mm = pixel_mm;
+    if (size_px > 0) {
+      // Same principal-point offset from the image centre, in px.
+      carm.sag.cu += 0.5 * double(size_px - carm.width);
+      carm.sag.cv += 0.5 * double(size_px - carm.height);
+      carm.width = carm.height = int(size_px);
+    }
     SimOptions so;
     so.seed = seed;
     so.sids = {sid};
@@ -231,16 +299,38 @@ int main(int argc, char** argv) {
       d.views[i].image = name;
     }
     std::string tj = truth_to_json(truth);
-    if (intensifier) {
-      // Appended as a last top-level key: D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2)
-      // (p - c), rho = |p - c| / scale_px, maps the true projection p to the image.
+    // Top-level keys appended after the simulator's own.
+    auto append_keys = [&tj](const std::string& keys) {
       const size_t close = tj.rfind('}');
       if (close == std::string::npos) throw std::runtime_error("truth.json: malformed text");
-      tj = tj.substr(0, close) +
-           ",\n\t\"intensifier_model\": \"D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) "
-           "(p - c), rho = |p - c| / scale_px; p = true projection, D(p) = image position\",\n"
-           "\t\"intensifier\": [" +
-           distortions + "]\n}\n";
+      tj = tj.substr(0, close) + ",\n" + keys + "\n}\n";
+    };
+    {
+      // The conditions the images were rendered under, for benchmarks and reports.
+      char buf[700];
+      std::snprintf(
+          buf, sizeof buf,
+          "\t\"rendering\": {\"wire_profile\": \"%s\", \"wire_diameter_mm\": %.17g, "
+          "\"wire_mu_per_mm\": %.17g, \"photons\": %.17g, \"focal_blur_px\": %.17g, "
+          "\"detector_blur_px\": %.17g, \"blur_sigma_px\": %.17g, \"bits\": %d, "
+          "\"full_scale\": %.17g, \"invert\": %s, \"clutter\": %.17g, \"clutter_bars\": %s, "
+          "\"supersample\": %d}",
+          xo.wire_profile == WireProfile::Flat ? "flat" : "round",
+          board.wires.empty() ? 0.0 : board.wires.front().width_mm,
+          board.material.wire_mu_per_mm, xo.photons, xo.focal_blur_px, xo.detector_blur_px,
+          std::hypot(xo.focal_blur_px, xo.detector_blur_px), xo.bits, xo.full_scale,
+          xo.invert ? "true" : "false", xo.clutter, xo.clutter_bars ? "true" : "false",
+          xo.supersample);
+      append_keys(buf);
+    }
+    if (intensifier) {
+      // D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) (p - c), rho = |p - c| /
+      // scale_px, maps the true projection p to the image.
+      append_keys(
+          "\t\"intensifier_model\": \"D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) "
+          "(p - c), rho = |p - c| / scale_px; p = true projection, D(p) = image position\",\n"
+          "\t\"intensifier\": [" +
+          distortions + "]");
     }
     output.write(ds_path, dataset_to_json(d, ds_path));
     output.write(truth_path, tj);

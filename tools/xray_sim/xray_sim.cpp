@@ -28,20 +28,53 @@ void XrayOptions::validate() const {
 namespace {
 
 // Board items binned on a square grid over the board plane, so each ray tests a handful.
-// A wire with its frame precomputed: ends, unit direction e, normal n, length, radius.
+// A wire with its frame precomputed: ends, unit direction e, normal n, length, half width
+// (the radius of a round wire, half the side of a flat one) and its square.
 struct Rod {
-  double ax, ay, ex, ey, nx, ny, L, rho2, reach;
+  double ax, ay, ex, ey, nx, ny, L, rho, rho2, reach;
 };
+
+// Length of the ray (unit direction with components dn across the wire and dz normal to the
+// board) inside the wire's cross-section, the ray meeting the board plane at signed offset
+// `off` from the wire's centre line.
+double round_chord(double off, double dn, double dz, double rho2) {
+  // In the plane normal to the rod the ray's direction is (dn, dz); its distance to the
+  // axis is |off| |dz| / |(dn, dz)|; chord in that plane / |(dn, dz)| = 3-D length.
+  const double s2 = dn * dn + dz * dz;
+  const double h2 = off * off * dz * dz / s2;
+  return h2 < rho2 ? 2 * std::sqrt((rho2 - h2) / s2) : 0.0;
+}
+double flat_chord(double off, double dn, double dz, double h) {
+  // Slab method on the box |n| <= h, |z| <= h with the ray n = off + dn t, z = dz t
+  // (t = 3-D length along the ray).
+  double t0 = -h / std::abs(dz), t1 = h / std::abs(dz);
+  if (std::abs(dn) > 1e-15) {
+    double a = (-h - off) / dn, b = (h - off) / dn;
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  } else if (std::abs(off) > h) {
+    return 0.0;
+  }
+  return std::max(0.0, t1 - t0);
+}
+
+// A ray at up to 70 degrees from the board normal meets a round wire within rho / cos(70)
+// = 2.9 rho of its centre line in the plane, a flat one within rho (1 + tan(70)) = 3.75 rho.
+double reach_factor(WireProfile p) { return p == WireProfile::Flat ? 4.0 : 3.0; }
 
 struct Scene {
   const Board* b = nullptr;
   std::vector<Rod> rods;
+  WireProfile profile = WireProfile::Round;
   double bin = 5.0, x0 = 0, y0 = 0;
   int nx = 0, ny = 0;
   std::vector<std::vector<int>> wires, dots;  // per bin: indices
 
-  void build(const Board& board, double margin_factor) {
+  void build(const Board& board, WireProfile wire_profile) {
     b = &board;
+    profile = wire_profile;
+    const double margin_factor = reach_factor(wire_profile);
     double xmin = -board.width_mm / 2, xmax = board.width_mm / 2;
     double ymin = -board.height_mm / 2, ymax = board.height_mm / 2;
     for (const BoardWire& w : board.wires) {
@@ -59,8 +92,8 @@ struct Scene {
     for (const BoardWire& w : board.wires) {
       const Eigen::Vector2d e = (w.b - w.a).normalized();
       const double rho = w.width_mm / 2;
-      rods.push_back({w.a.x(), w.a.y(), e.x(), e.y(), -e.y(), e.x(), (w.b - w.a).norm(), rho * rho,
-                      margin_factor * rho});
+      rods.push_back({w.a.x(), w.a.y(), e.x(), e.y(), -e.y(), e.x(), (w.b - w.a).norm(), rho,
+                      rho * rho, margin_factor * rho});
     }
     for (size_t i = 0; i < board.wires.size(); ++i) {
       const BoardWire& w = board.wires[i];
@@ -104,14 +137,11 @@ struct Scene {
       const double qx = x - w.ax, qy = y - w.ay;
       const double along = qx * w.ex + qy * w.ey;
       if (along < 0 || along > w.L) continue;
-      const double off = std::abs(qx * w.nx + qy * w.ny);
-      if (off > w.reach) continue;
-      // In the plane normal to the rod: the ray's direction (d.n, d.z); its distance to the
-      // axis is |q.n| |d.z| / |(d.n, d.z)|; chord in that plane / |(d.n, d.z)| = 3-D length.
+      const double off = qx * w.nx + qy * w.ny;
+      if (std::abs(off) > w.reach) continue;
       const double dn = d.x() * w.nx + d.y() * w.ny;
-      const double s2 = dn * dn + d.z() * d.z();
-      const double h2 = off * off * cz * cz / s2;
-      if (h2 < w.rho2) acc += m.wire_mu_per_mm * 2 * std::sqrt((w.rho2 - h2) / s2);
+      acc += m.wire_mu_per_mm * (profile == WireProfile::Flat ? flat_chord(off, dn, d.z(), w.rho)
+                                                             : round_chord(off, dn, d.z(), w.rho2));
     }
     for (int i : dots[cell]) {
       const BoardDot& dot = b->dots[size_t(i)];
@@ -285,9 +315,10 @@ Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2
   return p;
 }
 
-double xray_line_integral(const Board& board, const Mat34& P_in, double u, double v) {
+double xray_line_integral(const Board& board, const Mat34& P_in, double u, double v,
+                          WireProfile profile) {
   Scene sc;
-  sc.build(board, 3.0);
+  sc.build(board, profile);
   Camera cam;
   cam.set(normalise_sign(P_in));
   double x, y;
@@ -300,10 +331,8 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
   const Mat34 P = normalise_sign(P_in);
   Camera cam;
   cam.set(P);
-  // A ray meets a rod at most rho / cos(incidence) from its axis in the plane: a reach of
-  // 3 rho covers incidences up to 70 degrees.
   Scene sc;
-  sc.build(board, 3.0);
+  sc.build(board, opt.wire_profile);
   const int W = opt.width, H = opt.height, S = opt.supersample;
   cv::Mat intensity(H, W, CV_32F);
   const double inv = 1.0 / (S * S);
@@ -362,16 +391,18 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
   const double top = double((1 << opt.bits) - 1), scale = opt.full_scale * top;
   cv::Mat out(H, W, opt.bits == 8 ? CV_8U : CV_16U);
   std::mt19937_64 rng(opt.seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::poisson_distribution<long long> quanta;
+  using Mean = std::poisson_distribution<long long>::param_type;
   for (int v = 0; v < H; ++v) {
     const float* in = intensity.ptr<float>(v);
     for (int u = 0; u < W; ++u) {
       double q = in[u];
-      if (opt.photons > 0) {  // quanta: mean N q, variance N q
-        const double n = opt.photons * q;
-        q = (n + std::sqrt(std::max(n, 0.0)) * gauss(rng)) / opt.photons;
-      }
-      const double val = std::clamp(std::round(q * scale), 0.0, top);
+      // Quanta counted by the detector after the blur (the detector's blur spreads the
+      // signal, the counting is per pixel): Poisson of mean N q.
+      const double n = opt.photons * q;
+      if (opt.photons > 0 && n > 0) q = double(quanta(rng, Mean(n))) / opt.photons;
+      double val = std::clamp(std::round(q * scale), 0.0, top);
+      if (opt.invert) val = top - val;
       if (opt.bits == 8)
         out.at<std::uint8_t>(v, u) = std::uint8_t(val);
       else

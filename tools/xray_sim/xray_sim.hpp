@@ -1,12 +1,13 @@
 // X-ray image renderer: images of a board (board/board.hpp) under a known 3x4 projection,
 // for testing the detector against truth. Per detector sample, the ray from the source is
 // intersected with the board plane analytically; wires are round rods (exact chord length
-// through a cylinder at any incidence), dots are discs (thickness / cos of incidence), the
-// substrate a slab. Beer-Lambert attenuation, Gaussian focal-spot + detector blur, quantum
-// (Poisson-like, Gaussian approximation) noise, 8..16-bit output. Optional image-
-// intensifier field (Intensifier): circular field, pincushion and S-distortion, rendered
-// by an inverse map per sample (output position -> undistorted position -> ray), so the
-// geometry stays exact. Optional collimator (lead shutters around a centred open
+// through a cylinder at any incidence) or flat bars of square cross-section (exact chord
+// through the box), dots are discs (thickness / cos of incidence), the substrate a slab.
+// Beer-Lambert attenuation, Gaussian focal-spot + detector blur, then Poisson quantum
+// noise on the blurred signal, then quantisation to 8..16 bits (optionally inverted).
+// Optional image-intensifier field (Intensifier): circular field, pincushion and
+// S-distortion, rendered by an inverse map per sample (output position -> undistorted
+// position -> ray), so the geometry stays exact. Optional collimator (lead shutters around a centred open
 // rectangle) and background clutter (smooth anatomy-like field, a table slab, straight
 // high-contrast bars), both off by default. Not modelled: scatter, heel effect.
 #pragma once
@@ -40,15 +41,27 @@ Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, i
 Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d& undistorted);
 Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2d& distorted);
 
+// The wires' cross-section. Round: a cylinder of diameter width_mm. Flat: a rectangular
+// bar width_mm wide and width_mm high (flat top and bottom, parallel to the board), its
+// centre on the board plane like the round wire's axis. Either way crossing wires
+// interpenetrate (their attenuations add).
+enum class WireProfile { Round, Flat };
+
 struct XrayOptions {
   int width = 1024, height = 1024;  // px
   int supersample = 3;              // samples per pixel along each axis (>= 1)
-  double photons = 20000.0;         // mean quanta per pixel with nothing in the beam; 0 = no noise
+  // Mean quanta per pixel with nothing in the beam; each pixel's count is drawn from a
+  // Poisson law of mean photons * (blurred transmission); 0 = no noise.
+  double photons = 20000.0;
   double focal_blur_px = 0.4;       // Gaussian sigma at the detector, px
   double detector_blur_px = 0.5;    // Gaussian sigma, px
   int bits = 14;                    // output range 0 .. 2^bits - 1 (8..16)
   double full_scale = 0.9;          // unattenuated signal as a fraction of the range
   std::uint64_t seed = 1;           // noise stream
+  WireProfile wire_profile = WireProfile::Round;
+  // true: the stored value is 2^bits - 1 - v (wires bright, as a display image), applied
+  // after quantisation so it is the exact complement of the image with invert = false.
+  bool invert = false;
   Intensifier intensifier;          // disabled: a flat panel
   // Collimator: open centred rectangle of this fraction of width and height, 0 = none.
   // Outside it the beam keeps kCollimatorTransmission, with a linear penumbra of
@@ -77,7 +90,8 @@ cv::Mat render_xray(const Board& board, const Mat34& P, const XrayOptions& opt);
 
 // The noise-free, unblurred line integral sum(mu * length) along the ray through pixel
 // (u, v) (single ray, no supersampling): for tests of the geometry.
-double xray_line_integral(const Board& board, const Mat34& P, double u, double v);
+double xray_line_integral(const Board& board, const Mat34& P, double u, double v,
+                          WireProfile profile = WireProfile::Round);
 
 // The collimator's transmission at pixel (u, v) (1 inside, kCollimatorTransmission far
 // outside; 1 everywhere when opt.collimate == 0), for tests.
