@@ -7,3 +7,14 @@ target_link_libraries(sim_test PRIVATE carm_sim carm_dataset carm_model cjson GT
 target_compile_definitions(sim_test PRIVATE CARM_SIM_EXE="$<TARGET_FILE:carm-sim>")
 add_dependencies(sim_test carm-sim)
 gtest_discover_tests(sim_test TEST_PREFIX "sim." DISCOVERY_TIMEOUT 30)
+# The X-ray renderer's physics (tools/xray_sim) against analytic chords, predicted widths, Poisson.
+add_executable(xray_conditions_test xray_conditions_test.cpp)
+target_link_libraries(xray_conditions_test PRIVATE carm_xray_sim carm_sim carm_board GTest::gtest_main)
+gtest_discover_tests(xray_conditions_test TEST_PREFIX "sim." DISCOVERY_TIMEOUT 30)
+# carm-xray-sim's condition options end to end (pixel pitch, --invert, refused values).
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+add_executable(xray_cli_test xray_cli_test.cpp)
+target_link_libraries(xray_cli_test PRIVATE carm_board carm_dataset cjson opencv_core opencv_imgcodecs GTest::gtest_main)
+target_compile_definitions(xray_cli_test PRIVATE CARM_XRAY_SIM_EXE="$<TARGET_FILE:carm-xray-sim>")
+add_dependencies(xray_cli_test carm-xray-sim)
+gtest_discover_tests(xray_cli_test TEST_PREFIX "sim." DISCOVERY_TIMEOUT 30)

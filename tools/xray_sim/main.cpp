@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool random = false, intensifier = false, dicom = false, monochrome1 = false;
   bool collimate_given = false, no_clutter_bars = false;
-  double pixel_mm = 0, wire_mm = 0;  // 0: the C-arm's pitch, the board file's wires
+  double pixel_mm = -1, wire_mm = -1;  // < 0: the C-arm's pitch, the board file's wires
   long long size_px = 0;             // 0: the C-arm's image size
   double sid = 1000;
   std::vector<Orientation> views = paper_grid();
@@ -185,8 +185,8 @@ int main(int argc, char** argv) {
       range_error("--photons", xo.photons, 0, 1e12),
       range_error("--blur", xo.detector_blur_px, 0, 100, "px"),
       range_error("--focal-blur", xo.focal_blur_px, 0, 100, "px"),
-      pixel_mm ? range_error("--pixel-mm", pixel_mm, kMinPixelMm, kMaxPixelMm, "mm") : "",
-      wire_mm ? range_error("--wire-mm", wire_mm, kMinWireMm, kMaxWireMm, "mm") : "",
+      pixel_mm != -1 ? range_error("--pixel-mm", pixel_mm, kMinPixelMm, kMaxPixelMm, "mm") : "",
+      wire_mm != -1 ? range_error("--wire-mm", wire_mm, kMinWireMm, kMaxWireMm, "mm") : "",
       range_error("--bits", xo.bits, 8, 16),
       collimate_given ? range_error("--collimate", xo.collimate, 0.05, 1) : "",
       range_error("--clutter", xo.clutter, 0, 20)};

@@ -176,6 +176,23 @@ struct Camera {
   }
 };
 
+// SplitMix64 (Steele, Lea, Flood 2014) as a standard uniform random bit generator: small
+// enough to seed afresh for every pixel, so a pixel's noise depends only on the seed, its
+// position and its mean (a Poisson draw takes a varying number of random numbers; with one
+// stream for the image, a shuttered pixel would shift the noise of every pixel after it).
+struct SplitMix64 {
+  using result_type = std::uint64_t;
+  std::uint64_t state;
+  static constexpr result_type min() { return 0; }
+  static constexpr result_type max() { return ~result_type(0); }
+  result_type operator()() {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  }
+};
+
 // The ray through a pixel goes from the source along +Minv (u, v, 1) when det(M) > 0; a P of
 // the opposite overall sign describes the same camera.
 Mat34 normalise_sign(const Mat34& P) {
@@ -390,9 +407,6 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
     cv::GaussianBlur(intensity, intensity, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
   const double top = double((1 << opt.bits) - 1), scale = opt.full_scale * top;
   cv::Mat out(H, W, opt.bits == 8 ? CV_8U : CV_16U);
-  std::mt19937_64 rng(opt.seed);
-  std::poisson_distribution<long long> quanta;
-  using Mean = std::poisson_distribution<long long>::param_type;
   for (int v = 0; v < H; ++v) {
     const float* in = intensity.ptr<float>(v);
     for (int u = 0; u < W; ++u) {
@@ -400,7 +414,13 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
       // Quanta counted by the detector after the blur (the detector's blur spreads the
       // signal, the counting is per pixel): Poisson of mean N q.
       const double n = opt.photons * q;
-      if (opt.photons > 0 && n > 0) q = double(quanta(rng, Mean(n))) / opt.photons;
+      if (opt.photons > 0 && n > 0) {
+        SplitMix64 rng{opt.seed * 0xd1b54a32d192ed03ull + std::uint64_t(v) * W + u};
+        rng();  // one step mixes the seed and position into the state
+        // A fresh distribution too: libstdc++'s keeps a cached normal deviate between calls.
+        std::poisson_distribution<long long> quanta(n);
+        q = double(quanta(rng)) / opt.photons;
+      }
       double val = std::clamp(std::round(q * scale), 0.0, top);
       if (opt.invert) val = top - val;
       if (opt.bits == 8)
