@@ -1,2 +1,10 @@
 add_executable(carm_bench_detect bench_detect.cpp)
 target_link_libraries(carm_bench_detect PRIVATE carm_detect carm_xray_sim carm_sim carm_board opencv_calib3d opencv_imgproc)
+# Detection under other renderers' and real systems' conditions (issue 11): a table per
+# condition. Not a test: `cmake --build build --target bench_detect_conditions`.
+add_custom_target(bench_detect_conditions
+  COMMAND ${CARM_VENV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/conditions.py
+          --bin $<TARGET_FILE_DIR:carm-detect> --work ${CMAKE_BINARY_DIR}/bench_conditions --fit
+  DEPENDS carm-sim carm-xray-sim carm-detect carm-fit carm-board
+  USES_TERMINAL
+  COMMENT "bench/detect/conditions.py: detection under the conditions of issue 11")
