@@ -1,6 +1,7 @@
 # Command-line front ends, the simulator and the blob decoder.
 if(CARM_BUILD_FITTER)
   add_subdirectory(cli_options) # usage_error / number, shared by the tools' mains
+  add_subdirectory(detect_options) # the detection flags of carm-detect and carm-fit
   add_subdirectory(carm_fit)   # carm-fit, the calibration command line
   add_subdirectory(sim)        # carm_sim, the simulator library
   add_subdirectory(carm_sim)   # carm-sim, its command line

@@ -11,6 +11,7 @@
 #include "detect/crossings.hpp"
 #include "detect/flatten.hpp"
 #include "detect/grid.hpp"
+#include "detect/search.hpp"
 #include "imageio/imageio.hpp"
 
 namespace carm::fit {
@@ -50,17 +51,26 @@ bool arm_reach(const std::vector<Node>& nodes, int i, double reach[2]) {
 
 ViewDetection detect_view(const cv::Mat& image, const Board& board, const DetectOptions& opt) {
   opt.validate();
-  ViewDetection det;
   if (image.empty() || image.channels() != 1) {
+    ViewDetection det;
     det.reason = "not a single-channel image";
     return det;
   }
   cv::Mat f;
   image.convertTo(f, CV_32F);
-  if (!opt.wires_dark) f = -f;
+  return detail::detect_scale_free(f, board, opt);
+}
+
+namespace detail {
+
+ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
+                              double w_start, bool reestimate) {
+  ViewDetection det;
+  const cv::Mat& f = f_dark;
+  const cv::Size image_size = f.size();
   WireImage c;
   c.min_contrast_sigma = opt.min_contrast_sigma;
-  double w = opt.wire_width_px > 0 ? opt.wire_width_px : 3.0;
+  double w = w_start;
   Candidates s1;
   std::vector<int> comp;
   for (int attempt = 0; attempt < 2; ++attempt) {
@@ -88,27 +98,27 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
       det.n_crossings = int(nodes.size());
       return det;
     }
-    // Wire width, when not given: the half-maximum width of wire profiles half way between
-    // linked crossings (on up to 60 links). Only a clearly different width (1.4x) is acted
-    // on: everything is then redone once at that width.
-    if (opt.wire_width_px == 0 && attempt == 0) {
-      std::vector<double> widths;
-      const size_t stride = std::max<size_t>(1, comp.size() / 60);
-      for (size_t k = 0; k < comp.size(); k += stride) {
-        const Node& a = nodes[size_t(comp[k])];
-        for (int sl : {0, 2}) {
-          if (a.link[sl] < 0) continue;
-          const Eigen::Vector2d step = nodes[size_t(a.link[sl])].x - a.x;
-          const double D = wire_diameter(c, a.x + 0.5 * step, step.normalized(), 0.3 * step.norm());
-          if (std::isfinite(D)) widths.push_back(D);
-        }
+    // The wires' diameter: the half-maximum width of wire profiles half way between linked
+    // crossings (on up to 60 links), reported. When the width was not given, only a clearly
+    // different one (1.4x) is acted on: everything is then redone once at that width (the
+    // filters sized at 3/4 of it).
+    std::vector<double> widths;
+    const size_t stride = std::max<size_t>(1, comp.size() / 60);
+    for (size_t k = 0; k < comp.size(); k += stride) {
+      const Node& a = nodes[size_t(comp[k])];
+      for (int sl : {0, 2}) {
+        if (a.link[sl] < 0) continue;
+        const Eigen::Vector2d step = nodes[size_t(a.link[sl])].x - a.x;
+        const double D = wire_diameter(c, a.x + 0.5 * step, step.normalized(), 0.3 * step.norm());
+        if (std::isfinite(D)) widths.push_back(D);
       }
-      if (widths.size() >= 10) {
-        const double w_est = std::max(1.5, median(widths));
-        if (w_est >= 1.4 * w || w_est <= w / 1.4) {
-          w = w_est;
-          continue;
-        }
+    }
+    det.wire_diameter_px = widths.size() >= 10 ? median(widths) : 0.0;
+    if (reestimate && attempt == 0 && det.wire_diameter_px > 0) {
+      const double w_est = std::max(1.5, kFilterWidthPerDiameter * det.wire_diameter_px);
+      if (w_est >= 1.4 * w || w_est <= w / 1.4) {
+        w = w_est;
+        continue;
       }
     }
     // Refine every grid node with arms reaching 70% of the way to its neighbours.
@@ -193,7 +203,7 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
       bxy.emplace_back(X.x(), X.y());
       im.emplace_back(p.u, p.v);
     }
-    det.dewarp = fit_dewarp(bxy, im, image.cols, image.rows, opt.dewarp_options);
+    det.dewarp = fit_dewarp(bxy, im, image_size.width, image_size.height, opt.dewarp_options);
     if (!det.dewarp.ok) {
       det.reason = det.dewarp.reason;
       det.points.clear();
@@ -264,6 +274,8 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
   det.ok = true;
   return det;
 }
+}  // namespace detail
+
 Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
                        const DetectOptions& opt) {
   return detect_dataset(images, board, opt, {}, nullptr, nullptr, nullptr);
@@ -320,7 +332,12 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
       }
     }
     DetectOptions o = opt;
+    // A DICOM photometric tag gives the polarity (MONOCHROME1 stores it inverted); only
+    // files without one (PNG, TIFF) have it decided from the image.
     if (opt.auto_polarity && meta.photometric == "MONOCHROME1") o.wires_dark = !opt.wires_dark;
+    if (opt.auto_polarity &&
+        (meta.photometric == "MONOCHROME1" || meta.photometric == "MONOCHROME2"))
+      o.polarity_from_image = false;
     for (size_t fr = 0; fr < frames.size(); ++fr) {
       const std::string name = frames.size() > 1 ? path + " frame " + std::to_string(fr + 1) : path;
       ViewDetection det = detect_view(frames[fr], board, o);

@@ -19,9 +19,12 @@
 namespace carm::fit {
 
 struct DetectOptions {
-  double wire_width_px = 0;        // projected wire width; 0 = estimated from the image
+  double wire_width_px = 0;        // projected wire width; 0 = estimated from the image (scale.hpp)
   bool wires_dark = true;          // wires attenuate: darker than the background (raw X-ray)
-  bool auto_polarity = true;       // DICOM MONOCHROME1 flips wires_dark (carm-detect)
+  bool auto_polarity = true;       // a DICOM photometric tag fixes the polarity (MONOCHROME1 flips)
+  // wires_dark is only the first guess: the other polarity is tried when it finds no board
+  // (a file without a photometric tag). False: as given (--wires-bright, --wires-dark).
+  bool polarity_from_image = true;
   double min_contrast_sigma = 4;   // arm dips must exceed this many noise sigmas
   int min_cells = 16;              // coded cells that must be seen to label a view
   double max_homography_px = 1.5;  // labelled points farther than this from one homography: dropped
@@ -52,7 +55,9 @@ struct ViewDetection {
   double local_fit_rms_px = 0;                // mean over points
   double homography_rms_px = 0;               // labelled points vs one board->image homography
   double coverage = 0;                        // fraction of the board's control points found
-  double wire_width_px = 0;                   // the width used
+  double wire_width_px = 0;                   // the width the filters were sized by, px
+  double wire_diameter_px = 0;  // the wires' measured diameter (profile FWHM), 0 = too few
+  bool wires_dark = true;                     // the polarity used
   DewarpResult dewarp;  // with DetectOptions::dewarp: the fit (points are then undistorted)
 };
 

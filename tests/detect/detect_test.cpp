@@ -181,9 +181,9 @@ TEST(Detect, MirroredRotatedAndCroppedViewsAreLabelledOrRefused) {
   EXPECT_GE(labelled, 2);
 }
 
-// The wire width the detector works at, estimated from the image: against the projected
-// diameter of the board's wires (truth from the geometry), for 1 mm wires and for a board
-// with 2 mm wires, which a first pass at the default 3 px must notice. (Labelling 2 mm
+// The wires' diameter the detector measures in the image (ViewDetection::wire_diameter_px;
+// its filters are sized at 3/4 of it): against the projected diameter of the board's wires
+// (truth from the geometry), for 1 mm wires and for a board with 2 mm wires. (Labelling 2 mm
 // wires with 1 mm dots is not asked for: the blur the wide wires need blurs the dots away.)
 TEST(Detect, WireWidthIsEstimatedFromTheImage) {
   const Mat34 P = default_carm().P(20, 10, 1000);
@@ -200,7 +200,7 @@ TEST(Detect, WireWidthIsEstimatedFromTheImage) {
     Board b = default_board();
     derive_regular_board(&b, wire_mm, 3.0);
     const ViewDetection d = detect_view(render_xray(b, Pc, o), b, DetectOptions());
-    EXPECT_NEAR(d.wire_width_px, wire_mm * px_per_mm, 0.2 * wire_mm * px_per_mm) << wire_mm;
+    EXPECT_NEAR(d.wire_diameter_px, wire_mm * px_per_mm, 0.2 * wire_mm * px_per_mm) << wire_mm;
   }
 }
 

@@ -12,9 +12,12 @@
 
 #include "board/board.hpp"
 #include "cli_options/cli_options.hpp"
+#include "angles_from.hpp"
 #include "dataset/dataset.hpp"
+#include "dataset/dataset_json.hpp"
 #include "dataset/physical_ranges.hpp"
 #include "detect/detect.hpp"
+#include "detect_options/detect_options.hpp"
 #include "imageio/imageio.hpp"
 #include "util/option_range.hpp"
 #include "util/output_set.hpp"
@@ -24,7 +27,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kUsage =
+const std::string kUsage = std::string(
     "usage: carm-detect [options] IMAGE|FOLDER ... -o DATASET.json\n"
     "Finds and labels the board's wire crossings in every image (PNG, TIFF, DICOM; every\n"
     "frame of a multi-frame DICOM is one view) and writes a dataset. The dataset and the\n"
@@ -34,17 +37,15 @@ const char* kUsage =
     "  --alpha DEG, --beta DEG, --sid MM\n"
     "                       angles/SID for files that lack the DICOM tags (all such files)\n"
     "  --angles-from FILE   take each image's angles/SID from the view of this dataset whose\n"
-    "                       \"image\" has the same file name (e.g. carm-xray-sim's dataset.json)\n"
-    "  --wire-width PX      projected wire width (default: estimated)\n"
-    "  --wires-bright       wires brighter than the background (inverted display images)\n"
-    "  --draw DIR           write an overlay PNG per view into DIR\n"
-    "  --dewarp             image intensifier: fit and remove the distortion per view from\n"
-    "                       the crossings (docs/detection.md); the dataset says \"dewarped\"\n"
+    "                       \"image\" has the same file name: carm-xray-sim's dataset.json,\n"
+    "                       or an image-only dataset (views with \"image\" and angles only)\n"
+    "  --draw DIR           write an overlay PNG per view into DIR\n") +
+    detect_options_usage(23) +
     "  -h, --help           this text\n"
     "Exit status: 0 = dataset written, 1 = no view usable, an input error or a failed\n"
     "write, 2 = usage or a refused output path.\n";
 
-const carm::cli::Program kCli{"carm-detect", kUsage};
+const carm::cli::Program kCli{"carm-detect", kUsage.c_str()};
 
 // The overlay names of `files` in `dir`: one per view, "_fK" for the frames of a
 // multi-frame DICOM (its header tells how many, without decoding the pixels).
@@ -76,11 +77,20 @@ int main(int argc, char** argv) {
                      std::numeric_limits<double>::quiet_NaN(),
                      std::numeric_limits<double>::quiet_NaN()};
   DetectOptions opt;
-  bool wire_width_given = false;
+  const std::vector<std::string> args(argv, argv + argc);
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string { return kCli.value(argc, argv, &i); };
-    if (a == "-o" || a == "--out")
+    std::size_t k = std::size_t(i);
+    bool detect_option = false;
+    try {
+      detect_option = parse_detect_option(args, &k, &opt);
+    } catch (const DetectOptionError& e) {
+      kCli.usage_error(e.what());
+    }
+    if (detect_option)
+      i = int(k);
+    else if (a == "-o" || a == "--out")
       out = val();
     else if (a == "--phantom")
       phantom = val();
@@ -90,18 +100,12 @@ int main(int argc, char** argv) {
       geo.beta_deg = kCli.number(a, val());
     else if (a == "--sid")
       geo.sid_mm = kCli.number(a, val());
-    else if (a == "--wire-width")
-      opt.wire_width_px = kCli.number(a, val()), wire_width_given = true;
-    else if (a == "--wires-bright")
-      opt.wires_dark = false;
-    else if (a == "--dewarp")
-      opt.dewarp = true;
     else if (a == "--draw")
       draw = val();
     else if (a == "--angles-from")
       angles_from = val();
     else if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
+      std::fputs(kUsage.c_str(), stdout);
       return 0;
     } else if (!a.empty() && a[0] == '-')
       kCli.usage_error("unknown option \"" + a + "\"");
@@ -116,8 +120,7 @@ int main(int argc, char** argv) {
                                          kAlphaMaxAbsDeg, "deg")),
         given(geo.beta_deg,
               range_error("--beta", geo.beta_deg, -kBetaMaxAbsDeg, kBetaMaxAbsDeg, "deg")),
-        given(geo.sid_mm, range_error("--sid", geo.sid_mm, kSidMinMm, kSidMaxMm, "mm")),
-        wire_width_given ? range_error("--wire-width", opt.wire_width_px, 0.5, 100, "px") : ""})
+        given(geo.sid_mm, range_error("--sid", geo.sid_mm, kSidMinMm, kSidMaxMm, "mm"))})
     if (!b.empty()) kCli.usage_error(b);
   if (inputs.empty()) kCli.usage_error("no image given");
   OutputSet output("carm-detect");
@@ -153,12 +156,13 @@ int main(int argc, char** argv) {
     output.lock();
     const Board board = phantom.empty() ? default_board() : read_board(phantom);
     std::vector<DetectGeometry> geos(files.size(), geo);
+    AnglesSource ref;
     if (!angles_from.empty()) {
-      const Dataset ref = read_dataset(angles_from);
+      ref = read_angles_source(angles_from);
       for (size_t i = 0; i < files.size(); ++i) {
         const std::string name = fs::path(files[i]).filename().string();
         bool found = false;
-        for (const DatasetView& v : ref.views)
+        for (const ViewAngles& v : ref.views)
           if (!v.image.empty() && fs::path(v.image).filename().string() == name) {
             geos[i] = {v.alpha_deg, v.beta_deg, v.sid_mm};
             found = true;
@@ -172,7 +176,7 @@ int main(int argc, char** argv) {
     std::vector<ViewDetection> dets;
     Dataset d = detect_dataset(files, board, opt, geos, print_line, nullptr, &dets);
     if (!angles_from.empty() && d.pixel_spacing_mm == 0)
-      d.pixel_spacing_mm = read_dataset(angles_from).pixel_spacing_mm;
+      d.pixel_spacing_mm = ref.pixel_spacing_mm;
     if (!draw.empty()) {
       size_t k = 0;
       for (const std::string& f : files)
@@ -195,7 +199,7 @@ int main(int argc, char** argv) {
     // and tags the run went on without (an empty pitch tag).
     for (const std::string& w : d.warnings) std::fprintf(stderr, "carm-detect: %s\n", w.c_str());
     if (d.views.empty()) {
-      std::fprintf(stderr, "carm-detect: no image had a usable board; %s\n",
+      std::fprintf(stderr, "carm-detect: %s\n%s\n", refusal_summary(dets, opt).c_str(),
                    output.written_line().c_str());
       return 1;
     }

@@ -1,5 +1,7 @@
 #include "args.hpp"
 
+#include "detect_options/detect_options.hpp"
+
 #include <cerrno>
 #include <cstdlib>
 #include <limits>
@@ -51,7 +53,15 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       if (i + 1 >= args.size()) throw UsageError(opt + " needs a value");
       return args[++i];
     };
-    if (a == "-h" || a == "--help") {
+    bool detect_option = false;
+    try {
+      detect_option = parse_detect_option(args, &i, &o.detect);
+    } catch (const DetectOptionError& e) {
+      throw UsageError(e.what());
+    }
+    if (detect_option) {
+      o.detect_options_given = true;
+    } else if (a == "-h" || a == "--help") {
       o.help = true;
     } else if (a == "-o" || a == "--output") {
       o.output = value(a);
@@ -63,8 +73,6 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       o.truth = value(a);
     } else if (a == "--phantom") {
       o.phantom = value(a);
-    } else if (a == "--dewarp") {
-      o.dewarp = true;
     } else if (a == "--deg") {
       const std::string v = value(a);
       const std::size_t comma = v.find(',');
@@ -134,11 +142,9 @@ Options:
                            docs/model.md) or the input checks find the angles, SIDs or
                            phantom implausible; the findings go into the report's notes
   --phantom BOARD.json     image input: the board (default: the paper's board, docs/board.md)
-  --dewarp                 image input: fit and remove image-intensifier distortion per
-                           view (flat panels: leave it off); recorded in the blob
   -q, --quiet              print errors only
   -h, --help               this text
-
+)" + std::string("Detection options (image input only):\n") + detect_options_usage(27) + R"(
 Output: progress on stderr, a summary on stdout. The four files appear together or not
 at all: on any failure nothing is written.
 

@@ -1,6 +1,7 @@
 // Command line of carm-fit (see usage_text() and docs/usage.md).
 #pragma once
 
+#include "detect/detect.hpp"
 #include "model/model.hpp"
 
 #include <cstdint>
@@ -17,7 +18,8 @@ struct CliOptions {
   std::string report;                 // R.json; default: MODEL.report.json beside the blob
   std::string truth;                  // TRUTH.json of carm-sim; empty: none
   std::string phantom;                // BOARD.json for image input; empty: the default board
-  bool dewarp = false;                // image input: image-intensifier dewarp per view
+  DetectOptions detect;               // image input: detection options (detect_options.hpp)
+  bool detect_options_given = false;  // any of them on the command line
   std::optional<ModelKind> kind;      // empty: the most general model the data supports
   int deg_u = -1, deg_v = -1;         // -1: chosen by cross-validation
   std::uint32_t seed = 1;

@@ -1,6 +1,7 @@
 #include "image_input.hpp"
 
 #include "board/board.hpp"
+#include "detect_options/detect_options.hpp"
 #include "imageio/imageio.hpp"
 
 #include <algorithm>
@@ -64,18 +65,20 @@ bool find_image_folder(const std::string& path, ImageInput* in) {
   return true;
 }
 
-Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path, bool dewarp,
-                           bool quiet) {
+Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path,
+                           const DetectOptions& opt, bool quiet) {
   const Board board = phantom_path.empty() ? default_board() : read_board(phantom_path);
   if (!in.skipped.empty() && !quiet) std::fprintf(stderr, "carm-fit: %s\n", in.skipped.c_str());
   if (phantom_path.empty() && !quiet)
     std::fprintf(stderr, "carm-fit: no --phantom given: detecting the default board "
                          "(docs/board.md); pass --phantom BOARD.json for another\n");
-  DetectOptions opt;
-  opt.dewarp = dewarp;
   opt.validate();
-  return detect_dataset(in.files, board, opt, in.geometry, quiet ? nullptr : print_line,
-                        nullptr, nullptr);
+  std::vector<ViewDetection> dets;
+  Dataset d = detect_dataset(in.files, board, opt, in.geometry, quiet ? nullptr : print_line,
+                             nullptr, &dets);
+  // Not "no motion views" from the fit: why detection found nothing, over all images.
+  if (d.views.empty() && !dets.empty()) throw DatasetError(refusal_summary(dets, opt));
+  return d;
 }
 
 }  // namespace carm::fit

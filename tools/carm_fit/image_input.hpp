@@ -28,9 +28,11 @@ bool find_image_folder(const std::string& path, ImageInput* in);
 ImageInput image_input_from_views(const std::vector<ImageView>& views);
 
 // Detects every image with the board (`phantom_path`, or the paper's default board when
-// empty). Prints one line per image unless quiet. Views without a usable board are left
-// out with a warning in the dataset; too few left is an error of the fit, not of this.
+// empty) and the detection options of the command line. Prints one line per image unless
+// quiet. Views without a usable board are left out with a warning in the dataset; too
+// few left is an error of the fit, not of this. When no view is usable, throws
+// DatasetError with refusal_summary (the most common refusal and what to try).
 Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path,
-                           bool dewarp, bool quiet);
+                           const DetectOptions& opt, bool quiet);
 
 }  // namespace carm::fit

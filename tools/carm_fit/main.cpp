@@ -142,7 +142,7 @@ int run(const CliOptions& cli, OutputSet& out) {
     }
   }
   // DatasetError names file/view/field; detection names each image it could not use.
-  Dataset data = from_images ? detect_image_input(images, cli.phantom, cli.dewarp, cli.quiet)
+  Dataset data = from_images ? detect_image_input(images, cli.phantom, cli.detect, cli.quiet)
                               : dataset_from_json(*file.json, cli.dataset);
   file.json.reset();  // the tree of a large dataset is not needed past this point
   if (from_images) {  // the file reader ran these already; detected points need them too
@@ -150,8 +150,9 @@ int run(const CliOptions& cli, OutputSet& out) {
     check_dataset_physics(data);
   }
   for (const std::string& w : data.warnings) std::cerr << "carm-fit: warning: " << w << "\n";
-  if (!from_images && (!cli.phantom.empty() || cli.dewarp))
-    throw UsageError("--phantom and --dewarp apply to image input only; " + cli.dataset +
+  if (!from_images && (!cli.phantom.empty() || cli.detect_options_given))
+    throw UsageError("--phantom and the detection options (--wire-width, --wires-bright, "
+                     "--wires-dark, --dewarp) apply to image input only; " + cli.dataset +
                      " already holds points");
 
   std::optional<Truth> truth;

@@ -1,0 +1,60 @@
+#include "detect/search.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "detect/scale.hpp"
+
+namespace carm::fit::detail {
+
+ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const DetectOptions& opt) {
+  const bool width_given = opt.wire_width_px > 0;
+  std::vector<bool> polarities{opt.wires_dark};
+  if (opt.polarity_from_image) polarities.push_back(!opt.wires_dark);
+  WireScale est;
+  if (!width_given || polarities.size() > 1) est = estimate_wire_scale(f);
+  // The polarity with clearly the stronger ridges first: only the order (the time) follows
+  // from it, both are tried.
+  if (polarities.size() > 1) {
+    const double first = opt.wires_dark ? est.strength_dark : est.strength_bright;
+    const double other = opt.wires_dark ? est.strength_bright : est.strength_dark;
+    if (other > 1.5 * first) polarities = {!opt.wires_dark, opt.wires_dark};
+  }
+  ViewDetection first_refusal;
+  std::string tried;
+  for (size_t pi = 0; pi < polarities.size(); ++pi) {
+    const bool dark = polarities[pi];
+    cv::Mat f_dark = dark ? f : cv::Mat(-f);
+    std::vector<double> widths;
+    if (width_given) {
+      widths = {opt.wire_width_px};
+    } else {
+      // Each peak of the ridge response (thinnest first), then 1.5x either side of the
+      // first: the estimate is good to about 30 % (flat wires, blur, a pyramid step).
+      for (double e : dark ? est.widths_dark : est.widths_bright)
+        if (widths.size() < 2) widths.push_back(std::clamp(kFilterWidthPerDiameter * e, 1.5, 40.0));
+      if (widths.empty()) widths.push_back(3.0);
+      widths.push_back(std::min(40.0, 1.5 * widths[0]));
+      widths.push_back(std::max(1.5, widths[0] / 1.5));
+    }
+    std::string ws;
+    for (double w : widths) {
+      ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given);
+      det.wires_dark = dark;
+      if (det.ok) return det;
+      if (first_refusal.reason.empty()) first_refusal = det;
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%s%.1f", ws.empty() ? "" : ", ", w);
+      ws += buf;
+    }
+    tried += (tried.empty() ? "" : "; ") + std::string(dark ? "wires dark" : "wires bright") +
+             " at " + ws + " px";
+  }
+  first_refusal.reason += " [tried " + tried + "]";
+  return first_refusal;
+}
+
+}  // namespace carm::fit::detail
