@@ -31,6 +31,63 @@ struct Cell {
 
 }  // namespace
 
+bool code_margin_ok(int best, int second, int n) {
+  return second >= 2 * best + 2 && best <= int(kMaxMisreadFraction * double(n));
+}
+
+CodePlacement place_on_code(const std::vector<CellBit>& cells, const CellCode& code) {
+  CodePlacement out;
+  // Every placement of the read cells on the board's code: 8 symmetries x offsets.
+  const int CR = code.rows, CC = code.cols;
+  int best = 1 << 30, second = 1 << 30, best_s = -1;
+  Eigen::Vector2i best_T(0, 0);
+  for (int s = 0; s < 8; ++s) {
+    const Eigen::Matrix2i A = symmetry_matrix(s);
+    // Cell centre p = (gi + .5, gj + .5) -> board cell = A p - .5 + T; in doubled units.
+    std::vector<Eigen::Vector2i> q;
+    int rmin = 1 << 30, rmax = -(1 << 30), cmin = 1 << 30, cmax = -(1 << 30);
+    for (const CellBit& cl : cells) {
+      const Eigen::Vector2i p2(2 * cl.gi + 1, 2 * cl.gj + 1);
+      const Eigen::Vector2i a2 = A * p2;  // odd
+      const Eigen::Vector2i base((a2.x() - 1) / 2, (a2.y() - 1) / 2);
+      q.push_back(base);
+      rmin = std::min(rmin, base.x());
+      rmax = std::max(rmax, base.x());
+      cmin = std::min(cmin, base.y());
+      cmax = std::max(cmax, base.y());
+    }
+    for (int tr = -rmin; tr + rmax < CR; ++tr)
+      for (int tc = -cmin; tc + cmax < CC; ++tc) {
+        int e = 0;
+        for (size_t k = 0; k < cells.size() && e < second; ++k)
+          e += int(code.at(q[k].x() + tr, q[k].y() + tc)) != cells[k].bit;
+        if (e < best) {
+          second = best;
+          best = e;
+          best_s = s;
+          best_T = Eigen::Vector2i(tr, tc);
+        } else if (e < second)
+          second = e;
+      }
+  }
+  out.best = best;
+  out.second = second;
+  if (best_s < 0) {
+    out.reason = "the seen cells span more than the board";
+    return out;
+  }
+  if (!code_margin_ok(best, second, int(cells.size()))) {
+    out.reason = "dot code ambiguous: best placement " + std::to_string(best) +
+                 " mismatches, next " + std::to_string(second) + " over " +
+                 std::to_string(cells.size()) + " cells";
+    return out;
+  }
+  out.ok = true;
+  out.symmetry = best_s;
+  out.T = best_T;
+  return out;
+}
+
 CodeLabel label_from_code(const WireImage& c, const std::vector<Node>& nodes,
                           const std::vector<int>& grid, const Board& board, int min_cells) {
   CodeLabel out;
@@ -148,53 +205,17 @@ CodeLabel label_from_code(const WireImage& c, const std::vector<Node>& nodes,
     out.reason = "too few cells read with confidence (" + std::to_string(known.size()) + ")";
     return out;
   }
-  // Every placement of the seen cells on the board's code: 8 symmetries x offsets.
-  const int CR = board.code.rows, CC = board.code.cols;
-  int best = 1 << 30, second = 1 << 30, best_s = -1;
-  Eigen::Vector2i best_T(0, 0);
-  for (int s = 0; s < 8; ++s) {
-    const Eigen::Matrix2i A = symmetry_matrix(s);
-    // Cell centre p = (gi + .5, gj + .5) -> board cell = A p - .5 + T; in doubled units.
-    std::vector<Eigen::Vector2i> q;
-    int rmin = 1 << 30, rmax = -(1 << 30), cmin = 1 << 30, cmax = -(1 << 30);
-    for (const Cell& cl : known) {
-      const Eigen::Vector2i p2(2 * cl.gi + 1, 2 * cl.gj + 1);
-      const Eigen::Vector2i a2 = A * p2;  // odd
-      const Eigen::Vector2i base((a2.x() - 1) / 2, (a2.y() - 1) / 2);
-      q.push_back(base);
-      rmin = std::min(rmin, base.x());
-      rmax = std::max(rmax, base.x());
-      cmin = std::min(cmin, base.y());
-      cmax = std::max(cmax, base.y());
-    }
-    for (int tr = -rmin; tr + rmax < CR; ++tr)
-      for (int tc = -cmin; tc + cmax < CC; ++tc) {
-        int e = 0;
-        for (size_t k = 0; k < known.size() && e < second; ++k)
-          e += int(board.code.at(q[k].x() + tr, q[k].y() + tc)) != known[k].bit;
-        if (e < best) {
-          second = best;
-          best = e;
-          best_s = s;
-          best_T = Eigen::Vector2i(tr, tc);
-        } else if (e < second)
-          second = e;
-      }
-  }
-  out.errors = best;
-  out.second_best = second;
-  if (best_s < 0) {
-    out.reason = "the seen cells span more than the board";
+  std::vector<CellBit> bits;
+  for (const Cell& cl : known) bits.push_back({cl.gi, cl.gj, cl.bit});
+  const CodePlacement pl = place_on_code(bits, board.code);
+  out.errors = pl.best;
+  out.second_best = pl.second;
+  if (!pl.ok) {
+    out.reason = pl.reason;
     return out;
   }
-  // Accept only a placement that a handful of misread dots could not have produced from
-  // another one: second >= 2 best + 2 (and a small error fraction).
-  if (!(second >= 2 * best + 2) || best > int(0.05 * double(known.size()))) {
-    out.reason = "dot code ambiguous: best placement " + std::to_string(best) +
-                 " mismatches, next " + std::to_string(second) + " over " +
-                 std::to_string(known.size()) + " cells";
-    return out;
-  }
+  const int best_s = pl.symmetry;
+  const Eigen::Vector2i best_T = pl.T;
   out.symmetry = best_s;
   // Labels: crossing (gi, gj) -> board (row, col) = A (gi, gj) + T, in the same units, since
   // the map sends cell centre p to A p + T = board cell + (.5, .5).
