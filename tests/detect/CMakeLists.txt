@@ -21,3 +21,4 @@ add_test(NAME detect_cli_image_folder COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_executable(code_margin_test code_margin_test.cpp)
 target_link_libraries(code_margin_test PRIVATE carm_detect carm_board GTest::gtest_main)
 gtest_discover_tests(code_margin_test DISCOVERY_TIMEOUT 30)
+add_test(NAME detect_cli_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_options_test.sh $<TARGET_FILE_DIR:carm-detect>)
