@@ -64,7 +64,7 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
 namespace detail {
 
 ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
-                              double w_start, bool reestimate) {
+                              double w_start, bool reestimate, double reestimate_fraction) {
   ViewDetection det;
   const cv::Mat& f = f_dark;
   const cv::Size image_size = f.size();
@@ -115,7 +115,7 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
     }
     det.wire_diameter_px = widths.size() >= 10 ? median(widths) : 0.0;
     if (reestimate && attempt == 0 && det.wire_diameter_px > 0) {
-      const double w_est = std::max(1.5, kFilterWidthPerDiameter * det.wire_diameter_px);
+      const double w_est = std::max(1.5, reestimate_fraction * det.wire_diameter_px);
       if (w_est >= 1.4 * w || w_est <= w / 1.4) {
         w = w_est;
         continue;

@@ -32,17 +32,24 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     if (width_given) {
       widths = {opt.wire_width_px};
     } else {
-      // Each peak of the ridge response (thinnest first), then 1.5x either side of the
-      // first: the estimate is good to about 30 % (flat wires, blur, a pyramid step).
+      // Each peak of the ridge response (thinnest first), then the first at the full
+      // diameter (thin wires in noise), 2x and 2/3: the estimate is good to about 30 %
+      // (flat wires, blur, a pyramid step).
       for (double e : dark ? est.widths_dark : est.widths_bright)
         if (widths.size() < 2) widths.push_back(std::clamp(kFilterWidthPerDiameter * e, 1.5, 40.0));
       if (widths.empty()) widths.push_back(3.0);
-      widths.push_back(std::min(40.0, 1.5 * widths[0]));
-      widths.push_back(std::max(1.5, widths[0] / 1.5));
+      const double w0 = widths[0];
+      for (double f : {1.0 / kFilterWidthPerDiameter, 2.0, 1.0 / 1.5})
+        widths.push_back(std::clamp(f * w0, 1.5, 40.0));
     }
+    // The former default as the last try: 3 px, redone at the full measured diameter.
+    const size_t legacy = !width_given && pi == 0 ? widths.size() : size_t(-1);
+    if (legacy != size_t(-1)) widths.push_back(3.0);
     std::string ws;
-    for (double w : widths) {
-      ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given);
+    for (size_t k = 0; k < widths.size(); ++k) {
+      const double w = widths[k];
+      ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given,
+                                          k == legacy ? 1.0 : kFilterWidthPerDiameter);
       det.wires_dark = dark;
       if (det.ok) return det;
       if (first_refusal.reason.empty()) first_refusal = det;

@@ -14,18 +14,22 @@ namespace carm::fit::detail {
 
 // The filters (smoothing, ring, profiles) are sized at 3/4 of the wire's measured diameter:
 // on rendered round wires of 3.5 and 5 px that gave an rms of 0.017 px against 0.022 -
-// 0.025 px at the full diameter, with as many points labelled.
+// 0.025 px at the full diameter, with as many points labelled (at 20000 quanta; at 3000,
+// 4 px flat wires: 0.051 against 0.067 px). Thin wires in noise (2 px, 3000 quanta) are
+// found only at the full diameter (14 of 14 views against 1): the search tries it second.
 constexpr double kFilterWidthPerDiameter = 0.75;
 
 // One run of the pipeline on `f_dark` (CV_32F, wires dark) starting at wire width
-// `w_start` px; `reestimate`: redo once at the wires' measured width when it differs by
-// 1.4x (detect.cpp).
+// `w_start` px; `reestimate`: redo once at `reestimate_fraction` of the wires' measured
+// diameter when that differs by 1.4x (detect.cpp).
 ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
-                              double w_start, bool reestimate);
+                              double w_start, bool reestimate,
+                              double reestimate_fraction = kFilterWidthPerDiameter);
 
 // `f`: CV_32F as stored. Tries the polarity opt.wires_dark first (then the other, unless
-// opt.polarity_from_image is false), and the given width or the estimated one, then 1.5x
-// wider and narrower. Returns the first labelled view, or the first attempt's refusal
+// opt.polarity_from_image is false), and the given width, or the estimated one(s) then
+// 4/3, 2 and 2/3 times the first, and last (first polarity only) the detector's former
+// fixed start: 3 px, redone at the full measured diameter (a superset of what it labelled). Returns the first labelled view, or the first attempt's refusal
 // with what was tried appended.
 ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const DetectOptions& opt);
 
