@@ -360,9 +360,11 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
       char buf[256];
       std::snprintf(
           buf, sizeof buf,
-          "[%zu/%zu] %s: %zu points, line-fit rms %.3f px, homography rms %.3f px, coverage %.0f%%",
+          "[%zu/%zu] %s: %zu points, line-fit rms %.3f px, homography rms %.3f px, coverage "
+          "%.0f%%, wire %.1f px (filters at %.1f px, wires %s)",
           i + 1, images.size(), name.c_str(), det.points.size(), det.local_fit_rms_px,
-          det.homography_rms_px, 100 * det.coverage);
+          det.homography_rms_px, 100 * det.coverage, det.wire_diameter_px, det.wire_width_px,
+          det.wires_dark ? "dark" : "bright");
       std::string line = buf;
       if (opt.dewarp) {
         const DewarpResult& w = det.dewarp;

@@ -23,6 +23,17 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     const double other = opt.wires_dark ? est.strength_bright : est.strength_dark;
     if (other > 1.5 * first) polarities = {!opt.wires_dark, opt.wires_dark};
   }
+  // A label found at a width its own wires do not confirm (their measured diameter off the
+  // filters' by more than 1.45x, or too few measured: a clutter peak taken for the wires)
+  // is kept only if no confirmed one follows: under smooth clutter such a view had 8 points
+  // more than 1 px off (bench/detect/conditions.py, clutter 0.5).
+  auto confirmed = [&](const ViewDetection& d) {
+    if (width_given) return true;
+    if (!(d.wire_diameter_px > 0)) return false;
+    const double r = d.wire_width_px / (kFilterWidthPerDiameter * d.wire_diameter_px);
+    return r > 1 / 1.45 && r < 1.45;
+  };
+  ViewDetection unconfirmed;
   ViewDetection first_refusal;
   std::string tried;
   for (size_t pi = 0; pi < polarities.size(); ++pi) {
@@ -51,7 +62,11 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
       ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given,
                                           k == legacy ? 1.0 : kFilterWidthPerDiameter);
       det.wires_dark = dark;
-      if (det.ok) return det;
+      if (det.ok && confirmed(det)) return det;
+      if (det.ok) {
+        if (!unconfirmed.ok || det.points.size() > unconfirmed.points.size()) unconfirmed = det;
+        continue;
+      }
       if (first_refusal.reason.empty()) first_refusal = det;
       char buf[32];
       std::snprintf(buf, sizeof buf, "%s%.1f", ws.empty() ? "" : ", ", w);
@@ -60,6 +75,7 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     tried += (tried.empty() ? "" : "; ") + std::string(dark ? "wires dark" : "wires bright") +
              " at " + ws + " px";
   }
+  if (unconfirmed.ok) return unconfirmed;
   first_refusal.reason += " [tried " + tried + "]";
   return first_refusal;
 }
