@@ -10,5 +10,5 @@ target_link_libraries(carm_verify PUBLIC carm::runtime carm_model carm_dataset c
 
 add_executable(carm-check main.cpp ${PROJECT_SOURCE_DIR}/tools/carm_fit/image_input.cpp)
 target_include_directories(carm-check PRIVATE ${PROJECT_SOURCE_DIR}/tools/carm_fit)
-target_link_libraries(carm-check PRIVATE carm_verify carm_fit_cli carm_cli_options carm_detect
+target_link_libraries(carm-check PRIVATE carm_verify carm_fit_cli carm_cli_options carm_detect_options carm_detect
                       carm_board carm_imageio carm_dataset carm_util cjson)

@@ -7,6 +7,7 @@
 #include "tool_main.hpp"
 
 #include "cli_options/cli_options.hpp"
+#include "detect_options/detect_options.hpp"
 #include "dataset_input.hpp"
 #include "image_input.hpp"
 
@@ -26,7 +27,7 @@ namespace {
 constexpr const char* kVersion = "carm-check 0.1.0";
 constexpr int kExitPass = 0, kExitWarn = 5, kExitFail = 6;  // and tool_main.hpp's 1, 2, 3
 
-constexpr const char* kUsage =
+const std::string kUsage = std::string(
     "usage: carm-check MODEL.carm INPUT [options]\n"
     "  Checks an installed calibration: INPUT holds a few new views of the board (a dataset\n"
     "  with points, an image-only dataset, or a folder of DICOM/PNG/TIFF images), taken\n"
@@ -37,18 +38,20 @@ constexpr const char* kUsage =
     "  --fail-px X        fail when it exceeds X px (default 2)\n"
     "  --warn-mm X, --fail-mm X   the same on the rms in mm at the isocentre (off by default)\n"
     "  --phantom B.json   the board of image input (default: the default board)\n"
-    "  --dewarp           undistort detected points (image input)\n"
     "  --min-points N     views with fewer points are left out (default 6)\n"
     "  --quiet            no progress and no per-view lines\n"
+    "detection options (image input; as carm-detect and carm-fit):\n") +
+    detect_options_usage(21) + std::string(
     "exit status: 0 pass, 5 warn, 6 fail (the report is written in all three); 1 bad input\n"
     "or failure, 2 usage error or refused output path, 3 the model cannot be loaded.\n"
-    "Details: docs/check.md\n";
+    "Details: docs/check.md\n");
 
-const cli::Program kCli{"carm-check", kUsage};
+const cli::Program kCli{"carm-check", kUsage.c_str()};
 
 struct Options {
   std::string model, input, report, phantom;
-  bool dewarp = false, quiet = false;
+  bool quiet = false, detect_given = false;
+  DetectOptions detect;
   long long min_points = 6;
   CheckThresholds limits;
 };
@@ -56,9 +59,20 @@ struct Options {
 Options parse(int argc, char** argv) {
   Options o;
   std::vector<std::string> positional;
+  const std::vector<std::string> args(argv, argv + argc);
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
+    std::size_t k = std::size_t(i);
+    bool detect_option = false;
+    try {
+      detect_option = parse_detect_option(args, &k, &o.detect);
+    } catch (const DetectOptionError& e) {
+      kCli.usage_error(e.what());
+    }
+    if (detect_option) {
+      i = int(k);
+      o.detect_given = true;
+    } else if (a == "-h" || a == "--help") {
       std::cout << kUsage;
       std::exit(kExitPass);
     } else if (a == "--report") {
@@ -73,8 +87,6 @@ Options parse(int argc, char** argv) {
       o.limits.fail_mm = kCli.number(a, kCli.value(argc, argv, &i));
     } else if (a == "--phantom") {
       o.phantom = kCli.value(argc, argv, &i);
-    } else if (a == "--dewarp") {
-      o.dewarp = true;
     } else if (a == "--min-points") {
       o.min_points = kCli.integer(a, kCli.value(argc, argv, &i), 4, 100000);
     } else if (a == "--quiet") {
@@ -112,13 +124,13 @@ Dataset read_input(const Options& o, OutputSet& out) {
   if (from_images) {
     for (const std::string& f : images.files) out.input(f, "the image");
     out.check();
-    Dataset d = detect_image_input(images, o.phantom, o.dewarp, o.quiet);
+    Dataset d = detect_image_input(images, o.phantom, o.detect, o.quiet);
     if (d.path.empty()) d.path = o.input;
     check_dataset_physics(d);
     return d;
   }
-  if (!o.phantom.empty() || o.dewarp)
-    kCli.usage_error("--phantom and --dewarp apply to image input only; " + o.input +
+  if (!o.phantom.empty() || o.detect_given)
+    kCli.usage_error("--phantom and the detection options apply to image input only; " + o.input +
                      " already holds points");
   return dataset_from_json(*file.json, o.input);
 }
