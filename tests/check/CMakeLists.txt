@@ -10,8 +10,8 @@ if(TARGET carm_verify AND TARGET carm_diff_core AND TARGET carm_sim)
   gtest_discover_tests(check_test TEST_PREFIX "check." PROPERTIES LABELS check DISCOVERY_TIMEOUT 30)
 endif()
 if(Python3_Interpreter_FOUND AND TARGET carm-check AND TARGET carm-diff AND TARGET carm-sim
-   AND TARGET carm-fit)
-  foreach(case check_pass_warn_fail check_refusals diff_self_and_refusals)
+   AND TARGET carm-fit AND TARGET carm-xray-sim)
+  foreach(case check_pass_warn_fail check_refusals check_from_images diff_self_and_refusals)
     add_test(NAME check_e2e_${case}
              COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_e2e.py ${case}
                      --bin $<TARGET_FILE_DIR:carm-check>

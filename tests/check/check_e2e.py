@@ -11,9 +11,11 @@ import hashlib
 import json
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import xml.dom.minidom
+import zlib
 
 
 class Failure(Exception):
@@ -73,6 +75,66 @@ def case_check_pass_warn_fail(b, w):
          "--fail-px", str(0.6 * worst), "--quiet"], 6)
     run([b("carm-check"), model, views, "--report", w("r.json"), "--fail-mm",
          str(0.5 * o["worst_view_rms_mm_at_isocentre"]), "--quiet"], 6)
+
+
+def moved_alpha_axis(model, out, axis, mm):
+    """A copy of `model` whose alpha axis is moved `mm` along ref axis 0 (x, sideways) or 2
+    (z, along the beam): KINE's point p (docs/blob-format.md 3.2), the CRC made good."""
+    b = bytearray(open(model, "rb").read())
+    off = 24
+    for _ in range(struct.unpack_from("<I", b, 16)[0]):
+        if b[off:off + 4] == b"KINE":
+            at = off + 16 + 128 + 8 * axis
+            struct.pack_into("<d", b, at, struct.unpack_from("<d", b, at)[0] + mm)
+        off += 16 + struct.unpack_from("<I", b, off + 8)[0]
+    b[-4:] = struct.pack("<I", zlib.crc32(bytes(b[:-4])) & 0xFFFFFFFF)
+    with open(out, "wb") as f:
+        f.write(b)
+    return out
+
+
+def check_rms(b, w, model, views, expect, name, extra=()):
+    run([b("carm-check"), model, views, "--report", w(name + ".json"), "--quiet"] + list(extra),
+        expect)
+    with open(w(name + ".json")) as f:
+        r = json.load(f)
+    check(r["input"] == views and len(r["views"]) == 3, "%s: 3 views of %s" % (name, views))
+    return r
+
+
+def case_check_from_images(b, w):
+    """The image path: 3 views rendered by carm-xray-sim (PNG named by an image-only dataset,
+    and a DICOM folder whose tags carry the angles), detected by carm-check itself, against
+    the M1 model of the same simulated C-arm (pass), of the C-arm with its alpha axis moved
+    5 mm along the beam (fail) and 0.5 mm sideways (the 0.5 mm resolution)."""
+    model, _ = model_and_views(b, w)
+    views = "-30:0,0:20,30:-20"
+    run([b("carm-xray-sim"), "-o", w("png"), "--views", views, "--seed", "5"], 0)
+    run([b("carm-xray-sim"), "-o", w("dcm"), "--views", views, "--seed", "5", "--dicom"], 0)
+    with open(w("png/dataset.json")) as f:
+        d = json.load(f)
+    for v in d["views"]:
+        del v["points"]  # only the images: carm-check must detect them
+    with open(w("png/images.json"), "w") as f:
+        json.dump(d, f)
+    far = moved_alpha_axis(model, w("far.carm"), 2, 5.0)
+    near = moved_alpha_axis(model, w("near.carm"), 0, 0.5)
+    for src in (w("png/images.json"), w("dcm")):
+        name = os.path.basename(src).split(".")[0]
+        same = check_rms(b, w, model, src, 0, name + "_same")
+        check(same["verdict"] == "pass", "%s: the same C-arm: %s" % (src, same["verdict"]))
+        # The same C-arm: what is left is M1's own error and the detection noise (~0.02 px).
+        check(same["overall"]["rms_px"] < 0.1, "%s: rms %.3f px" % (src, same["overall"]["rms_px"]))
+        moved = check_rms(b, w, far, src, 6, name + "_far")
+        check(moved["verdict"] == "fail", "%s: 5 mm: %s" % (src, moved["verdict"]))
+        half = check_rms(b, w, near, src, 0, name + "_near")
+        # 0.5 mm at the isocentre: the figure moves by several times the detection noise.
+        ratio = half["overall"]["rms_px"] / same["overall"]["rms_px"]
+        check(ratio > 4, "%s: 0.5 mm sideways moves the rms only %.2fx" % (src, ratio))
+        print("%s: same %.3f px, 0.5 mm %.3f px (%.1fx), 5 mm %.3f px" % (
+            src, same["overall"]["rms_px"], half["overall"]["rms_px"], ratio,
+            moved["overall"]["rms_px"]))
+        xml.dom.minidom.parse(w(name + "_far.svg"))
 
 
 def case_check_refusals(b, w):
