@@ -25,6 +25,14 @@ if(Python3_Interpreter_FOUND AND TARGET carm-export AND TARGET carm-sim AND TARG
                    --python ${CARM_VENV_PYTHON} --work ${CMAKE_CURRENT_BINARY_DIR}/rtk_work)
   set_tests_properties(export_rtk_vs_rtk PROPERTIES LABELS export TIMEOUT 600
                        SKIP_RETURN_CODE 77)
+  # FDK of small spheres with carm's M3 geometry vs the Dumay geometry (bench/export,
+  # docs/export.md): M3's reconstruction must be the sharper; 77 (skipped) without the venv.
+  add_test(NAME export_fdk_sharpness
+           COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/bench/export/fdk_sharpness.py
+                   --bin $<TARGET_FILE_DIR:carm-export> --python ${CARM_VENV_PYTHON}
+                   --min-gain 1.1 --work ${CMAKE_CURRENT_BINARY_DIR}/fdk_work)
+  set_tests_properties(export_fdk_sharpness PROPERTIES LABELS export TIMEOUT 900
+                       SKIP_RETURN_CODE 77)
 else()
   message(STATUS "tests/export: the end-to-end tests need python3 and the carm tools")
 endif()
