@@ -4,7 +4,7 @@
 find_package(Python3 COMPONENTS Interpreter)
 
 set(_tools carm-fit carm-detect carm-sim carm-xray-sim carm-board carm-import-projtable
-           carm-query)
+           carm-query carm-check carm-diff carm-export)
 set(_have_tools TRUE)
 foreach(t ${_tools})
   if(NOT TARGET ${t})
@@ -15,7 +15,7 @@ endforeach()
 if(Python3_Interpreter_FOUND AND _have_tools)
   set(_script ${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs.py)
   foreach(group fit_outputs fit_json fit_fields fit_physics fit_truth fit_cli images detect
-                sim xray_sim board projtable query blob_dump)
+                sim xray_sim board projtable query blob_dump check diff export)
     add_test(NAME robustness_${group}
              COMMAND Python3::Interpreter ${_script} --group ${group}
                      --bin $<TARGET_FILE_DIR:carm-fit> --work ${CMAKE_CURRENT_BINARY_DIR}/work)

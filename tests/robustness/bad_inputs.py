@@ -38,7 +38,7 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 BLOB_DUMP = os.path.join(ROOT, "tools", "carm_blob_dump.py")
 PROJTABLE = os.path.join(ROOT, "..", "shared", "data", "conrad-artis-projtable", "projTable.txt")
 WRITERS = {"carm-fit", "carm-detect", "carm-sim", "carm-xray-sim", "carm-board",
-           "carm-import-projtable"}
+           "carm-import-projtable", "carm-check", "carm-diff", "carm-export"}
 FORBID = ("Traceback", "error: (-", "cv::", "what():", "terminate called")
 RAW = "@@RAW@@"  # placeholder string replaced by a raw JSON literal after dumping
 
@@ -407,6 +407,14 @@ def make_base(bindir, base):
                           "--supersample", "1", "--dicom"], base)
         run_tool(bindir, ["carm-detect", "png/view_000.png", "--alpha", "0", "--beta", "0",
                           "--sid", "1000", "-o", "det.json"], base)
+        # carm-check's input: 3 views of the calibration data set; carm-diff's model of the
+        # same C-arm at another SID (no common domain with m.carm)
+        d["views"] = [v for v in d["views"] if (v["alpha_deg"], v["beta_deg"]) in
+                      {(-30, 0), (0, 20), (30, -20)}]
+        put(base, "three.json", dump(d))
+        run_tool(bindir, ["carm-sim", "-o", "sim1150", "--sid", "1150"], base)
+        run_tool(bindir, ["carm-fit", "sim1150/dataset.json", "-o", "m1150.carm", "--model", "m1",
+                          "--no-baselines", "--quiet"], base)
         if os.path.exists(PROJTABLE):  # the first 40 views of the real table
             lines = open(PROJTABLE).read().split("\n")
             out, n = [], 0
@@ -1344,6 +1352,227 @@ def query():
     case("blob_dump", "folder", a, ["blob-dump", "d.carm"], 2, msg=["d.carm"], prep=mkdirs("d.carm"))
 
 
+def model_cases(g, make_cmd, prep=None):
+    """The model argument (MODEL.carm, or A/B of carm-diff) that cannot be loaded: exit 3,
+    the file named; prep adds the other inputs the command needs."""
+    extra = [prep] if prep else []
+    for name, make in [("truncated_100", lambda b: read(b, "m.carm")[:100]),
+                       ("bitflip_40", flip(off=40)),
+                       ("empty", lambda b: b""),
+                       ("crcfixed_kine_inf", blob_edit(at_section("KINE", 72, "<d", float("inf")))),
+                       ("crcfixed_major_2", blob_edit(at_header(8, "<H", 2)))]:
+        case(g, "model_" + name, "D", make_cmd("b.carm"), 3, msg=["b.carm"],
+             prep=preps(text("b.carm", make), *extra))
+    case(g, "model_missing", "D", make_cmd("nope.carm"), 3, msg=["nope.carm"], prep=prep)
+    case(g, "model_is_folder", "D", make_cmd("d.carm"), 3, msg=["d.carm"],
+         prep=preps(mkdirs("d.carm"), *extra))
+    case(g, "model_is_dataset", "D", make_cmd("ds.json"), 3, msg=["ds.json"],
+         prep=preps(files("ds.json"), *extra))
+
+
+def check_tool():
+    g, a = "check", "D"
+    std = files("m.carm", "three.json")
+    c = lambda *args: ["carm-check"] + list(args)
+    ok = ("r.json", "r.svg")
+    case(g, "valid_three_views", a, c("m.carm", "three.json", "--report", "r.json"), 0,
+         outputs=ok, prep=std)
+    case(g, "valid_png_image_dataset", a, c("m.carm", "png/dataset_images.json", "--report",
+                                            "r.json"), 0, outputs=ok,
+         prep=preps(std, files(png="png"), text("png/dataset_images.json", images_only)))
+    case(g, "valid_dicom_folder", a, c("m.carm", "dcm", "--report", "r.json"), 0, outputs=ok,
+         prep=preps(std, files(dcm="dcm")))
+    for name, cmd, msg in [
+            ("no_arguments", c(), []), ("one_argument", c("m.carm"), ["INPUT"]),
+            ("three_arguments", c("m.carm", "three.json", "three.json"), ["INPUT"]),
+            ("unknown_option", c("m.carm", "three.json", "--bogus"), ["--bogus"]),
+            ("warn_px_text", c("m.carm", "three.json", "--warn-px", "abc"), ["--warn-px"]),
+            ("warn_px_nan", c("m.carm", "three.json", "--warn-px", "nan"), ["--warn-px"]),
+            ("fail_px_negative", c("m.carm", "three.json", "--fail-px", "-1"), ["--fail-px"]),
+            ("warn_above_fail", c("m.carm", "three.json", "--warn-px", "3", "--fail-px", "2"),
+             ["--warn-px"]),
+            ("fail_mm_inf", c("m.carm", "three.json", "--fail-mm", "inf"), ["--fail-mm"]),
+            ("min_points_2", c("m.carm", "three.json", "--min-points", "2"), ["--min-points"]),
+            ("report_missing_value", c("m.carm", "three.json", "--report"), ["--report"]),
+            ("phantom_with_points", c("m.carm", "three.json", "--phantom", "board.json"),
+             ["--phantom"])]:
+        case(g, name, a, cmd, 2, msg=msg, prep=preps(std, files("board.json")), usage=True)
+    # Refused output paths: exit 2 before any work, both files named.
+    for name, cmd, msg, prep in [
+            ("report_is_input", c("m.carm", "three.json", "--report", "three.json"),
+             ["three.json"], std),
+            ("report_is_model", c("m.carm", "three.json", "--report", "m.carm"), ["m.carm"], std),
+            ("report_svg_is_input", c("m.carm", "three.svg", "--report", "three.json"),
+             ["three.svg"], preps(std, files(three_DOT_svg="three.json"))),
+            ("report_symlink_to_input", c("m.carm", "three.json", "--report", "r.json"),
+             ["r.json"], preps(std, symlink("r.json", "three.json"))),
+            ("report_hardlink_of_model", c("m.carm", "three.json", "--report", "r.json"),
+             ["r.json"], preps(std, hardlink("r.json", "m.carm"))),
+            ("report_folder_missing", c("m.carm", "three.json", "--report", "no/r.json"),
+             ["no/r.json"], std),
+            ("report_is_folder", c("m.carm", "three.json", "--report", "r.json"), ["r.json"],
+             preps(std, mkdirs("r.json"))),
+            ("report_only_extension", c("m.carm", "three.json", "--report", ".json"),
+             [".json"], std)]:
+        case(g, name, a, cmd, 2, msg=msg, prep=prep)
+    model_cases(g, lambda m: c(m, "three.json", "--report", "r.json"), files("three.json"))
+    # Bad INPUT: exit 1, the file and field named, nothing written.
+    bad = lambda name, make, msg: case(g, name, a, c("m.carm", "x.json", "--report", "r.json"),
+                                       1, msg=msg, prep=preps(std, text("x.json", make)))
+    bad("input_empty", lambda b: b"", ["x.json"])
+    bad("input_not_json", lambda b: b"views: 3\n", ["x.json"])
+    bad("input_trailing_garbage", lambda b: read(b, "three.json") + b" xyz", ["x.json"])
+    bad("input_alpha_text", json_mut("three.json", ["views", 1, "alpha_deg"], "set", "ten"),
+        ["x.json", "views[1].alpha_deg"])
+    bad("input_alpha_nan", json_mut("three.json", ["views", 0, "alpha_deg"], "raw", "NaN"),
+        ["x.json"])
+    bad("input_alpha_out_of_range", json_mut("three.json", ["views", 2, "alpha_deg"], "set", 400),
+        ["x.json", "views[2].alpha_deg"])
+    bad("input_sid_in_cm", json_mut("three.json", ["views", 0, "sid_mm"], "set", 100),
+        ["x.json", "views[0].sid_mm"])
+    bad("input_no_views", json_mut("three.json", ["views"], "set", []), ["x.json"])
+    bad("input_point_id_unknown", json_mut("three.json", ["views", 1, "points", 0, 0], "set",
+                                           99999), ["x.json", "views[1]"])
+    bad("input_sid_not_calibrated", json_mut("three.json", ["views", 1, "sid_mm"], "set", 1150),
+        ["view 1", "sid_not_calibrated"])
+    case(g, "input_missing", a, c("m.carm", "nope.json", "--report", "r.json"), 1,
+         msg=["nope.json"], prep=std)
+    case(g, "input_empty_folder", a, c("m.carm", "e", "--report", "r.json"), 1, msg=["e"],
+         prep=preps(std, mkdirs("e")))
+    case(g, "image_dataset_names_missing_image", a,
+         c("m.carm", "png/dataset_images.json", "--report", "r.json"), 1, msg=["view_001.png"],
+         prep=preps(std, files(png="png"), text("png/dataset_images.json", images_only),
+                    lambda w, b: os.remove(os.path.join(w, "png", "view_001.png"))))
+    case(g, "dicom_without_alpha_tag", a, c("m.carm", "dcm", "--report", "r.json"), 1,
+         msg=["view_001.dcm", "(0018,1510)"],
+         prep=preps(std, files(dcm="dcm"),
+                    text("dcm/view_001.dcm", dicom_mut("dcm/view_001.dcm", {(0x18, 0x1510): None}))))
+    case(g, "png_folder_without_angles", a, c("m.carm", "png", "--report", "r.json"), 1,
+         msg=["view_000.png", "(0018,1510)"], prep=preps(std, files(png="png")))
+
+
+def images_only(base):
+    """png/dataset.json without its points: the views name their images only."""
+    d = load_json(base, "png/dataset.json")
+    for v in d["views"]:
+        del v["points"]
+    return dump(d)
+
+
+def diff_tool():
+    g, a = "diff", "D"
+    std = files("m.carm", "m1150.carm")
+    c = lambda *args: ["carm-diff"] + list(args)
+    case(g, "valid_self", a, c("m.carm", "m.carm", "--grid", "3", "--report", "r.json"), 0,
+         outputs=("r.json", "r.svg"), prep=std)
+    for name, cmd, msg in [
+            ("no_arguments", c(), []), ("one_model", c("m.carm"), []),
+            ("three_models", c("m.carm", "m.carm", "m.carm"), []),
+            ("unknown_option", c("m.carm", "m.carm", "--bogus"), ["--bogus"]),
+            ("grid_0", c("m.carm", "m.carm", "--grid", "0"), ["--grid"]),
+            ("grid_text", c("m.carm", "m.carm", "--grid", "x"), ["--grid"]),
+            ("grid_huge", c("m.carm", "m.carm", "--grid", "100000"), ["--grid"]),
+            ("sid_text", c("m.carm", "m.carm", "--sid", "abc"), ["--sid"]),
+            ("sid_nan", c("m.carm", "m.carm", "--sid", "nan"), ["--sid"]),
+            ("report_missing_value", c("m.carm", "m.carm", "--report"), ["--report"])]:
+        case(g, name, a, cmd, 2, msg=msg, prep=std, usage=True)
+    for name, cmd, msg, prep in [
+            ("report_is_model_a", c("m.carm", "m1150.carm", "--report", "m.carm"), ["m.carm"], std),
+            ("report_is_model_b", c("m.carm", "m1150.carm", "--report", "m1150.carm"),
+             ["m1150.carm"], std),
+            ("report_symlink_to_model", c("m.carm", "m.carm", "--report", "r.json"), ["r.json"],
+             preps(std, symlink("r.json", "m.carm"))),
+            ("report_folder_missing", c("m.carm", "m.carm", "--report", "no/r.json"),
+             ["no/r.json"], std)]:
+        case(g, name, a, cmd, 2, msg=msg, prep=prep)
+    model_cases(g, lambda m: c("m.carm", m, "--report", "r.json"), files("m.carm"))
+    case(g, "model_a_missing", a, c("nope.carm", "m.carm", "--report", "r.json"), 3,
+         msg=["nope.carm"], prep=std)
+    # Refusals of the comparison: exit 1, both models named.
+    case(g, "no_common_sid", a, c("m.carm", "m1150.carm", "--report", "r.json"), 1,
+         msg=["m.carm", "m1150.carm"], prep=std)
+    case(g, "other_image_size", a, c("m.carm", "w.carm", "--report", "r.json"), 1,
+         msg=["m.carm", "w.carm"],
+         prep=preps(std, text("w.carm", blob_edit(at_section("MODL", 8, "<I", 2048)))))
+    case(g, "sid_outside_common_range", a, c("m.carm", "m.carm", "--sid", "1500", "--report",
+                                             "r.json"), (1, 2), msg=["1500"], prep=std)
+
+
+def export_tool():
+    g, a = "export", "D"
+    std = files("m.carm")
+    c = lambda *args: ["carm-export"] + list(args)
+    grid = ["--grid", "alpha=-10:10:5,beta=0,sid=1000"]
+    case(g, "valid_csv", a, c("m.carm", "--format", "csv", *grid, "-o", "o.csv"), 0,
+         outputs=("o.csv",), prep=std)
+    case(g, "valid_rtk_trajectory", a, c("m.carm", "--format", "rtk", "--trajectory", "t.txt",
+                                         "-o", "o.xml"), 0, outputs=("o.xml",),
+         prep=preps(std, text("t.txt", lambda b: "# a\n0 0 1000\n10, -5, 1000 # b\n\n")))
+    for name, cmd, msg in [
+            ("no_arguments", c(), []),
+            ("no_format", c("m.carm", *grid, "-o", "o.csv"), ["--format"]),
+            ("format_unknown", c("m.carm", "--format", "vtk", *grid, "-o", "o.csv"), ["vtk"]),
+            ("no_output", c("m.carm", "--format", "csv", *grid), ["-o"]),
+            ("no_readouts", c("m.carm", "--format", "csv", "-o", "o.csv"), ["--grid"]),
+            ("grid_and_trajectory", c("m.carm", "--format", "csv", *grid, "--trajectory", "t.txt",
+                                      "-o", "o.csv"), ["--trajectory"]),
+            ("grid_step_0", c("m.carm", "--format", "csv", "--grid", "alpha=0:10:0,beta=0,sid=1000",
+                              "-o", "o.csv"), ["alpha"]),
+            ("grid_stop_below_start", c("m.carm", "--format", "csv", "--grid",
+                                        "alpha=10:0:1,beta=0,sid=1000", "-o", "o.csv"), ["alpha"]),
+            ("grid_no_sid", c("m.carm", "--format", "csv", "--grid", "alpha=0,beta=0", "-o",
+                              "o.csv"), ["sid"]),
+            ("grid_alpha_twice", c("m.carm", "--format", "csv", "--grid",
+                                   "alpha=0,alpha=1,beta=0,sid=1000", "-o", "o.csv"), ["alpha"]),
+            ("grid_text", c("m.carm", "--format", "csv", "--grid", "alpha=x,beta=0,sid=1000", "-o",
+                            "o.csv"), ["alpha"]),
+            ("grid_nan", c("m.carm", "--format", "csv", "--grid", "alpha=nan,beta=0,sid=1000",
+                           "-o", "o.csv"), ["alpha"]),
+            ("grid_too_many", c("m.carm", "--format", "csv", "--grid",
+                                "alpha=-30:30:0.001,beta=-30:30:0.01,sid=1000", "-o", "o.csv"),
+             ["1000000"]),
+            ("unknown_option", c("m.carm", "--bogus"), ["--bogus"])]:
+        case(g, name, a, cmd, (1, 2) if name == "grid_too_many" else 2, msg=msg,
+             prep=preps(std, text("t.txt", lambda b: "0 0 1000\n")), usage=True)
+    for name, cmd, msg, prep in [
+            ("output_is_model", c("m.carm", "--format", "csv", *grid, "-o", "m.carm"), ["m.carm"],
+             std),
+            ("output_is_trajectory", c("m.carm", "--format", "csv", "--trajectory", "t.txt", "-o",
+                                       "t.txt"), ["t.txt"],
+             preps(std, text("t.txt", lambda b: "0 0 1000\n"))),
+            ("output_hardlink_of_model", c("m.carm", "--format", "csv", *grid, "-o", "o.csv"),
+             ["o.csv"], preps(std, hardlink("o.csv", "m.carm"))),
+            ("output_folder_missing", c("m.carm", "--format", "csv", *grid, "-o", "no/o.csv"),
+             ["no/o.csv"], std),
+            ("output_is_folder", c("m.carm", "--format", "csv", *grid, "-o", "o.csv"), ["o.csv"],
+             preps(std, mkdirs("o.csv")))]:
+        case(g, name, a, cmd, 2, msg=msg, prep=prep)
+    model_cases(g, lambda m: c(m, "--format", "csv", *grid, "-o", "o.csv"))
+    for name, body, msg in [
+            ("traj_two_fields", "0 0\n", ["t.txt:1"]),
+            ("traj_four_fields", "0 0 1000\n0 0 1000 1\n", ["t.txt:2"]),
+            ("traj_word", "zero 0 1000\n", ["t.txt:1"]),
+            ("traj_nan", "nan 0 1000\n", ["t.txt:1"]),
+            ("traj_overflow", "0 1e999 1000\n", ["t.txt:1"]),
+            ("traj_nul_byte", "0 0 1000\x00\n", ["t.txt:1"]),
+            ("traj_empty", "", ["t.txt"]),
+            ("traj_comments_only", "# nothing\n\n", ["t.txt"]),
+            ("traj_alpha_physical", "200 0 1000\n", ["t.txt:1", "alpha"]),
+            ("traj_sid_in_cm", "0 0 100\n", ["t.txt:1", "sid"]),
+            ("traj_outside_domain", "60 0 1000\n", ["t.txt:1", "alpha"]),
+            ("traj_sid_not_calibrated", "0 0 1150\n", ["t.txt:1", "sid"])]:
+        case(g, name, a, c("m.carm", "--format", "csv", "--trajectory", "t.txt", "-o", "o.csv"), 1,
+             msg=msg, prep=preps(std, text("t.txt", lambda b, body=body: body)))
+    case(g, "traj_missing", a, c("m.carm", "--format", "csv", "--trajectory", "nope.txt", "-o",
+                                 "o.csv"), 1, msg=["nope.txt"], prep=std)
+    case(g, "traj_is_folder", a, c("m.carm", "--format", "csv", "--trajectory", "t.txt", "-o",
+                                   "o.csv"), 1, msg=["t.txt"], prep=preps(std, mkdirs("t.txt")))
+    # A failed export leaves an older output as it was.
+    case(g, "bad_trajectory_keeps_old_output", a,
+         c("m.carm", "--format", "csv", "--trajectory", "t.txt", "-o", "o.csv"), 1, msg=["t.txt:2"],
+         prep=preps(std, text("t.txt", lambda b: "0 0 1000\n0 0 x\n"), text("o.csv", lambda b: "old\n")))
+
+
 def blob_corruptions():
     """(name, make(base), exit of carm_blob_dump.py: 1 refused, 0 accepted)."""
     out = []
@@ -1398,7 +1627,7 @@ def blob_corruptions():
 # Each generator adds its cases; a case names its own group (sim() also makes xray_sim,
 # query() also blob_dump).
 GENERATORS = [fit_outputs, fit_json, fit_fields, fit_physics, fit_truth, fit_cli, images, detect,
-              sim, board, projtable, query]
+              sim, board, projtable, query, check_tool, diff_tool, export_tool]
 
 
 def build_cases():

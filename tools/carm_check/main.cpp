@@ -99,28 +99,37 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-// INPUT as carm-fit reads it (tools/carm_fit/dataset_input.hpp, image_input.hpp).
-Dataset read_input(const Options& o, OutputSet& out) {
+// INPUT as carm-fit reads it (tools/carm_fit/dataset_input.hpp, image_input.hpp): images
+// (a folder, or a dataset that only names them) or a dataset with points.
+struct Input {
+  bool from_images = false;
   ImageInput images;
   DatasetInput file;
-  bool from_images = find_image_folder(o.input, &images);
-  if (!from_images) {
-    file = read_dataset_input(o.input);
-    from_images = !file.image_views.empty();
-    if (from_images) images = image_input_from_views(file.image_views);
+};
+
+// Which kind INPUT is; before the lock, so that a usage error leaves no lock file behind.
+Input classify_input(const Options& o) {
+  Input in;
+  in.from_images = find_image_folder(o.input, &in.images);
+  if (!in.from_images) {
+    in.file = read_dataset_input(o.input);
+    in.from_images = !in.file.image_views.empty();
+    if (in.from_images) in.images = image_input_from_views(in.file.image_views);
   }
-  if (from_images) {
-    for (const std::string& f : images.files) out.input(f, "the image");
-    out.check();
-    Dataset d = detect_image_input(images, o.phantom, o.dewarp, o.quiet);
-    if (d.path.empty()) d.path = o.input;
-    check_dataset_physics(d);
-    return d;
-  }
-  if (!o.phantom.empty() || o.dewarp)
+  if (!in.from_images && (!o.phantom.empty() || o.dewarp))
     kCli.usage_error("--phantom and --dewarp apply to image input only; " + o.input +
                      " already holds points");
-  return dataset_from_json(*file.json, o.input);
+  return in;
+}
+
+Dataset read_input(const Options& o, const Input& in, OutputSet& out) {
+  if (!in.from_images) return dataset_from_json(*in.file.json, o.input);
+  for (const std::string& f : in.images.files) out.input(f, "the image");
+  out.check();
+  Dataset d = detect_image_input(in.images, o.phantom, o.dewarp, o.quiet);
+  if (d.path.empty()) d.path = o.input;
+  check_dataset_physics(d);
+  return d;
 }
 
 int run(const Options& o, OutputSet& out) {
@@ -131,8 +140,9 @@ int run(const Options& o, OutputSet& out) {
   const std::string svg = path_stem(o.report, ".json") + ".svg";
   out.output(o.report, "the check report", "--report");
   out.output(svg, "the check report's plots (named after --report)", "--report");
+  const Input input = classify_input(o);
   out.lock();
-  const Dataset data = read_input(o, out);
+  const Dataset data = read_input(o, input, out);
   for (const std::string& w : data.warnings) std::cerr << "carm-check: warning: " << w << "\n";
   const CheckResult r = run_check(model, data, o.limits, static_cast<std::size_t>(o.min_points));
   CheckContext ctx;

@@ -79,10 +79,18 @@ ModelDiff diff_models(const ModelFile& a, const ModelFile& b, const DiffOptions&
       }
     d.sheets.push_back(std::move(sheet));
   }
-  if (views.empty())
+  if (views.empty()) {
+    // Name the SIDs tried: the user's own --sid values are the likely culprit.
+    std::string tried;
+    for (double s : sids)
+      tried += (tried.empty() ? "" : ", ") + std::to_string(std::lround(s));
     throw DiffRefusal("no read-out of the common domain that both " + a.path() + " and " +
-                      b.path() + " answer (a fixed-focal or per-view model answers only at "
-                      "its SIDs; pass --sid)");
+                      b.path() + " answer at SID " + tried + " mm" +
+                      (opt.sids.empty() ? " (a fixed-focal or per-view model answers only at "
+                                          "its SIDs; pass --sid)"
+                                        : " (--sid; a fixed-focal or per-view model answers "
+                                          "only at its SIDs)"));
+  }
 
   // B's world aligned to A's: the lattice is the "board", A's projections the observations.
   std::vector<PoseView> pose_views;
