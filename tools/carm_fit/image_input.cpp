@@ -26,8 +26,9 @@ Sha256Digest digest_files(const std::vector<std::string>& files) {
   return h.finish();
 }
 
-void print_line(const std::string& line, void*) {
-  std::fprintf(stderr, "carm-fit: %s\n", line.c_str());
+// `tool` (a const char*) prefixes the line: the program that runs the detection.
+void print_line(const std::string& line, void* tool) {
+  std::fprintf(stderr, "%s: %s\n", static_cast<const char*>(tool), line.c_str());
 }
 
 }  // namespace
@@ -66,16 +67,16 @@ bool find_image_folder(const std::string& path, ImageInput* in) {
 }
 
 Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path,
-                           const DetectOptions& opt, bool quiet) {
+                           const DetectOptions& opt, bool quiet, const char* tool) {
   const Board board = phantom_path.empty() ? default_board() : read_board(phantom_path);
-  if (!in.skipped.empty() && !quiet) std::fprintf(stderr, "carm-fit: %s\n", in.skipped.c_str());
+  if (!in.skipped.empty() && !quiet) std::fprintf(stderr, "%s: %s\n", tool, in.skipped.c_str());
   if (phantom_path.empty() && !quiet)
-    std::fprintf(stderr, "carm-fit: no --phantom given: detecting the default board "
-                         "(docs/board.md); pass --phantom BOARD.json for another\n");
+    std::fprintf(stderr, "%s: no --phantom given: detecting the default board "
+                         "(docs/board.md); pass --phantom BOARD.json for another\n", tool);
   opt.validate();
   std::vector<ViewDetection> dets;
   Dataset d = detect_dataset(in.files, board, opt, in.geometry, quiet ? nullptr : print_line,
-                             nullptr, &dets);
+                             const_cast<char*>(tool), &dets);
   // Not "no motion views" from the fit: why detection found nothing, over all images.
   if (d.views.empty() && !dets.empty()) throw DatasetError(refusal_summary(dets, opt));
   return d;

@@ -29,10 +29,10 @@ ImageInput image_input_from_views(const std::vector<ImageView>& views);
 
 // Detects every image with the board (`phantom_path`, or the paper's default board when
 // empty) and the detection options of the command line. Prints one line per image unless
-// quiet. Views without a usable board are left out with a warning in the dataset; too
+// quiet, prefixed with `tool` (the program's name). Views without a usable board are left out with a warning in the dataset; too
 // few left is an error of the fit, not of this. When no view is usable, throws
 // DatasetError with refusal_summary (the most common refusal and what to try).
 Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path,
-                           const DetectOptions& opt, bool quiet);
+                           const DetectOptions& opt, bool quiet, const char* tool);
 
 }  // namespace carm::fit

@@ -142,7 +142,7 @@ int run(const CliOptions& cli, OutputSet& out) {
     }
   }
   // DatasetError names file/view/field; detection names each image it could not use.
-  Dataset data = from_images ? detect_image_input(images, cli.phantom, cli.detect, cli.quiet)
+  Dataset data = from_images ? detect_image_input(images, cli.phantom, cli.detect, cli.quiet, "carm-fit")
                               : dataset_from_json(*file.json, cli.dataset);
   file.json.reset();  // the tree of a large dataset is not needed past this point
   if (from_images) {  // the file reader ran these already; detected points need them too
