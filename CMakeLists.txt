@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.20)
-project(carm VERSION 0.1.0 DESCRIPTION "C-arm geometric calibration" LANGUAGES C)
+include(cmake/carm_version.cmake)  # the version is carm.h's, and only there
+project(carm VERSION ${CARM_HEADER_VERSION} DESCRIPTION "C-arm geometric calibration" LANGUAGES C)
 
 # -DCARM_RUNTIME_ONLY=ON: the C99 runtime, carm-query and their tests, with a C compiler
 # alone (docs/runtime.md, "Building and installing"). Cross builds (Cortex-M, qemu-user

@@ -16,21 +16,10 @@ set(CARM_RUNTIME_SOURCES
   carm_status.c
   carm_version.c)
 
-# The runtime's version is carm.h's CARM_VERSION_* (carm_version() reports them). In carm's
-# own build it must equal project(carm)'s; a program that takes only this folder with
-# add_subdirectory(carm/runtime) has another project, and the header is the version then.
-file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/../include/carm/carm.h _carm_version_lines
-     REGEX "^#define CARM_VERSION_(MAJOR|MINOR|PATCH) ")
-set(_carm_header_version "")
-foreach(_part MAJOR MINOR PATCH)
-  string(REGEX MATCH "CARM_VERSION_${_part} ([0-9]+)" _m "${_carm_version_lines}")
-  list(APPEND _carm_header_version "${CMAKE_MATCH_1}")
-endforeach()
-list(JOIN _carm_header_version "." CARM_RUNTIME_VERSION)
-if(DEFINED carm_VERSION AND NOT CARM_RUNTIME_VERSION STREQUAL carm_VERSION)
-  message(FATAL_ERROR "include/carm/carm.h says version ${CARM_RUNTIME_VERSION}, the project "
-                      "${carm_VERSION}: update CARM_VERSION_* and CARM_VERSION_STRING")
-endif()
+# The runtime's version is carm.h's CARM_VERSION_* (cmake/carm_version.cmake reads it), also
+# when a program takes only this folder with add_subdirectory(carm/runtime).
+include(${CMAKE_CURRENT_SOURCE_DIR}/../cmake/carm_version.cmake)
+set(CARM_RUNTIME_VERSION ${CARM_HEADER_VERSION})
 
 # libm: always on bare metal (newlib / picolibc ship it), elsewhere only where it exists.
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")

@@ -72,7 +72,7 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
   m.meta.created_unix_s = static_cast<std::int64_t>(std::time(nullptr));
   m.meta.device = data.device;
   m.meta.phantom = data.phantom_name;
-  m.meta.fitter_version = "carm-fit 0.1.0";
+  m.meta.fitter_version = "carm-fit " CARM_FITTER_VERSION;
   return m;
 }
 

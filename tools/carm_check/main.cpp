@@ -24,7 +24,7 @@
 namespace carm::fit {
 namespace {
 
-constexpr const char* kVersion = "carm-check 0.1.0";
+constexpr const char* kVersion = "carm-check " CARM_FITTER_VERSION;
 constexpr int kExitPass = 0, kExitWarn = 5, kExitFail = 6;  // and tool_main.hpp's 1, 2, 3
 
 const std::string kUsage = std::string(

@@ -14,7 +14,7 @@
 namespace carm::fit {
 namespace {
 
-constexpr const char* kVersion = "carm-diff 0.1.0";
+constexpr const char* kVersion = "carm-diff " CARM_FITTER_VERSION;
 constexpr int kExitOk = 0;  // and tool_main.hpp's 1, 2, 3
 
 constexpr const char* kUsage =

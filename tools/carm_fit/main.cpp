@@ -29,7 +29,7 @@
 namespace carm::fit {
 namespace {
 
-constexpr const char* kFitterVersion = "carm-fit 0.1.0";
+constexpr const char* kFitterVersion = "carm-fit " CARM_FITTER_VERSION;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
