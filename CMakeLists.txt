@@ -16,6 +16,7 @@ option(CARM_BUILD_TESTS "Build the tests and register them with CTest" ON)
 option(CARM_BUILD_BENCH "Build the benchmarks in bench/" ${_carm_full})
 option(CARM_TARGET_TESTS "Register the cross-compiled emulator tests (needs qemu)" ${_carm_full})
 option(CARM_SANITIZE "Build the runtime tests with ASan and UBSan" OFF)
+option(CARM_WERROR "Treat the C++ warnings (-Wall -Wextra) as errors; CI turns it on" OFF)
 
 # C++ is for the fitter, and for the runtime tests' C++17 header check where a C++ compiler
 # exists; the runtime itself needs only C.
@@ -27,6 +28,13 @@ elseif(NOT CARM_RUNTIME_ONLY)
   if(CMAKE_CXX_COMPILER)
     enable_language(CXX)
   endif()
+endif()
+
+# Every C++ target of the project warns with -Wall -Wextra (the C runtime has its own,
+# stricter flags in runtime/CMakeLists.txt); CI makes them errors.
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wall> $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
+if(CARM_WERROR)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Werror>)
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

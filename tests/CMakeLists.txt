@@ -18,6 +18,7 @@ add_subdirectory(runtime)  # the C99 runtime: golden vectors, validation, fuzz c
 add_subdirectory(python)   # import carm: the Python package over the runtime (needs the venv)
 add_subdirectory(blob)     # .carm writer/reader, JSON twin, Python decoder, golden files (guards itself)
 if(CARM_BUILD_FITTER)
+  add_subdirectory(util)     # fitter/util: SHA-256, hex, UTF-8, output sets
   add_subdirectory(geometry) # fitter/geometry: rotations, rigid transforms, rays, lattices
   add_subdirectory(solve)    # the block LM engine: values, Schur vs dense, FD checker
   add_subdirectory(calib)    # calibrate(): gradients, values, acceptance against the simulator

@@ -51,12 +51,6 @@ double median(std::vector<double> v) {
   return v[m];
 }
 
-std::vector<ViewKey> keys_of(const ChainData& d) {
-  std::vector<ViewKey> k;
-  for (const ChainView& v : d.views) k.push_back({v.alpha_deg, v.beta_deg, v.sid_mm});
-  return k;
-}
-
 }  // namespace
 
 AnglePoly poly_frame(const std::vector<ViewKey>& views, int degree) {

@@ -42,7 +42,8 @@ struct Node {
   int link[4] = {-1, -1, -1, -1};  // neighbour along +e0, -e0, +e1, -e1
   bool assigned = false;
   int gi = 0, gj = 0;
-  Eigen::Vector2d ua, ub;  // oriented frame in grid coordinates
+  // Oriented frame in grid coordinates (zero until the walk assigns the node).
+  Eigen::Vector2d ua = Eigen::Vector2d::Zero(), ub = Eigen::Vector2d::Zero();
 };
 
 // Bilinear sample of a CV_32F image; clamps at the border.

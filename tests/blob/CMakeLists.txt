@@ -5,7 +5,7 @@ if(CARM_BUILD_FITTER)
   set(CARM_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.0)
   set(CARM_BLOB_DUMP ${CMAKE_CURRENT_SOURCE_DIR}/../../tools/carm_blob_dump.py)
 
-  add_executable(blob_test blob_test.cpp blob_limits_test.cpp util_test.cpp conrad_test.cpp)
+  add_executable(blob_test blob_test.cpp blob_limits_test.cpp conrad_test.cpp)
   target_link_libraries(blob_test PRIVATE carm_blob carm_util carm_model cjson carm_runtime
                                           GTest::gtest_main)
   target_compile_definitions(blob_test PRIVATE CARM_GOLDEN_DIR="${CARM_GOLDEN_DIR}"

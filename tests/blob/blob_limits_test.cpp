@@ -88,7 +88,7 @@ TEST(BlobWriterLimits, WriterRefusesAnglesPastOneTurnAndStringsTheReadersRefuse)
   m = golden("m2_deg2");
   m.domain.views[0].beta_deg = -361;
   expect_refused(m, "DOMN.views[0].beta_deg", "within +-360 degrees");
-  for (const std::string bad : {std::string("\xC0\x80"), std::string("\xED\xA0\x80"),
+  for (const std::string& bad : {std::string("\xC0\x80"), std::string("\xED\xA0\x80"),
                                 std::string("ab\0cd", 5), std::string("\xF4\x90\x80\x80")}) {
     m = golden("m2_deg2");
     m.meta.device = bad;

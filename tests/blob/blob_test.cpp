@@ -456,7 +456,7 @@ TEST(Reader, RejectsBadFieldsAtTheirOffsets) {
 
   expect_rejected(edited([](auto& b) { set_u16(b, 8, 2); }), 8, "version_major");
   std::vector<std::uint8_t> bad_crc = good;
-  bad_crc.back() ^= 1;
+  bad_crc.at(bad_crc.size() - 1) ^= 1;
   expect_rejected(bad_crc, good.size() - 4, "crc32");
   expect_rejected(edited([](auto& b) { set_u32(b, 20, 1); }), 20, "reserved");
   expect_rejected(edited([&](auto& b) { set_f64(b, kine + 96, -1.0); }), kine + 96, "KINE.r");

@@ -70,14 +70,14 @@ TEST(CalibrateM1, PaperGridNoiseLevelAndTruth) {
   ASSERT_FALSE(r.uncertainty.empty());
   for (const UncertaintyRow& u : r.uncertainty) {
     EXPECT_TRUE(std::isfinite(u.rms_px));
-    if (u.inside_domain) EXPECT_LT(u.rms_px, 0.1);
+    if (u.inside_domain) { EXPECT_LT(u.rms_px, 0.1); }
   }
   // Axis check: angles within a small fraction of a degree, axes within 0.05 deg.
   ASSERT_EQ(r.axis_check.size(), 56u);
   for (const AxisCheckRow& a : r.axis_check) {
     EXPECT_LT(a.alpha_angle_err_deg, 0.05);
     EXPECT_LT(a.beta_angle_err_deg, 0.05);
-    if (a.alpha_axis_err_deg >= 0) EXPECT_LT(a.alpha_axis_err_deg, 0.2);
+    if (a.alpha_axis_err_deg >= 0) { EXPECT_LT(a.alpha_axis_err_deg, 0.2); }
   }
   std::printf("M1: rms %.4f px, truth mean %.4f px, %.3f s, %zu iterations logged\n", r.rms_px,
               e.mean_px, r.seconds, r.log.size());

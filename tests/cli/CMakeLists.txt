@@ -10,11 +10,6 @@ if(TARGET carm_fit_cli AND TARGET carm_sim)
   gtest_discover_tests(carm_fit_unit_test PROPERTIES LABELS cli)
 endif()
 
-# The output-set helper every tool writes through (fitter/util/output_set.hpp).
-add_executable(output_set_test output_set_test.cpp)
-target_link_libraries(output_set_test PRIVATE carm_util GTest::gtest_main)
-gtest_discover_tests(output_set_test PROPERTIES LABELS cli)
-
 if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET carm-query)
   foreach(case usage m1_truth auto_m3 bad_missing bad_json bad_point_id bad_truth
                fit_failure_keeps_old)

@@ -211,7 +211,7 @@ TEST(Dewarp, SmallCropOfAnIntensifierViewIsRefusedWithAReason) {
   const ViewDetection d = detect_view(crop, b, with_dewarp());
   EXPECT_FALSE(d.ok);
   EXPECT_TRUE(d.points.empty());
-  if (plain.ok) EXPECT_NE(d.reason.find("dewarp refused"), std::string::npos) << d.reason;
+  if (plain.ok) { EXPECT_NE(d.reason.find("dewarp refused"), std::string::npos) << d.reason; }
   EXPECT_FALSE(d.reason.empty());
 }
 

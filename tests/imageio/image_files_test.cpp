@@ -199,9 +199,12 @@ TEST(ImageFolder, DicomFoundByContentWhateverTheNameOthersListed) {
                                                "notes.txt", "overlays", "photo.jpg"}));
   for (const SkippedFile& s : l.skipped) {
     EXPECT_FALSE(s.reason.empty()) << s.path;
-    if (fs::path(s.path).filename() == "photo.jpg") EXPECT_NE(s.reason.find("JPEG"), std::string::npos);
-    if (fs::path(s.path).filename() == "DICOMDIR")
+    if (fs::path(s.path).filename() == "photo.jpg") {
+      EXPECT_NE(s.reason.find("JPEG"), std::string::npos);
+    }
+    if (fs::path(s.path).filename() == "DICOMDIR") {
       EXPECT_NE(s.reason.find("(7FE0,0010)"), std::string::npos) << s.reason;
+    }
   }
   // Read directly, the same file is refused naming the element.
   try {

@@ -90,8 +90,8 @@ TEST(FitReportSvg, CellsFollowTheGridOrderAndHeldOutCellsAreBlank) {
       if (ia == 0 && ib == 0) first_x = pos[k].first;
       if (ia == 0 && ib == 1) step_x = pos[k].first - first_x;
       if (ia == 1 && ib == 0) step_y = pos[k].second - row0_y;
-      if (step_x > 0) EXPECT_NEAR(pos[k].first, first_x + ib * step_x, 0.11) << k;
-      if (step_y > 0) EXPECT_NEAR(pos[k].second, row0_y + ia * step_y, 0.11) << k;
+      if (step_x > 0) { EXPECT_NEAR(pos[k].first, first_x + ib * step_x, 0.11) << k; }
+      if (step_y > 0) { EXPECT_NEAR(pos[k].second, row0_y + ia * step_y, 0.11) << k; }
       ++k;
     }
   EXPECT_GT(step_x, 0);

@@ -150,7 +150,7 @@ TEST(RealData, TheImportKeepsTheLatticeOnTheDetectorAndFlipsTheImage) {
     EXPECT_GE(v.points.size(), 0.95 * imp.data.phantom.size()) << "view " << j;
     min_points = std::min(min_points, v.points.size());
     EXPECT_EQ(v.beta_deg, imp.secondary_written_deg);
-    if (j) EXPECT_LT(v.alpha_deg, imp.data.views[j - 1].alpha_deg) << "alpha is unwrapped";
+    if (j) { EXPECT_LT(v.alpha_deg, imp.data.views[j - 1].alpha_deg) << "alpha is unwrapped"; }
     // The flipped point is the mirror of the real matrix's projection.
     const ProjTableView& real = table().views[imp.calibrated[j].table_index];
     const Vec3& X = imp.data.phantom.at(v.points[0].id);

@@ -23,12 +23,6 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-std::map<int, Vec3> ids_of(const DatasetView& v, const Dataset& d) {
-  std::map<int, Vec3> m;
-  for (const ImagePoint& p : v.points) m[p.id] = d.phantom.at(p.id);
-  return m;
-}
-
 Eigen::Vector2d exact(const Mat34& P, const Vec3& X) {
   Eigen::Vector2d uv;
   EXPECT_TRUE(project(P, X, &uv));

@@ -1,0 +1,6 @@
+# fitter/util on its own: SHA-256, hex, UTF-8, and the output set every tool writes through.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_executable(util_test util_test.cpp output_set_test.cpp)
+target_link_libraries(util_test PRIVATE carm_util GTest::gtest_main)
+gtest_discover_tests(util_test PROPERTIES LABELS cli)
