@@ -1,6 +1,8 @@
 /* carm_eval: the geometry at one C-arm position (docs/blob-format.md section 5), from the
- * quantities carm_load precomputed. One sine and one cosine per angle, one 3x3 product. */
+ * quantities carm_load precomputed. One sine and one cosine per angle (carm_sincosd.h), one 3x3
+ * product. */
 #include "carm_internal.h"
+#include "carm_sincosd.h"
 
 #include <string.h>
 
@@ -96,13 +98,12 @@ static inline void chain_row(const carm_real e[3], const carm_real G[9], const c
  * out element by element: a 3x3 loop costs as much in control as in arithmetic. */
 static void chain(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
                   carm_real Rwc[9], carm_real c_w[3]) {
-  const carm_real a = alpha_deg * (carm_real)CARM__DEG_TO_RAD;
-  const carm_real b = beta_deg * (carm_real)CARM__DEG_TO_RAD;
-  const carm_real ca = CARM__COS(a), sa = CARM__SIN(a);
-  const carm_real cb = CARM__COS(b), sb = CARM__SIN(b);
+  carm_real ca, sa, cb, sb;
   const carm_real *KA = m->KA, *KB = m->KB, *KC = m->KC, *G = m->Eac;
   carm_real E[9], B1[3], B2[3], d1, d2;
   int i;
+  carm__sincosd(alpha_deg, &sa, &ca); /* in degrees, no libm call (carm_sincosd.h) */
+  carm__sincosd(beta_deg, &sb, &cb);
   /* E = E0_R Ra, three entries per step (a 9-step loop is mostly control) */
   for (i = 0; i < 9; i += 3) {
     E[i] = KA[i] + ca * KB[i] + sa * KC[i];

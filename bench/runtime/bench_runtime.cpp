@@ -1,16 +1,21 @@
 // Runtime benchmark: one full evaluation (alpha, beta, SID -> K, R, t, P, source, detector
 // centre, flags) of an M3 model with degree-4 principal-point polynomials, timed for
-//   - carm_eval (the C99 runtime),
+//   - carm_eval (the C99 runtime) compiled at -O2 and at -O3 (carm_bench_eval_o2 / _o3:
+//     runtime/carm_eval.c built twice by CMakeLists.txt),
+//   - lean_eigen_eval (lean_eigen.cpp: hand-written Eigen with fixed-size 4x4 matrices),
+//     also compiled at -O2 and at -O3,
 //   - carm::fit::reference_eval (fitter/model: the straightforward Eigen implementation),
-//   - lean_eigen_eval below (hand-written Eigen with fixed-size 4x4 matrices),
-// all in the same run, over the same sweep of inputs. Prints medians and the two ratios.
+// all in the same run, over the same sweep of inputs, interleaved. Prints medians and the
+// ratios runtime / lean at each level, so that both come from one run.
 //
-//   carm_bench_runtime [--blob FILE.carm] [--reps N] [--only runtime|reference|lean N]
+//   carm_bench_runtime [--blob FILE.carm] [--reps N] [--only NAME N]
 //
-// --only runs just one implementation N times over the sweep and prints nothing else: the
-// mode bench/runtime/count_instructions.sh uses under callgrind.
+// NAME: runtime_o2, runtime_o3, lean_o2, lean_o3, reference (runtime = runtime_o3, lean =
+// lean_o3). --only runs just that implementation N times over the sweep and prints nothing
+// else: the mode bench/runtime/count_instructions.sh uses under callgrind.
 #include "blob/blob.hpp"
 #include "carm/carm.h"
+#include "lean_eigen.hpp"
 #include "model/model.hpp"
 
 #include <algorithm>
@@ -27,109 +32,13 @@
 
 namespace {
 
-using carm::fit::Mat3;
-using carm::fit::Mat34;
-using carm::fit::Mat4;
 using carm::fit::Model;
 using carm::fit::Vec3;
+using carm_bench::LeanModel;
 
 #ifndef CARM_BENCH_DEFAULT_BLOB
 #define CARM_BENCH_DEFAULT_BLOB ""
 #endif
-
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-
-// ---- the lean Eigen baseline -------------------------------------------------------------
-
-// What a careful C++ programmer would write with Eigen for M3: fixed-size 4x4 transforms
-// composed as in MODEL.md, the rigid inverse by blocks, the polynomials by running powers
-// (no heap, no std::pow). Precomputes nothing that depends on the model beyond the 4x4s.
-struct LeanModel {
-  Mat4 E0 = Mat4::Identity(), Eac = Mat4::Identity();
-  Vec3 a = Vec3::UnitY(), p = Vec3::Zero();
-  double r = 0, k = 0, delta = 0, pitch = 0, uc = 0, vc = 0;
-  int deg_u = 0, deg_v = 0;
-  double ac = 0, inv_as = 1, bc = 0, inv_bs = 1;
-  double cu[28] = {}, cv[28] = {};
-  double amin = 0, amax = 0, bmin = 0, bmax = 0, smin = 0, smax = 0;
-};
-
-LeanModel make_lean(const Model& m) {
-  LeanModel l;
-  l.E0.topLeftCorner<3, 3>() = m.kin.E0_R;
-  l.E0.topRightCorner<3, 1>() = m.kin.E0_t;
-  l.Eac.topLeftCorner<3, 3>() = m.kin.Eac;
-  l.a = m.kin.a;
-  l.p = m.kin.p;
-  l.r = m.kin.r;
-  l.k = m.k_px_per_mm;
-  l.delta = m.delta_mm;
-  l.pitch = m.pixel_pitch_mm;
-  l.uc = 0.5 * (m.image_width - 1.0);
-  l.vc = 0.5 * (m.image_height - 1.0);
-  l.deg_u = m.u0_poly.degree;
-  l.deg_v = m.v0_poly.degree;
-  l.ac = m.u0_poly.alpha_c;
-  l.inv_as = 1.0 / m.u0_poly.alpha_s;
-  l.bc = m.u0_poly.beta_c;
-  l.inv_bs = 1.0 / m.u0_poly.beta_s;
-  std::copy(m.u0_poly.coef.begin(), m.u0_poly.coef.end(), l.cu);
-  std::copy(m.v0_poly.coef.begin(), m.v0_poly.coef.end(), l.cv);
-  l.amin = m.domain.alpha_min_deg;
-  l.amax = m.domain.alpha_max_deg;
-  l.bmin = m.domain.beta_min_deg;
-  l.bmax = m.domain.beta_max_deg;
-  l.smin = m.domain.sid_min_mm;
-  l.smax = m.domain.sid_max_mm;
-  return l;
-}
-
-double lean_poly(const double* c, int degree, double x, double y) {
-  double xp[7] = {1.0}, yp[7] = {1.0};  // powers x^i, y^i; degree <= 6 (blob format)
-  for (int i = 1; i <= degree; ++i) {
-    xp[i] = xp[i - 1] * x;
-    yp[i] = yp[i - 1] * y;
-  }
-  double s = 0.0;
-  for (int n = 0, j = 0; n <= degree; ++n)
-    for (int m = 0; m <= n; ++m, ++j) s += c[j] * xp[n - m] * yp[m];
-  return s;
-}
-
-// Same pose convention as reference_eval. The polynomials use the same parameters for
-// both coordinates; reference models (MODEL.md (24)) share alpha_c/s, beta_c/s.
-__attribute__((noinline)) void lean_eigen_eval(const LeanModel& m, double alpha, double beta,
-                                               double sid, carm::fit::Pose* out) {
-  Mat4 Ea = Mat4::Identity();
-  const Mat3 Ra = Eigen::AngleAxisd(alpha * kDegToRad, m.a).toRotationMatrix();
-  Ea.topLeftCorner<3, 3>() = Ra;
-  Ea.topRightCorner<3, 1>() = m.p - Ra * m.p;
-  const double b = beta * kDegToRad, cb = std::cos(b), sb = std::sin(b);
-  Mat4 Eb = Mat4::Identity();
-  Eb(1, 1) = cb;
-  Eb(1, 2) = -sb;
-  Eb(2, 1) = sb;
-  Eb(2, 2) = cb;
-  Eb(1, 3) = m.r * sb;
-  Eb(2, 3) = m.r - m.r * cb;
-  const Mat4 T = m.E0 * Ea * Eb * m.Eac;
-  out->R = T.topLeftCorner<3, 3>().transpose();
-  out->t = -out->R * T.topRightCorner<3, 1>();
-  const double f = m.k * (sid + m.delta);
-  const double x = (alpha - m.ac) * m.inv_as, y = (beta - m.bc) * m.inv_bs;
-  const double u0 = lean_poly(m.cu, m.deg_u, x, y), v0 = lean_poly(m.cv, m.deg_v, x, y);
-  out->K << f, 0, u0, 0, f, v0, 0, 0, 1;
-  out->P.leftCols<3>() = out->K * out->R;
-  out->P.col(3) = out->K * out->t;
-  out->source_w = T.topRightCorner<3, 1>();
-  const double z = f * m.pitch;
-  const Vec3 centre_cam((m.uc - u0) / f * z, (m.vc - v0) / f * z, z);
-  out->detector_centre_w = T.topLeftCorner<3, 3>() * centre_cam + out->source_w;
-  out->flags = (alpha < m.amin || alpha > m.amax || beta < m.bmin || beta > m.bmax ||
-                sid < m.smin || sid > m.smax)
-                   ? carm::fit::kOutsideDomain
-                   : 0u;
-}
 
 // ---- the M3 model when no golden blob is at hand -----------------------------------------
 
@@ -199,17 +108,20 @@ double checksum_pose(const carm::fit::Pose& p) {
 
 volatile double g_sink;  // keeps every evaluation observable
 
+using RuntimeEval = carm_status (*)(const carm_model*, double, double, double, carm_pose*);
+using LeanEval = void (*)(const LeanModel&, double, double, double, carm::fit::Pose*);
+
 struct Runner {
   const carm_model* rt;
   const Model* ref;
   const LeanModel* lean;
   const std::vector<Query>* q;
 
-  void runtime() const {
+  void runtime(RuntimeEval eval) const {
     double s = 0.0;
     carm_pose pose;
     for (const Query& x : *q)
-      if (carm_eval(rt, x.alpha, x.beta, x.sid, &pose) == CARM_OK) s += checksum_pose(pose);
+      if (eval(rt, x.alpha, x.beta, x.sid, &pose) == CARM_OK) s += checksum_pose(pose);
     g_sink = s;
   }
   void reference() const {
@@ -221,15 +133,28 @@ struct Runner {
         s += checksum_pose(pose);
     g_sink = s;
   }
-  void lean_eigen() const {
+  void lean_eigen(LeanEval eval) const {
     double s = 0.0;
     carm::fit::Pose pose;
     for (const Query& x : *q) {
-      lean_eigen_eval(*lean, x.alpha, x.beta, x.sid, &pose);
+      eval(*lean, x.alpha, x.beta, x.sid, &pose);
       s += checksum_pose(pose);
     }
     g_sink = s;
   }
+};
+
+// The four timed variants besides the reference, by the names --only takes.
+struct Variant {
+  const char* name;
+  RuntimeEval rt;  // or
+  LeanEval lean;
+};
+const Variant kVariants[] = {
+    {"runtime_o2", carm_bench_eval_o2, nullptr},
+    {"runtime_o3", carm_bench_eval_o3, nullptr},
+    {"lean_o2", nullptr, carm_bench_lean_o2::lean_eigen_eval},
+    {"lean_o3", nullptr, carm_bench_lean_o3::lean_eigen_eval},
 };
 
 template <class F>
@@ -253,10 +178,44 @@ double rel_diff(double x, double y, double scale) {
 void usage() {
   std::fprintf(stderr,
                "usage: carm_bench_runtime [--blob FILE.carm] [--reps N]"
-               " [--only runtime|reference|lean N]\n");
+               " [--only runtime_o2|runtime_o3|lean_o2|lean_o3|reference N]\n");
 }
 
 }  // namespace
+
+namespace carm_bench {
+
+LeanModel make_lean(const carm::fit::Model& m) {
+  LeanModel l;
+  l.E0.topLeftCorner<3, 3>() = m.kin.E0_R;
+  l.E0.topRightCorner<3, 1>() = m.kin.E0_t;
+  l.Eac.topLeftCorner<3, 3>() = m.kin.Eac;
+  l.a = m.kin.a;
+  l.p = m.kin.p;
+  l.r = m.kin.r;
+  l.k = m.k_px_per_mm;
+  l.delta = m.delta_mm;
+  l.pitch = m.pixel_pitch_mm;
+  l.uc = 0.5 * (m.image_width - 1.0);
+  l.vc = 0.5 * (m.image_height - 1.0);
+  l.deg_u = m.u0_poly.degree;
+  l.deg_v = m.v0_poly.degree;
+  l.ac = m.u0_poly.alpha_c;
+  l.inv_as = 1.0 / m.u0_poly.alpha_s;
+  l.bc = m.u0_poly.beta_c;
+  l.inv_bs = 1.0 / m.u0_poly.beta_s;
+  std::copy(m.u0_poly.coef.begin(), m.u0_poly.coef.end(), l.cu);
+  std::copy(m.v0_poly.coef.begin(), m.v0_poly.coef.end(), l.cv);
+  l.amin = m.domain.alpha_min_deg;
+  l.amax = m.domain.alpha_max_deg;
+  l.bmin = m.domain.beta_min_deg;
+  l.bmax = m.domain.beta_max_deg;
+  l.smin = m.domain.sid_min_mm;
+  l.smax = m.domain.sid_max_mm;
+  return l;
+}
+
+}  // namespace carm_bench
 
 int main(int argc, char** argv) {
   std::string blob_path = CARM_BENCH_DEFAULT_BLOB;
@@ -306,7 +265,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "carm_bench_runtime: %s is not an M3 model\n", source.c_str());
     return 1;
   }
-  const LeanModel lean = make_lean(model);
+  const LeanModel lean = carm_bench::make_lean(model);
 
   // A sweep over the calibrated domain (and 10% beyond), fixed seed.
   std::vector<Query> queries(4096);
@@ -326,79 +285,116 @@ int main(int argc, char** argv) {
 
   const Runner run{&rt, &model, &lean, &queries};
   if (!only.empty()) {
+    if (only == "runtime") only = "runtime_o3"; // the names of earlier versions
+    if (only == "lean") only = "lean_o3";
+    const Variant* v = nullptr;
+    for (const Variant& x : kVariants)
+      if (only == x.name) v = &x;
+    if (!v && only != "reference") {
+      usage();
+      return 2;
+    }
     for (long i = 0; i < only_count; ++i) {
-      if (only == "runtime") run.runtime();
-      else if (only == "reference") run.reference();
-      else if (only == "lean") run.lean_eigen();
-      else {
-        usage();
-        return 2;
-      }
+      if (!v) run.reference();
+      else if (v->rt) run.runtime(v->rt);
+      else run.lean_eigen(v->lean);
     }
     return 0;
   }
 
-  // Agreement first: a fast wrong answer is worth nothing.
-  double worst_rt = 0.0, worst_lean = 0.0;
+  // Agreement first: a fast wrong answer is worth nothing. Every variant against the
+  // reference; the two builds of carm_eval also against each other, bit for bit.
+  double worst[4] = {0, 0, 0, 0};
   for (const Query& q : queries) {
-    carm_pose a;
-    carm::fit::Pose ref, ln;
-    if (carm_eval(&rt, q.alpha, q.beta, q.sid, &a) != CARM_OK ||
-        carm::fit::reference_eval(model, q.alpha, q.beta, q.sid, &ref) !=
-            carm::fit::EvalStatus::Ok) {
-      std::fprintf(stderr, "carm_bench_runtime: an evaluation failed at (%g, %g, %g)\n",
+    carm::fit::Pose ref;
+    if (carm::fit::reference_eval(model, q.alpha, q.beta, q.sid, &ref) !=
+        carm::fit::EvalStatus::Ok) {
+      std::fprintf(stderr, "carm_bench_runtime: reference_eval failed at (%g, %g, %g)\n",
                    q.alpha, q.beta, q.sid);
       return 1;
     }
-    lean_eigen_eval(lean, q.alpha, q.beta, q.sid, &ln);
     const double scale = ref.P.cwiseAbs().maxCoeff();
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 4; ++j) {
-        worst_rt = std::max(worst_rt, rel_diff(a.P[i][j], ref.P(i, j), scale));
-        worst_lean = std::max(worst_lean, rel_diff(ln.P(i, j), ref.P(i, j), scale));
+    carm_pose a[2];
+    std::memset(a, 0, sizeof a);  // padding included: the two are compared with memcmp
+    for (int k = 0; k < 4; ++k) {
+      const Variant& v = kVariants[k];
+      double P[3][4];
+      std::uint32_t flags;
+      if (v.rt) {
+        if (v.rt(&rt, q.alpha, q.beta, q.sid, &a[k]) != CARM_OK) {
+          std::fprintf(stderr, "carm_bench_runtime: %s failed at (%g, %g, %g)\n", v.name,
+                       q.alpha, q.beta, q.sid);
+          return 1;
+        }
+        std::memcpy(P, a[k].P, sizeof P);
+        flags = a[k].flags;
+      } else {
+        carm::fit::Pose ln;
+        v.lean(lean, q.alpha, q.beta, q.sid, &ln);
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 4; ++j) P[i][j] = ln.P(i, j);
+        flags = ln.flags;
       }
-    if (a.flags != ref.flags || ln.flags != ref.flags) {
-      std::fprintf(stderr, "carm_bench_runtime: flags differ at (%g, %g, %g)\n", q.alpha,
-                   q.beta, q.sid);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 4; ++j)
+          worst[k] = std::max(worst[k], rel_diff(P[i][j], ref.P(i, j), scale));
+      if (flags != ref.flags) {
+        std::fprintf(stderr, "carm_bench_runtime: %s: flags differ at (%g, %g, %g)\n", v.name,
+                     q.alpha, q.beta, q.sid);
+        return 1;
+      }
+    }
+    if (std::memcmp(&a[0], &a[1], sizeof a[0]) != 0) {
+      std::fprintf(stderr, "carm_bench_runtime: carm_eval at -O2 and -O3 differ at (%g, %g, %g)\n",
+                   q.alpha, q.beta, q.sid);
       return 1;
     }
   }
 
   constexpr double kAgreeRel = 1e-9;  // the runtime's golden tolerance (tests/runtime/check.h)
-  if (!(worst_rt <= kAgreeRel) || !(worst_lean <= kAgreeRel)) {
-    std::fprintf(stderr,
-                 "carm_bench_runtime: disagreement with reference_eval: runtime %.3g, lean "
-                 "%.3g (limit %.0e)\n",
-                 worst_rt, worst_lean, kAgreeRel);
-    return 1;
-  }
+  for (int k = 0; k < 4; ++k)
+    if (!(worst[k] <= kAgreeRel)) {
+      std::fprintf(stderr,
+                   "carm_bench_runtime: %s disagrees with reference_eval: %.3g (limit %.0e)\n",
+                   kVariants[k].name, worst[k], kAgreeRel);
+      return 1;
+    }
 
-  // Interleaved repetitions, so that a slow moment of the machine hits all three alike.
-  std::vector<double> t_rt, t_ref, t_lean;
+  // Interleaved repetitions, so that a slow moment of the machine hits all five alike.
+  std::vector<double> t[4], t_ref;
   const std::size_t n = queries.size();
-  run.runtime();  // warm caches and branch predictors
+  auto run_variant = [&](int k) {
+    const Variant& v = kVariants[k];
+    if (v.rt) run.runtime(v.rt);
+    else run.lean_eigen(v.lean);
+  };
+  for (int k = 0; k < 4; ++k) run_variant(k);  // warm caches and branch predictors
   run.reference();
-  run.lean_eigen();
   for (int r = 0; r < reps; ++r) {
-    t_rt.push_back(ns_per_eval([&] { run.runtime(); }, n));
+    for (int k = 0; k < 4; ++k) t[k].push_back(ns_per_eval([&] { run_variant(k); }, n));
     t_ref.push_back(ns_per_eval([&] { run.reference(); }, n));
-    t_lean.push_back(ns_per_eval([&] { run.lean_eigen(); }, n));
   }
-  const double m_rt = median(t_rt), m_ref = median(t_ref), m_lean = median(t_lean);
+  double m[4];
+  for (int k = 0; k < 4; ++k) m[k] = median(t[k]);
+  const double m_ref = median(t_ref);
 
   std::printf("carm runtime benchmark: M3, degree %d/%d polynomials\n", model.u0_poly.degree,
               model.v0_poly.degree);
   std::printf("  model: %s\n", source.c_str());
   std::printf("  sweep: %zu queries over the domain +-10%%, %d interleaved repetitions\n", n,
               reps);
-  std::printf("  agreement with reference_eval (max |dP| / max(1, max|P|)): runtime %.2e,"
-              " lean Eigen %.2e\n",
-              worst_rt, worst_lean);
-  std::printf("  median ns per eval:  carm_eval %8.1f   reference_eval %8.1f   lean Eigen %8.1f\n",
-              m_rt, m_ref, m_lean);
-  std::printf("  ratio carm_eval / reference_eval  = %.3f   (goal <= 0.5)\n", m_rt / m_ref);
-  std::printf("  ratio carm_eval / lean Eigen 4x4  = %.3f   (goal <= 0.5)\n", m_rt / m_lean);
-  std::printf("  carm_eval median %.3f us           (goal <= 0.25 us)\n", m_rt * 1e-3);
+  std::printf("  agreement with reference_eval (max |dP| / max(1, max|P|)): runtime %.2e /"
+              " %.2e (-O2 / -O3, bit-identical), lean Eigen %.2e / %.2e\n",
+              worst[0], worst[1], worst[2], worst[3]);
+  std::printf("  median ns per eval:        -O2        -O3\n");
+  std::printf("    carm_eval           %8.1f   %8.1f\n", m[0], m[1]);
+  std::printf("    lean Eigen 4x4      %8.1f   %8.1f\n", m[2], m[3]);
+  std::printf("    reference_eval      %8.1f   (the build's flags)\n", m_ref);
+  std::printf("  ratio carm_eval / lean Eigen 4x4 at -O2 = %.3f   (goal <= 0.5)\n", m[0] / m[2]);
+  std::printf("  ratio carm_eval / lean Eigen 4x4 at -O3 = %.3f   (goal <= 0.5)\n", m[1] / m[3]);
+  std::printf("  ratio carm_eval / reference_eval  = %.3f / %.3f (-O2 / -O3 runtime; goal <= 0.5)\n",
+              m[0] / m_ref, m[1] / m_ref);
+  std::printf("  carm_eval median %.3f us at -O3    (goal <= 0.25 us)\n", m[1] * 1e-3);
   std::printf("  sizeof(carm_model) = %zu bytes     (goal <= 4096), sizeof(carm_pose) = %zu\n",
               sizeof(carm_model), sizeof(carm_pose));
   return 0;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Instructions per evaluation, counted by callgrind inside the evaluation function only
-# (--toggle-collect; sin/cos and every other callee included), for carm_eval, the lean
-# Eigen version and reference_eval. Not a CTest test: run it by hand (bench/RESULTS.md).
+# (--toggle-collect; sin/cos and every other callee included), for carm_eval and the lean
+# Eigen version, each compiled at -O2 and at -O3 (bench/runtime/CMakeLists.txt), and for
+# reference_eval. Not a CTest test: run it by hand (bench/RESULTS.md).
 #
 #   bench/runtime/count_instructions.sh [path/to/carm_bench_runtime] [extra bench args]
 set -euo pipefail
@@ -39,9 +40,13 @@ count() { # name function-pattern
 }
 
 echo "callgrind instruction counts, $bench:"
-count runtime 'carm_eval'
-count lean '*lean_eigen_eval*'
+count runtime_o2 'carm_bench_eval_o2'
+count runtime_o3 'carm_bench_eval_o3'
+count lean_o2 '*carm_bench_lean_o2*lean_eigen_eval*'
+count lean_o3 '*carm_bench_lean_o3*lean_eigen_eval*'
 count reference '*reference_eval*'
-awk -v a="$(cat "$tmp/total.runtime")" -v b="$(cat "$tmp/total.lean")" \
-    -v c="$(cat "$tmp/total.reference")" \
-  'BEGIN { printf "  ratio runtime/lean = %.3f, runtime/reference = %.3f\n", a / b, a / c }'
+ratio() { awk -v a="$(cat "$tmp/total.$1")" -v b="$(cat "$tmp/total.$2")" -v n="$1/$2" \
+  'BEGIN { printf "  ratio %s = %.3f\n", n, a / b }'; }
+ratio runtime_o2 lean_o2
+ratio runtime_o3 lean_o3
+ratio runtime_o3 reference

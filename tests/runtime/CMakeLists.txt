@@ -63,6 +63,13 @@ foreach(kind IN ITEMS double f32)
     CARM_TEST_PROJECT_VERSION_PATCH=${PROJECT_VERSION_PATCH})
   target_link_libraries(carm_runtime_unit${sfx} PRIVATE carm_rt_testlib${sfx})
   carm_rt_add_harness_test(carm_runtime_unit${sfx} carm_runtime_unit${sfx})
+
+  # the degree sine / cosine of runtime/carm_sincosd.h (internal) against libm
+  add_executable(carm_runtime_sincosd${sfx} test_sincosd.c)
+  carm_rt_strict(carm_runtime_sincosd${sfx})
+  target_include_directories(carm_runtime_sincosd${sfx} PRIVATE ${CARM_RT_DIR}/../../runtime)
+  target_link_libraries(carm_runtime_sincosd${sfx} PRIVATE ${lib})
+  carm_rt_add_harness_test(carm_runtime_sincosd${sfx} carm_runtime_sincosd${sfx})
 endforeach()
 
 # One program linking both libraries (carm.h gives the float one its own _f32 names): the
