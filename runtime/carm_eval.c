@@ -96,14 +96,11 @@ static inline void chain_row(const carm_real e[3], const carm_real G[9], const c
 
 /* R, t and the source of the kinematic chain: T_w_cam = E0 Ealpha Ebeta [Eac | 0]. Written
  * out element by element: a 3x3 loop costs as much in control as in arithmetic. */
-static void chain(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+static void chain(const carm_model *m, carm_real sa, carm_real ca, carm_real sb, carm_real cb,
                   carm_real Rwc[9], carm_real c_w[3]) {
-  carm_real ca, sa, cb, sb;
   const carm_real *KA = m->KA, *KB = m->KB, *KC = m->KC, *G = m->Eac;
   carm_real E[9], B1[3], B2[3], d1, d2;
   int i;
-  carm__sincosd(alpha_deg, &sa, &ca); /* in degrees, no libm call (carm_sincosd.h) */
-  carm__sincosd(beta_deg, &sb, &cb);
   /* E = E0_R Ra, three entries per step (a 9-step loop is mostly control) */
   for (i = 0; i < 9; i += 3) {
     E[i] = KA[i] + ca * KB[i] + sa * KC[i];
@@ -139,16 +136,26 @@ static int pose_is_finite(const carm_pose *p) {
 
 carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
                       carm_real sid_mm, carm_pose *out) {
+  carm_real sa = 0, ca = 1, sb = 0, cb = 1;
+  if (!m || !out) return CARM_ERR_NULL_ARGUMENT;
+  if (!carm__is_loaded(m)) return CARM_ERR_NOT_LOADED;
+  if (!isfinite(alpha_deg) || !isfinite(beta_deg) || !isfinite(sid_mm))
+    return CARM_ERR_NONFINITE_INPUT;
+  if (m->kind != CARM_KIND_PER_VIEW) { /* in degrees, no libm call (carm_sincosd.h) */
+    carm__sincosd(alpha_deg, &sa, &ca);
+    carm__sincosd(beta_deg, &sb, &cb);
+  }
+  return carm__eval_sincos(m, alpha_deg, beta_deg, sid_mm, sa, ca, sb, cb, out);
+}
+
+carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                              carm_real sid_mm, carm_real sa, carm_real ca, carm_real sb,
+                              carm_real cb, carm_pose *out) {
   carm_real Rwc[9], c_w[3], t[3]; /* Rwc = R^T: camera -> world */
   carm_real f, u0, v0, z;
   carm_real centre[3];
   uint32_t flags = 0;
   int i;
-
-  if (!m || !out) return CARM_ERR_NULL_ARGUMENT;
-  if (!carm__is_loaded(m)) return CARM_ERR_NOT_LOADED;
-  if (!isfinite(alpha_deg) || !isfinite(beta_deg) || !isfinite(sid_mm))
-    return CARM_ERR_NONFINITE_INPUT;
 
   if (m->kind == CARM_KIND_PER_VIEW) {
     carm_real dist;
@@ -188,7 +195,7 @@ carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_d
       const carm_real y = (beta_deg - m->beta_c) * m->inv_beta_s;
       eval_pp(m, x, y, &u0, &v0);
     }
-    chain(m, alpha_deg, beta_deg, Rwc, c_w);
+    chain(m, sa, ca, sb, cb, Rwc, c_w);
     /* t = -R c_w with R = Rwc^T: column j of Rwc dotted with c_w */
     t[0] = -(Rwc[0] * c_w[0] + Rwc[3] * c_w[1] + Rwc[6] * c_w[2]);
     t[1] = -(Rwc[1] * c_w[0] + Rwc[4] * c_w[1] + Rwc[7] * c_w[2]);

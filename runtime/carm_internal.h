@@ -27,6 +27,17 @@
 
 #define CARM__DEG_TO_RAD 0.017453292519943295 /* pi / 180 */
 
+/* carm_eval after its argument checks, with sa, ca, sb, cb = sin, cos of alpha_deg and
+ * beta_deg (carm__sincosd; unused for PER_VIEW). m and out not NULL, m loaded, the three
+ * inputs finite. carm_eval and carm_eval_batch (which computes the sines and cosines of
+ * many read-outs in one vectorised loop) share it, so their results are the same bits. */
+#ifdef CARM_SINGLE_PRECISION
+#define carm__eval_sincos carm__eval_sincos_f32
+#endif
+carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                              carm_real sid_mm, carm_real sa, carm_real ca, carm_real sb,
+                              carm_real cb, carm_pose *out);
+
 /* 1 when m carries the loaded marker. Inline: carm_eval calls it on every evaluation. */
 static inline int carm__is_loaded(const carm_model *m) {
   return m->loaded_magic == CARM__LOADED_MAGIC &&

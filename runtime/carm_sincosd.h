@@ -71,10 +71,10 @@ static inline void carm__sincos_kernel(carm_real t, carm_real *s, carm_real *c) 
 #endif
 }
 
-/* *s = sin(x degrees), *c = cos(x degrees). */
-static inline void carm__sincosd(carm_real x, carm_real *s, carm_real *c) {
+/* *s = sin(x degrees), *c = cos(x degrees) for |x| < CARM__SINCOSD_FAST_MAX (else NaN or
+ * garbage): no branch at all, the body of carm_eval_batch's vectorised loop. */
+static inline void carm__sincosd_fast(carm_real x, carm_real *s, carm_real *c) {
   carm_real q, r, n, a, cn, sn, sk, ck;
-  if (!(CARM__FABS(x) < CARM__SINCOSD_FAST_MAX)) x = CARM__FMOD(x, (carm_real)360); /* rare */
   q = carm__round_small(x * (carm_real)(1.0 / 90.0));
   r = x - (carm_real)90 * q;                         /* exact, |r| <= 45 (+ a hair) */
   carm__sincos_kernel(r * (carm_real)CARM__DEG_TO_RAD, &sk, &ck);
@@ -87,6 +87,12 @@ static inline void carm__sincosd(carm_real x, carm_real *s, carm_real *c) {
   sn = n * ((carm_real)2 - a);
   *s = sk * cn + ck * sn;
   *c = ck * cn - sk * sn;
+}
+
+/* *s = sin(x degrees), *c = cos(x degrees), any x. */
+static inline void carm__sincosd(carm_real x, carm_real *s, carm_real *c) {
+  if (!(CARM__FABS(x) < CARM__SINCOSD_FAST_MAX)) x = CARM__FMOD(x, (carm_real)360); /* rare */
+  carm__sincosd_fast(x, s, c);
 }
 
 #endif

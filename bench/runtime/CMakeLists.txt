@@ -9,7 +9,8 @@ foreach(level IN ITEMS 2 3)
   add_library(carm_bench_eval_o${level} OBJECT ${PROJECT_SOURCE_DIR}/runtime/carm_eval.c)
   set_target_properties(carm_bench_eval_o${level} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_include_directories(carm_bench_eval_o${level} PRIVATE ${PROJECT_SOURCE_DIR}/include)
-  target_compile_definitions(carm_bench_eval_o${level} PRIVATE carm_eval=carm_bench_eval_o${level})
+  target_compile_definitions(carm_bench_eval_o${level} PRIVATE carm_eval=carm_bench_eval_o${level}
+    carm__eval_sincos=carm_bench_eval_sincos_o${level})
   target_compile_options(carm_bench_eval_o${level} PRIVATE -O${level})
 
   add_library(carm_bench_lean_o${level} OBJECT lean_eigen.cpp)

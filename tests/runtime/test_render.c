@@ -34,6 +34,13 @@
 static uint8_t buf[TB_CAPACITY];
 static tb_model spec;
 
+/* runtime/carm_sincosd.h's CARM__SINCOSD_FAST_MAX: angles from here on take fmod */
+#ifdef CARM_SINGLE_PRECISION
+#define CARM__TEST_FAST_MAX 16777216.0f
+#else
+#define CARM__TEST_FAST_MAX 4503599627370496.0
+#endif
+
 static carm_status load_kind(carm_model *m, uint32_t kind) {
   size_t bad = 0, n;
   tb_default(&spec, kind);
@@ -386,10 +393,77 @@ static void test_eval_batch(void) {
   CHECK(P[0][0][0] == 7);
 }
 
+/* carm_eval_batch's blocked path (a vectorised sine / cosine loop over blocks of 16, then
+ * carm_eval's own code) against carm_eval, bit for bit, for every model kind, over 53
+ * read-outs (three full blocks and a partial one): ordinary angles, multiples of 90, angles
+ * that take carm_eval's fmod reduction (beyond 2^52 in double, 2^24 in float), NaN, Inf. */
+static void test_eval_batch_blocks(void) {
+  static const uint32_t kinds[] = {CARM_KIND_M1, CARM_KIND_M2, CARM_KIND_M3, CARM_KIND_DUMAY,
+                                   CARM_KIND_PER_VIEW};
+  enum { N = 53 };
+  carm_real alpha[N], beta[N], sid[N];
+  carm_real K[N][3][3], R[N][3][3], t[N][3], P[N][3][4], src[N][3], det[N][3];
+  uint32_t flags[N];
+  carm_status st[N];
+  carm_batch_out out;
+  carm_model m;
+  size_t kk;
+  int i;
+  uint32_t lcg = 777u;
+  for (i = 0; i < N; ++i) {
+    lcg = lcg * 1664525u + 1013904223u;
+    alpha[i] = (carm_real)((double)(lcg >> 8) / 16777216.0 * 200.0 - 100.0);
+    lcg = lcg * 1664525u + 1013904223u;
+    beta[i] = (carm_real)((double)(lcg >> 8) / 16777216.0 * 90.0 - 45.0);
+    sid[i] = (carm_real)1000;
+  }
+  alpha[4] = 90;
+  beta[4] = -180;
+  alpha[17] = (carm_real)1e30; /* fmod path in both precisions */
+  beta[18] = -(carm_real)CARM__TEST_FAST_MAX;
+  alpha[19] = (carm_real)CARM__TEST_FAST_MAX * 4;
+  beta[33] = (carm_real)NAN;
+  alpha[34] = (carm_real)INFINITY;
+  sid[35] = (carm_real)NAN;
+  alpha[52] = -720;
+  out.K = K;
+  out.R = R;
+  out.t = t;
+  out.P = P;
+  out.source_w = src;
+  out.detector_centre_w = det;
+  out.flags = flags;
+  out.status = st;
+  for (kk = 0; kk < sizeof kinds / sizeof kinds[0]; ++kk) {
+    int ok = 0, mismatches = 0;
+    if (!CHECK(load_kind(&m, kinds[kk]) == CARM_OK)) continue;
+    CHECK(carm_eval_batch(&m, N, alpha, beta, sid, &out) != CARM_OK); /* NaN, Inf */
+    for (i = 0; i < N; ++i) {
+      carm_pose p;
+      const carm_status want = carm_eval(&m, alpha[i], beta[i], sid[i], &p);
+      mismatches += st[i] != want;
+      if (want == CARM_OK) {
+        ++ok;
+        mismatches += memcmp(K[i], p.K, sizeof p.K) != 0 || memcmp(R[i], p.R, sizeof p.R) != 0;
+        mismatches += memcmp(t[i], p.t, sizeof p.t) != 0 || memcmp(P[i], p.P, sizeof p.P) != 0;
+        mismatches += memcmp(src[i], p.source_w, sizeof p.source_w) != 0;
+        mismatches += memcmp(det[i], p.detector_centre_w, sizeof det[i]) != 0;
+        mismatches += flags[i] != p.flags;
+      }
+    }
+    CHECK_EQ_INT(mismatches, 0);
+    CHECK(ok >= 10); /* M1 / PER_VIEW / FIXED kinds answer at sid 1000 (the test blobs') */
+    CHECK_EQ_INT(st[33], CARM_ERR_NONFINITE_INPUT);
+    CHECK_EQ_INT(st[34], CARM_ERR_NONFINITE_INPUT);
+    CHECK_EQ_INT(st[35], CARM_ERR_NONFINITE_INPUT);
+  }
+}
+
 int main(void) {
   test_colmajor();
   test_gl();
   test_project_batch();
   test_eval_batch();
+  test_eval_batch_blocks();
   CHECK_FINISH();
 }
