@@ -280,8 +280,10 @@ typedef struct carm_pose {
  *   CARM_ERR_NONFINITE_RESULT    some output would be infinite or NaN (overflow: only for
  *                                blobs with absurd magnitudes or absurd queries); every
  *                                CARM_OK result is finite
- * Cost: about two sines and two cosines plus ~250 flops (M3, degree 4); no loops except
- * the nearest-view search of M1 / PER_VIEW (linear in the number of views). */
+ * Cost: ~740 instructions (M3, degree 4, x86-64 gcc -O3; bench/RESULTS.md), no libm call:
+ * the sines and cosines are the runtime's own, in degrees, exact at multiples of 90 deg
+ * (within about 1 ulp elsewhere; docs/runtime.md); no loops except the nearest-view search
+ * of M1 / PER_VIEW (linear in the number of views). */
 CARM_WARN_UNUSED CARM_NONNULL(1, 5)
 carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
                       carm_real sid_mm, carm_pose *out);

@@ -34,7 +34,7 @@ typedef struct carm_batch_out {
  *
  * Output:
  *   out   not NULL; its non-NULL arrays get, for each i, exactly what carm_eval(m,
- *         alpha_deg[i], beta_deg[i], sid_mm[i], &pose) gives (bit for bit: it is called),
+ *         alpha_deg[i], beta_deg[i], sid_mm[i], &pose) gives (bit for bit: the same code),
  *         when that read-out is answered; zeros (and flags 0) when it is not, so no entry
  *         is ever NaN or infinite. status[i] is carm_eval's status either way.
  * Inputs:
@@ -51,9 +51,11 @@ typedef struct carm_batch_out {
  *   CARM_ERR_NOT_LOADED     m is not a loaded model (nothing written)
  *   otherwise the status of the first read-out (lowest i) not answered:
  *   CARM_ERR_NONFINITE_INPUT, CARM_ERR_SID_NOT_CALIBRATED or CARM_ERR_NONFINITE_RESULT.
- * Cost: n times carm_eval's plus the copies; stack about two carm_pose. The loop is scalar:
- * the two sincos per read-out do not vectorise without -ffast-math, which the runtime must
- * not be built with (docs/runtime.md). */
+ * Cost: the sines and cosines of each block of 16 read-outs come from one branch-free loop
+ * that GCC vectorises at -O3 (no libm call, no -ffast-math); the rest is carm_eval's own
+ * code, so the results are carm_eval's bits. Read-outs with a NaN / Inf input or an angle
+ * of 2^52 degrees or more (2^24 in float) go through carm_eval itself. Stack: one carm_pose
+ * plus 64 reals. */
 CARM_WARN_UNUSED CARM_NONNULL(1, 6)
 carm_status carm_eval_batch(const carm_model *m, size_t n, const carm_real *alpha_deg,
                             const carm_real *beta_deg, const carm_real *sid_mm,

@@ -81,7 +81,7 @@ static void check_against_ref(carm_real x) {
   ec = ulp_err(c, rc);
   if (es > worst_s) worst_s = es;
   if (ec > worst_c) worst_c = ec;
-  {
+  if (CARM__FABS(x) <= 1080) { /* beyond, the rounding of x pi / 180 dominates */
     const carm_real t = x * (carm_real)CARM__DEG_TO_RAD;
     const double el = ulp_err(CARM__SIN(t), rs), ecl = ulp_err(CARM__COS(t), rc);
     if (el > worst_libm) worst_libm = el;
@@ -117,7 +117,7 @@ static void test_dense_sweep(void) {
   }
   printf("largest error against the wide reference: sin %.3f ulp, cos %.3f ulp (bound %.1f)\n",
          worst_s, worst_c, (double)TOL_SINCOSD_ULP);
-  printf("(libm's sin / cos of x * pi / 180 on the same angles: up to %.3f ulp)\n",
+  printf("(libm's sin / cos of x * pi / 180, |x| <= 1080: up to %.3f ulp)\n",
          worst_libm);
   CHECK(worst_s > 0 && worst_c > 0); /* the sweep compared something */
 }
