@@ -41,9 +41,13 @@
 #endif
 
 /* y rounded to the nearest integer (ties to even), |y| < 2^22 (float) or 2^51 (double). Not
- * valid under -ffast-math (reassociation), which the runtime is never built with. */
+ * valid under -ffast-math (reassociation), which the runtime is never built with. The sum
+ * is assigned before the subtraction: where float arithmetic runs in double
+ * (FLT_EVAL_METHOD 1, e.g. s390x gcc), only an assignment rounds it to float (C99 5.1.2.3,
+ * gcc's -fexcess-precision=standard in ISO C mode). */
 static inline carm_real carm__round_small(carm_real y) {
-  return (y + CARM__ROUND_MAGIC) - CARM__ROUND_MAGIC;
+  const carm_real shifted = y + CARM__ROUND_MAGIC;
+  return shifted - CARM__ROUND_MAGIC;
 }
 
 /* sin(t) and cos(t) for |t| <= pi/4 (a little beyond is fine). */

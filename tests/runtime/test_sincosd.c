@@ -35,15 +35,20 @@ typedef long double wide_real;
 #define WIDE_PI 3.14159265358979323846264338327950288L
 #define TOL_SINCOSD_ULP 1.5 /* fdlibm kernels: below 1 ulp, measured */
 #else
-/* No wider type (Cortex-M: long double is double): the reference itself is off by up to
- * an ulp of pi * 180 / 180 rounding, so the bound is wider. */
+/* No wider type (Cortex-M: long double is double): the reference's own argument r pi / 180,
+ * |r| <= 180, is rounded by up to 2^-52 * 4 in absolute terms, so its values may be off by
+ * that much; TOL_REF_ABS allows it on top of the ulp bound. */
 typedef double wide_real;
 #define WIDE_SIN sin
 #define WIDE_COS cos
 #define WIDE_FMOD fmod
 #define WIDE_PI 3.14159265358979323846
-#define TOL_SINCOSD_ULP 3.0
+#define TOL_SINCOSD_ULP 1.5
+#define TOL_REF_ABS 9e-16
 #endif
+#endif
+#ifndef TOL_REF_ABS
+#define TOL_REF_ABS 0.0 /* the wide reference is exact enough */
 #endif
 
 /* |got - ref| in ulps of ref; below 2^-10 in magnitude the ulp of 2^-10 counts, so that
@@ -69,6 +74,7 @@ static void ref_sincosd(carm_real x, wide_real *s, wide_real *c) {
 }
 
 static double worst_s = 0, worst_c = 0;
+static long n_compared = 0;
 static double worst_libm = 0; /* libm's sin / cos of x pi / 180, for comparison only */
 
 static void check_against_ref(carm_real x) {
@@ -77,8 +83,11 @@ static void check_against_ref(carm_real x) {
   double es, ec;
   carm__sincosd(x, &s, &c);
   ref_sincosd(x, &rs, &rc);
+  ++n_compared;
   es = ulp_err(s, rs);
   ec = ulp_err(c, rc);
+  if (fabs((double)((wide_real)s - rs)) <= TOL_REF_ABS) es = 0; /* within the reference's error */
+  if (fabs((double)((wide_real)c - rc)) <= TOL_REF_ABS) ec = 0;
   if (es > worst_s) worst_s = es;
   if (ec > worst_c) worst_c = ec;
   if (CARM__FABS(x) <= 1080) { /* beyond, the rounding of x pi / 180 dominates */
@@ -119,7 +128,7 @@ static void test_dense_sweep(void) {
          worst_s, worst_c, (double)TOL_SINCOSD_ULP);
   printf("(libm's sin / cos of x * pi / 180, |x| <= 1080: up to %.3f ulp)\n",
          worst_libm);
-  CHECK(worst_s > 0 && worst_c > 0); /* the sweep compared something */
+  CHECK(n_compared > 500000); /* the sweep compared what it says */
 }
 
 /* Multiples of 90: exact values, never a rounding error. */
