@@ -63,8 +63,31 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
 
 namespace detail {
 
+namespace {
+
+// A filter width within this fraction of the one the wires' measured diameter implies is
+// left as it is (the diameter's own scatter over a view is a few percent).
+constexpr double kRefitTolerance = 0.04;
+
+// The smoothed and flattened images of `f` (wires dark) for filters of width `w` px.
+void size_wire_image(const cv::Mat& f, double w, WireImage* c) {
+  c->w = w;
+  const double sigma = std::max(0.8, 0.5 * w);
+  cv::GaussianBlur(f, c->g, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  const Flattened fl = flatten_background(f, c->g, w, sigma);
+  c->flat = fl.flat;
+  c->exposed = fl.exposed;
+  c->sig_g = fl.sigma;
+  c->blur_sigma = sigma;
+  c->blur_gain = fl.blur_gain;
+  c->quanta = fl.quanta;
+}
+
+}  // namespace
+
 ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
-                              double w_start, bool reestimate, double reestimate_fraction) {
+                              double w_start, bool reestimate, double reestimate_fraction,
+                              double* found_at_width) {
   ViewDetection det;
   const cv::Mat& f = f_dark;
   const cv::Size image_size = f.size();
@@ -74,16 +97,7 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
   Candidates s1;
   std::vector<int> comp;
   for (int attempt = 0; attempt < 2; ++attempt) {
-    c.w = w;
-    const double sigma = std::max(0.8, 0.5 * w);
-    cv::GaussianBlur(f, c.g, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
-    const Flattened fl = flatten_background(f, c.g, w, sigma);
-    c.flat = fl.flat;
-    c.exposed = fl.exposed;
-    c.sig_g = fl.sigma;
-    c.blur_sigma = sigma;
-    c.blur_gain = fl.blur_gain;
-    c.quanta = fl.quanta;
+    size_wire_image(f, w, &c);
     s1 = find_crossings(c);
     det.n_candidates = s1.count;
     std::vector<Node>& nodes = s1.nodes;
@@ -114,11 +128,20 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
       }
     }
     det.wire_diameter_px = widths.size() >= 10 ? median(widths) : 0.0;
-    if (reestimate && attempt == 0 && det.wire_diameter_px > 0) {
+    if (found_at_width) *found_at_width = w;
+    if (reestimate && det.wire_diameter_px > 0) {
       const double w_est = std::max(1.5, reestimate_fraction * det.wire_diameter_px);
-      if (w_est >= 1.4 * w || w_est <= w / 1.4) {
+      if (attempt == 0 && (w_est >= 1.4 * w || w_est <= w / 1.4)) {
         w = w_est;
         continue;
+      }
+      // Close enough to keep the crossings, not to fit them: the sub-pixel fits run with
+      // the filters sized by the wires' own diameter, whatever width found the grid
+      // (search.hpp, kFitWidthPerDiameter).
+      const double w_fit = std::max(1.5, kFitWidthPerDiameter * det.wire_diameter_px);
+      if (std::abs(w_fit / w - 1) > kRefitTolerance) {
+        w = w_fit;
+        size_wire_image(f, w, &c);
       }
     }
     // Refine every grid node with arms reaching 70% of the way to its neighbours.

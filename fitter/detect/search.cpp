@@ -27,10 +27,10 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
   // filters' by more than 1.45x, or too few measured: a clutter peak taken for the wires)
   // is kept only if no confirmed one follows: under smooth clutter such a view had 8 points
   // more than 1 px off (bench/detect/conditions.py, clutter 0.5).
-  auto confirmed = [&](const ViewDetection& d) {
+  auto confirmed = [&](const ViewDetection& d, double found_at) {
     if (width_given) return true;
     if (!(d.wire_diameter_px > 0)) return false;
-    const double r = d.wire_width_px / (kFilterWidthPerDiameter * d.wire_diameter_px);
+    const double r = found_at / (kFilterWidthPerDiameter * d.wire_diameter_px);
     return r > 1 / 1.45 && r < 1.45;
   };
   ViewDetection unconfirmed;
@@ -59,10 +59,11 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     std::string ws;
     for (size_t k = 0; k < widths.size(); ++k) {
       const double w = widths[k];
+      double found_at = w;
       ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given,
-                                          k == legacy ? 1.0 : kFilterWidthPerDiameter);
+                                          k == legacy ? 1.0 : kFilterWidthPerDiameter, &found_at);
       det.wires_dark = dark;
-      if (det.ok && confirmed(det)) return det;
+      if (det.ok && confirmed(det, found_at)) return det;
       if (det.ok) {
         if (!unconfirmed.ok || det.points.size() > unconfirmed.points.size()) unconfirmed = det;
         continue;

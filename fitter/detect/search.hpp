@@ -19,12 +19,24 @@ namespace carm::fit::detail {
 // found only at the full diameter (14 of 14 views against 1): the search tries it second.
 constexpr double kFilterWidthPerDiameter = 0.75;
 
+// The sub-pixel fits, though, run at 0.85 of the measured diameter (the profile's FWHM,
+// below a round wire's diameter), whatever width found the crossings. Under smooth
+// clutter (bench/detect/conditions.py, 3000 quanta, 14 views) grids found at 0.68 D and
+// fitted there had a worst per-view bias of 0.030 px and a point 1 px off; fitted at
+// 0.75 D: 0.011 px, none off, but one off on 4 px round wires; at 0.85 D: 0.009 px and
+// no point off in the clutter, 4 px round, dose 1500 and clean rows (at 0.9 and 1.0 D,
+// rms and bias grow again).
+constexpr double kFitWidthPerDiameter = 0.85;
+
 // One run of the pipeline on `f_dark` (CV_32F, wires dark) starting at wire width
 // `w_start` px; `reestimate`: redo once at `reestimate_fraction` of the wires' measured
-// diameter when that differs by 1.4x (detect.cpp).
+// diameter when that differs by 1.4x, and fit the crossings at that width when it differs
+// by more than 4 % (detect.cpp). `found_at_width` (may be null): the width at which the
+// crossings were found (ViewDetection::wire_width_px is the one they were fitted at).
 ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
                               double w_start, bool reestimate,
-                              double reestimate_fraction = kFilterWidthPerDiameter);
+                              double reestimate_fraction = kFilterWidthPerDiameter,
+                              double* found_at_width = nullptr);
 
 // `f`: CV_32F as stored. Tries the polarity opt.wires_dark first (then the other, unless
 // opt.polarity_from_image is false), and the given width, or the estimated one(s) then
