@@ -66,8 +66,9 @@ namespace detail {
 namespace {
 
 // A filter width within this fraction of the one the wires' measured diameter implies is
-// left as it is (the diameter's own scatter over a view is a few percent).
-constexpr double kRefitTolerance = 0.04;
+// left as it is: on carm_bench_detect's images (found at 0.70 - 0.73 D, fitted there) the
+// refit to 0.75 D changed nothing but the time (rms 0.0174 -> 0.0183 px).
+constexpr double kRefitTolerance = 0.10;
 
 // The smoothed and flattened images of `f` (wires dark) for filters of width `w` px.
 void size_wire_image(const cv::Mat& f, double w, WireImage* c) {
@@ -137,8 +138,11 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
       }
       // Close enough to keep the crossings, not to fit them: the sub-pixel fits run with
       // the filters sized by the wires' own diameter, whatever width found the grid
-      // (search.hpp, kFitWidthPerDiameter).
-      const double w_fit = std::max(1.5, kFitWidthPerDiameter * det.wire_diameter_px);
+      // (search.hpp, fit_width_per_diameter).
+      std::vector<double> cnr;  // the arms' darkness over the raw image's pixel noise
+      for (int i : comp) cnr.push_back(nodes[size_t(i)].depth * c.blur_gain / c.sig_g);
+      const double w_fit =
+          std::max(1.5, fit_width_per_diameter(median(cnr)) * det.wire_diameter_px);
       if (std::abs(w_fit / w - 1) > kRefitTolerance) {
         w = w_fit;
         size_wire_image(f, w, &c);

@@ -19,19 +19,25 @@ namespace carm::fit::detail {
 // found only at the full diameter (14 of 14 views against 1): the search tries it second.
 constexpr double kFilterWidthPerDiameter = 0.75;
 
-// The sub-pixel fits, though, run at 0.85 of the measured diameter (the profile's FWHM,
-// below a round wire's diameter), whatever width found the crossings. Under smooth
-// clutter (bench/detect/conditions.py, 3000 quanta, 14 views) grids found at 0.68 D and
-// fitted there had a worst per-view bias of 0.030 px and a point 1 px off; fitted at
-// 0.75 D: 0.011 px, none off, but one off on 4 px round wires; at 0.85 D: 0.009 px and
-// no point off in the clutter, 4 px round, dose 1500 and clean rows (at 0.9 and 1.0 D,
-// rms and bias grow again).
-constexpr double kFitWidthPerDiameter = 0.85;
+// The sub-pixel fits, though, run at a width set by the wires' measured diameter D (the
+// profile's FWHM, below a round wire's diameter) and their contrast-to-noise per pixel
+// (the arms' darkness over the raw image's noise sigma), whatever width found the grid:
+// 0.75 D at a CNR of 6 or more, 0.85 D at 3.5 or less, linear between. Measured over 14
+// views (bench/detect/conditions.py; carm_bench_detect's images): at CNR 6 - 7.7 (20000
+// quanta, 3.3 px round wires) rms 0.018 px at 0.75 D, 0.022 px and a mean per-view bias
+// 0.010 px at 0.85 D; at CNR 2.3 - 3.7 (3000 quanta: 4 px round, 4.6 px flat, smooth
+// clutter, dose 1500) fits at the search's width (0.68 - 1.0 D) left 1 - 2 points 1 px off
+// per row and a worst per-view bias of 0.030 px under clutter; at 0.75 D 3 off on 4 px
+// round; at 0.85 D none, bias <= 0.009 px (0.9 and 1.0 D: rms and bias grow again).
+inline double fit_width_per_diameter(double cnr) {
+  const double t = (cnr - 3.5) / (6.0 - 3.5);
+  return 0.85 - 0.10 * (t < 0 ? 0.0 : t > 1 ? 1.0 : t);
+}
 
 // One run of the pipeline on `f_dark` (CV_32F, wires dark) starting at wire width
 // `w_start` px; `reestimate`: redo once at `reestimate_fraction` of the wires' measured
 // diameter when that differs by 1.4x, and fit the crossings at that width when it differs
-// by more than 4 % (detect.cpp). `found_at_width` (may be null): the width at which the
+// by more than 10 % (detect.cpp). `found_at_width` (may be null): the width at which the
 // crossings were found (ViewDetection::wire_width_px is the one they were fitted at).
 ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
                               double w_start, bool reestimate,

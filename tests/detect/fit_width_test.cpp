@@ -1,5 +1,5 @@
 // The sub-pixel fits at the width the wires' own diameter implies, not the width that
-// found the grid (search.hpp, kFitWidthPerDiameter): two full-size views of
+// found the grid (search.hpp, fit_width_per_diameter): two full-size views of
 // bench/detect/conditions.py (0.30 mm pixels, blur 0.8 px, 3000 quanta, 12 bits) where
 // the fits at the search's width left a point more than 1 px off its true projection.
 #include <gtest/gtest.h>
@@ -95,7 +95,7 @@ TEST_P(FitWidth, NoPointOffAndSmallBias) {
   EXPECT_LT(s.rms, 0.08);
   EXPECT_LT(s.bias, 0.015);
   EXPECT_GT(s.n, 400);
-  // The fits ran at the width the wires imply.
+  // The fits ran at the width the wires imply (0.85 D at these views' CNR of about 2.5).
   EXPECT_NEAR(d.wire_width_px / d.wire_diameter_px, 0.85, 0.85 * 0.05);
 }
 
