@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
               std::sqrt(ss / n), mx);
   // Speed: the same X-ray image repeatedly vs cv::findChessboardCorners + cornerSubPix.
   const cv::Mat chess = chessboard_image(1024);
-  std::vector<double> td, tc, tdc, tcc;
+  std::vector<double> td, tc, tdc, tcc, tnc;
   size_t chess_corners = 0;
   for (int r = 0; r < reps; ++r) {
     auto t0 = Clock::now();
@@ -174,10 +174,17 @@ int main(int argc, char** argv) {
     tcc.push_back(1000.0 * double(std::clock() - cc0) / CLOCKS_PER_SEC);
     chess_corners = ok ? corners.size() : 0;
     (void)d;
+    // An image without a board: the search tries every width and polarity before refusing.
+    const std::clock_t n0 = std::clock();
+    const ViewDetection none = detect_view(chess, b, DetectOptions());
+    tnc.push_back(1000.0 * double(std::clock() - n0) / CLOCKS_PER_SEC);
+    if (none.ok) std::printf("the chessboard image was labelled as a wire board\n");
   }
   std::printf("speed on 1024x1024 (median of %d):\n", reps);
   std::printf("  detect_view %.1f ms wall, %.1f ms CPU (%d crossings labelled)\n", median(td),
               median(tdc), int(detect_view(first, b, DetectOptions()).points.size()));
+  std::printf("  detect_view on an image without a board (the chessboard): %.1f ms CPU\n",
+              median(tnc));
   std::printf("  findChessboardCorners+cornerSubPix %.1f ms wall, %.1f ms CPU (%zu corners)\n",
               median(tc), median(tcc), chess_corners);
   std::printf("  ratio detect_view / findChessboardCorners = %.2f (wall), %.2f (CPU)\n",

@@ -58,41 +58,75 @@ double pixel_noise(const cv::Mat& f) {
   return 1.4826 * median(d) / std::sqrt(2.0);
 }
 
+// Profile sigmas 0.6 .. 7 px in steps of 2^(1/4), read on a pyramid level that keeps at
+// least 0.5 level px of sigma (pyrDown's own kernel has a variance of 1 level px^2 below it).
+constexpr int kLevels = 3;
+std::vector<double> profile_sigmas() {
+  std::vector<double> s;
+  for (double x = 0.6; x <= 7.0; x *= std::pow(2.0, 0.25)) s.push_back(x);
+  return s;
+}
+int level_of(double s) { return s >= 2.8 ? 2 : s >= 1.4 ? 1 : 0; }
+
+// The ridge percentiles of `f` at every profile sigma (f's pyramid built here).
+void ridge_scan(const cv::Mat& f, const std::vector<double>& sig, std::vector<double>* dark,
+                std::vector<double>* bright) {
+  std::vector<cv::Mat> img{f};
+  std::vector<double> prior_var{0.0};  // blur of each level, in its own px^2
+  for (int l = 1; l < kLevels; ++l) {
+    cv::Mat a;
+    cv::pyrDown(img.back(), a);
+    img.push_back(a);
+    prior_var.push_back(0.25 * prior_var.back() + 0.25);
+  }
+  for (double s : sig) {
+    const int l = level_of(s);
+    const double lvl = double(1 << l);
+    const double s_level = std::sqrt((s / lvl) * (s / lvl) - prior_var[size_t(l)]);
+    const double norm = std::pow(s, 1.5) / (lvl * lvl);
+    double d, b;
+    ridge_percentiles(img[size_t(l)], s_level, norm, &d, &b);
+    dark->push_back(d);
+    bright->push_back(b);
+  }
+}
+
 }  // namespace
 
 WireScale estimate_wire_scale(const cv::Mat& f) {
   WireScale out;
   if (f.empty() || f.rows < 32 || f.cols < 32) return out;
-  // White noise of the image's level through the same filters: what the response would
-  // be with no wire at all (it dominates at small sigma in a low-dose image).
-  cv::Mat noise(192, 192, CV_32F);
-  cv::RNG rng(12345);
-  rng.fill(noise, cv::RNG::NORMAL, 0.0, pixel_noise(f));
-  // Profile sigmas 0.6 .. 7 px in steps of 2^(1/4), on a pyramid level that keeps at least
-  // 0.5 level px of sigma (pyrDown's own kernel has a variance of 1 level px^2 below it).
-  std::vector<cv::Mat> img{f}, nse{noise};
-  std::vector<double> prior_var{0.0};  // blur of each level, in its own px^2
-  for (int l = 1; l < 3; ++l) {
-    cv::Mat a, b;
-    cv::pyrDown(img.back(), a);
-    cv::pyrDown(nse.back(), b);
-    img.push_back(a);
-    nse.push_back(b);
-    prior_var.push_back(0.25 * prior_var.back() + 0.25);
+  const std::vector<double> sig = profile_sigmas();
+  // White noise through the same filters: what the response would be with no wire at all
+  // (it dominates at small sigma in a low-dose image). Every filter is linear, so it is
+  // computed once for unit sigma and scaled by the image's noise level.
+  struct NoiseResponse {
+    std::vector<double> dark, bright;
+  };
+  static const NoiseResponse unit = [&] {
+    NoiseResponse r;
+    cv::Mat noise(192, 192, CV_32F);
+    cv::RNG rng(12345);
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
+    ridge_scan(noise, sig, &r.dark, &r.bright);
+    return r;
+  }();
+  const double level = pixel_noise(f);
+  std::vector<double> sd, sb;
+  ridge_scan(f, sig, &sd, &sb);
+  for (size_t k = 0; k < sig.size(); ++k) {
+    sd[k] -= level * unit.dark[k];
+    sb[k] -= level * unit.bright[k];
   }
-  std::vector<double> sig, sd, sb;
-  for (double s = 0.6; s <= 7.0; s *= std::pow(2.0, 0.25)) {
-    const int l = s >= 2.8 ? 2 : s >= 1.4 ? 1 : 0;
-    const double lvl = double(1 << l);
-    const double s_level = std::sqrt((s / lvl) * (s / lvl) - prior_var[size_t(l)]);
-    const double norm = std::pow(s, 1.5) / (lvl * lvl);
-    double d, b, nd, nb;
-    ridge_percentiles(img[size_t(l)], s_level, norm, &d, &b);
-    ridge_percentiles(nse[size_t(l)], s_level, norm, &nd, &nb);
-    sig.push_back(s);
-    sd.push_back(d - nd);
-    sb.push_back(b - nb);
-  }
+  // How far the strongest ridge stands above white noise's own, per polarity.
+  auto over_noise = [&](const std::vector<double>& r, const std::vector<double>& u) {
+    double m = 0;
+    for (size_t k = 0; k < sig.size(); ++k)
+      m = std::max(m, r[k] > 0 && !(level * u[k] > 0) ? HUGE_VAL : r[k] / (level * u[k]));
+    return m;
+  };
+  out.over_noise_dark = over_noise(sd, unit.dark);
+  out.over_noise_bright = over_noise(sb, unit.bright);
   // Every local maximum within half of the strongest, interpolated on log sigma (a
   // parabola through 3 steps).
   auto peaks = [&](const std::vector<double>& r, std::vector<double>* widths, double* strength) {

@@ -19,6 +19,10 @@ struct WireScale {
   // noise of the image's level) at its strongest scale, per polarity: the wires' polarity
   // has the larger one (a dark line's flanks give a bright response of about half its own).
   double strength_dark = 0, strength_bright = 0;
+  // The strongest excess over the noise's own 99th percentile at that scale, as a fraction
+  // of it (HUGE_VAL in a noise-free image). Pure noise gives <= 0.03 (1024 x 1024); the
+  // board's wires at 300 quanta and 2 px, >= 5 (bench/detect/conditions.py).
+  double over_noise_dark = 0, over_noise_bright = 0;
 };
 
 // `f`: CV_32F, one channel, as stored (no polarity flip). Scales from 0.6 to 7 px of

@@ -33,6 +33,20 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     const double r = found_at / (kFilterWidthPerDiameter * d.wire_diameter_px);
     return r > 1 / 1.45 && r < 1.45;
   };
+  // A polarity without ridges above the noise has no wires to find: not searched (an
+  // image without a board, or an empty field, is refused at once).
+  if (!width_given || polarities.size() > 1) {
+    std::vector<bool> kept;
+    for (bool dark : polarities)
+      if ((dark ? est.over_noise_dark : est.over_noise_bright) >= kMinRidgeOverNoise)
+        kept.push_back(dark);
+    if (kept.empty()) {
+      ViewDetection none;
+      none.reason = "no wire-like ridges above the noise in the image (no board in view?)";
+      return none;
+    }
+    polarities = kept;
+  }
   ViewDetection unconfirmed;
   ViewDetection first_refusal;
   std::string tried;
@@ -59,6 +73,11 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     std::string ws;
     for (size_t k = 0; k < widths.size(); ++k) {
       const double w = widths[k];
+      // A width within 10 % of one tried already finds the same crossings (the legacy
+      // pass's refit differs, it runs anyway).
+      bool seen = false;
+      for (size_t j = 0; j < k && k != legacy; ++j) seen |= std::abs(widths[j] / w - 1) < 0.1;
+      if (seen) continue;
       double found_at = w;
       ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given,
                                           k == legacy ? 1.0 : kFilterWidthPerDiameter, &found_at);

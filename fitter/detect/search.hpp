@@ -34,6 +34,11 @@ inline double fit_width_per_diameter(double cnr) {
   return 0.85 - 0.10 * (t < 0 ? 0.0 : t > 1 ? 1.0 : t);
 }
 
+// A polarity whose ridges stand less than this far above the noise's own response
+// (WireScale::over_noise_*) is not searched: pure noise gives 0.03, the board's wires at
+// the sweep's lowest dose 5 (scale.hpp).
+constexpr double kMinRidgeOverNoise = 0.5;
+
 // One run of the pipeline on `f_dark` (CV_32F, wires dark) starting at wire width
 // `w_start` px; `reestimate`: redo once at `reestimate_fraction` of the wires' measured
 // diameter when that differs by 1.4x, and fit the crossings at that width when it differs

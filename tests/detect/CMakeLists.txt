@@ -25,3 +25,6 @@ add_test(NAME detect_cli_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_op
 add_executable(fit_width_test fit_width_test.cpp)
 target_link_libraries(fit_width_test PRIVATE carm_detect carm_xray_sim carm_sim carm_board GTest::gtest_main)
 gtest_discover_tests(fit_width_test DISCOVERY_TIMEOUT 30)
+add_executable(ridge_noise_test ridge_noise_test.cpp)
+target_link_libraries(ridge_noise_test PRIVATE carm_detect carm_xray_sim carm_sim carm_board GTest::gtest_main)
+gtest_discover_tests(ridge_noise_test DISCOVERY_TIMEOUT 30)
