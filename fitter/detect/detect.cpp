@@ -73,6 +73,7 @@ constexpr double kRefitTolerance = 0.10;
 // The smoothed and flattened images of `f` (wires dark) for filters of width `w` px.
 void size_wire_image(const cv::Mat& f, double w, WireImage* c) {
   c->w = w;
+  c->g = cv::Mat();  // a fresh buffer: a copy of the previous image may still be in use
   const double sigma = std::max(0.8, 0.5 * w);
   cv::GaussianBlur(f, c->g, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
   const Flattened fl = flatten_background(f, c->g, w, sigma);
@@ -84,6 +85,31 @@ void size_wire_image(const cv::Mat& f, double w, WireImage* c) {
   c->quanta = fl.quanta;
 }
 
+// Refines every node of `comp` whose arms reach 70 % of the way to its neighbours; a node
+// whose fit fails is restored and unassigned. Returns the refined nodes; `refinable`: how
+// many were tried.
+std::vector<int> refine_grid(const WireImage& c, const std::vector<int>& comp,
+                             std::vector<Node>* nodes, int* refinable) {
+  std::vector<int> kept;
+  *refinable = 0;
+  for (int i : comp) {
+    Node& n = (*nodes)[size_t(i)];
+    double reach[2];
+    if (!arm_reach(*nodes, i, reach)) continue;
+    ++*refinable;
+    const Eigen::Vector2d keep_e0 = n.e[0], keep_e1 = n.e[1], keep_x = n.x;
+    if (refine(c, &n, 0.7 * reach[0], 0.7 * reach[1])) {
+      kept.push_back(i);
+    } else {
+      n.x = keep_x;
+      n.e[0] = keep_e0;
+      n.e[1] = keep_e1;
+      n.assigned = false;
+    }
+  }
+  return kept;
+}
+
 }  // namespace
 
 ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const DetectOptions& opt,
@@ -93,6 +119,7 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
   const cv::Mat& f = f_dark;
   const cv::Size image_size = f.size();
   WireImage c;
+  WireImage c_found;  // the images at the width that found the grid: the dots are read there
   c.min_contrast_sigma = opt.min_contrast_sigma;
   double w = w_start;
   Candidates s1;
@@ -145,23 +172,26 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
           std::max(1.5, fit_width_per_diameter(median(cnr)) * det.wire_diameter_px);
       if (std::abs(w_fit / w - 1) > kRefitTolerance) {
         w = w_fit;
+        c_found = c;
         size_wire_image(f, w, &c);
       }
     }
     // Refine every grid node with arms reaching 70% of the way to its neighbours.
-    std::vector<int> kept;
-    for (int i : comp) {
-      Node& n = nodes[size_t(i)];
-      double reach[2];
-      if (!arm_reach(nodes, i, reach)) continue;
-      const Eigen::Vector2d keep_e0 = n.e[0], keep_e1 = n.e[1], keep_x = n.x;
-      if (refine(c, &n, 0.7 * reach[0], 0.7 * reach[1])) {
-        kept.push_back(i);
-      } else {
-        n.x = keep_x;
-        n.e[0] = keep_e0;
-        n.e[1] = keep_e1;
-        n.assigned = false;
+    const std::vector<Node> unrefined = nodes;
+    int refinable = 0;
+    std::vector<int> kept = refine_grid(c, comp, &nodes, &refinable);
+    // A refit that loses many nodes is undone (dense, dark copper wires at 600 quanta lost
+    // 2 of 13 labelled views at 0.75 D): the width that found the grid fits it instead
+    // when it keeps more.
+    if (!c_found.g.empty() && kept.size() < 0.9 * refinable) {
+      std::vector<Node> at_found = unrefined;
+      std::vector<int> kept_found = refine_grid(c_found, comp, &at_found, &refinable);
+      if (kept_found.size() > kept.size()) {
+        kept = kept_found;
+        nodes = at_found;
+        c = c_found;
+        w = c.w;
+        c_found = WireImage();
       }
     }
     comp = kept;
@@ -179,7 +209,10 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
                  " crossing-like spots, " + std::to_string(comp.size()) + " on a grid)";
     return det;
   }
-  const CodeLabel label = label_from_code(c, nodes, comp, board, opt.min_cells);
+  // The dots at the width that found the grid: copper wires at 600 quanta fitted at
+  // 0.75 D but read there lost 2 of 13 labelled views.
+  const CodeLabel label =
+      label_from_code(c_found.g.empty() ? c : c_found, nodes, comp, board, opt.min_cells);
   det.n_cells_seen = label.n_cells_seen;
   det.code_errors = label.errors;
   det.code_second_best = label.second_best;
