@@ -27,12 +27,26 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
   // filters' by more than 1.45x, or too few measured: a clutter peak taken for the wires)
   // is kept only if no confirmed one follows: under smooth clutter such a view had 8 points
   // more than 1 px off (bench/detect/conditions.py, clutter 0.5).
-  auto confirmed = [&](const ViewDetection& d) {
+  auto confirmed = [&](const ViewDetection& d, double found_at) {
     if (width_given) return true;
     if (!(d.wire_diameter_px > 0)) return false;
-    const double r = d.wire_width_px / (kFilterWidthPerDiameter * d.wire_diameter_px);
+    const double r = found_at / (kFilterWidthPerDiameter * d.wire_diameter_px);
     return r > 1 / 1.45 && r < 1.45;
   };
+  // A polarity without ridges above the noise has no wires to find: not searched (an
+  // image without a board, or an empty field, is refused at once).
+  if (!width_given || polarities.size() > 1) {
+    std::vector<bool> kept;
+    for (bool dark : polarities)
+      if ((dark ? est.over_noise_dark : est.over_noise_bright) >= kMinRidgeOverNoise)
+        kept.push_back(dark);
+    if (kept.empty()) {
+      ViewDetection none;
+      none.reason = "no wire-like ridges above the noise in the image (no board in view?)";
+      return none;
+    }
+    polarities = kept;
+  }
   ViewDetection unconfirmed;
   ViewDetection first_refusal;
   std::string tried;
@@ -59,10 +73,16 @@ ViewDetection detect_scale_free(const cv::Mat& f, const Board& board, const Dete
     std::string ws;
     for (size_t k = 0; k < widths.size(); ++k) {
       const double w = widths[k];
+      // A width within 10 % of one tried already finds the same crossings (the legacy
+      // pass's refit differs, it runs anyway).
+      bool seen = false;
+      for (size_t j = 0; j < k && k != legacy; ++j) seen |= std::abs(widths[j] / w - 1) < 0.1;
+      if (seen) continue;
+      double found_at = w;
       ViewDetection det = detect_at_width(f_dark, board, opt, w, !width_given,
-                                          k == legacy ? 1.0 : kFilterWidthPerDiameter);
+                                          k == legacy ? 1.0 : kFilterWidthPerDiameter, &found_at);
       det.wires_dark = dark;
-      if (det.ok && confirmed(det)) return det;
+      if (det.ok && confirmed(det, found_at)) return det;
       if (det.ok) {
         if (!unconfirmed.ok || det.points.size() > unconfirmed.points.size()) unconfirmed = det;
         continue;
