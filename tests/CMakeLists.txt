@@ -17,6 +17,7 @@ endif()
 add_subdirectory(runtime)  # the C99 runtime: golden vectors, validation, fuzz corpus, carm-query
 add_subdirectory(python)   # import carm: the Python package over the runtime (needs the venv)
 add_subdirectory(blob)     # .carm writer/reader, JSON twin, Python decoder, golden files (guards itself)
+add_subdirectory(architecture) # the layering: each target links exactly what it includes
 if(CARM_BUILD_FITTER)
   add_subdirectory(util)     # fitter/util: SHA-256, hex, UTF-8, output sets
   add_subdirectory(geometry) # fitter/geometry: rotations, rigid transforms, rays, lattices

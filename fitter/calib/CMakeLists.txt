@@ -6,5 +6,5 @@ add_library(carm_calib STATIC chain_problem.cpp fit_tools.cpp fit_run.cpp calibr
 add_library(carm::calib ALIAS carm_calib)
 target_include_directories(carm_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_calib PUBLIC cxx_std_17)
-target_link_libraries(carm_calib PUBLIC carm_model carm_solve Eigen3::Eigen
+target_link_libraries(carm_calib PUBLIC carm_model carm_dataset carm_solve Eigen3::Eigen
                       PRIVATE carm_init carm_blob)

@@ -5,8 +5,8 @@
 find_package(OpenCV REQUIRED COMPONENTS core calib3d)
 add_library(carm_verify STATIC model_file.cpp board_pose.cpp check.cpp check_report.cpp)
 target_include_directories(carm_verify PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(carm_verify PUBLIC carm::runtime carm_model carm_dataset carm_truth
-                      PRIVATE carm_util carm_plot cjson opencv_core opencv_calib3d)
+target_link_libraries(carm_verify PUBLIC carm::runtime carm_model carm_dataset carm_truth carm_util
+                      PRIVATE carm_plot cjson opencv_core opencv_calib3d)
 
 add_executable(carm-check main.cpp ${PROJECT_SOURCE_DIR}/tools/carm_fit/image_input.cpp)
 target_include_directories(carm-check PRIVATE ${PROJECT_SOURCE_DIR}/tools/carm_fit)
