@@ -2,7 +2,6 @@
 
 #include "init/initialize.hpp"
 #include "init/input_checks.hpp"
-#include "truth/truth.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>

@@ -34,9 +34,6 @@ KNOWN_EXCEPTIONS = {
     ("carm_dataset", "carm_blob"):
         "dataset_checks.cpp uses blob.hpp's constexpr limits (kBlobMax*) to refuse a dataset "
         "the blob cannot hold; the fix is moving those limits below dataset (a source change)",
-    ("carm_calib", "carm_truth"):
-        "fit_tools.cpp includes truth/truth.hpp and uses nothing from it; the fix is deleting "
-        "that include (a source change), not linking carm_truth",
 }
 
 SOURCE_EXT = (".cpp", ".cc", ".c")
