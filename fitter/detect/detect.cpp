@@ -1,8 +1,14 @@
 #include "detect/detect.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <condition_variable>
 #include <cmath>
 #include <cstdio>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -23,6 +29,7 @@ void DetectOptions::validate() const {
   if (min_cells < 9) bad("min_cells must be >= 9");
   if (!(max_homography_px > 0)) bad("max_homography_px must be > 0");
   if (min_points < 4) bad("min_points must be >= 4");
+  if (jobs < 0 || jobs > kMaxJobs) bad("jobs must be 0 (one per core) or 1..256");
 }
 
 using namespace detail;
@@ -341,6 +348,117 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
   return detect_dataset(images, board, opt, {}, nullptr, nullptr, nullptr);
 }
 
+namespace {
+
+// One file read and detected by a worker: its header and its frames' detections, or what
+// reading it threw (rethrown in file order, so errors come as they did on one thread).
+struct FileDetections {
+  ImageMeta meta;
+  std::vector<ViewDetection> frames;
+  std::exception_ptr error;
+  bool done = false;
+};
+
+// read_image_frames swaps std::cerr's buffer around OpenCV's decoder (imageio.cpp): the
+// reads take turns, the detections do not.
+std::mutex g_read_mutex;
+
+FileDetections read_and_detect(const std::string& path, const Board& board,
+                               const DetectOptions& opt, const DetectGeometry* geometry) {
+  FileDetections r;
+  try {
+    std::vector<cv::Mat> frames;
+    {
+      const std::lock_guard<std::mutex> lock(g_read_mutex);
+      frames = read_image_frames(path, &r.meta);  // throws ImageError naming the file
+    }
+    GeometryOverride ov;
+    if (geometry) {
+      ov.alpha_deg = geometry->alpha_deg;
+      ov.beta_deg = geometry->beta_deg;
+      ov.sid_mm = geometry->sid_mm;
+    }
+    require_geometry(&r.meta, path, ov);
+    DetectOptions o = opt;
+    // A DICOM photometric tag gives the polarity (MONOCHROME1 stores it inverted); only
+    // files without one (PNG, TIFF) have it decided from the image.
+    if (opt.auto_polarity && r.meta.photometric == "MONOCHROME1") o.wires_dark = !opt.wires_dark;
+    if (opt.auto_polarity &&
+        (r.meta.photometric == "MONOCHROME1" || r.meta.photometric == "MONOCHROME2"))
+      o.polarity_from_image = false;
+    for (const cv::Mat& frame : frames) r.frames.push_back(detect_view(frame, board, o));
+  } catch (...) {
+    r.error = std::current_exception();
+  }
+  return r;
+}
+
+// OpenCV's own thread pool off while our workers run (each would otherwise fan its
+// filters out over every core again), restored after.
+class OpenCvThreadsOff {
+ public:
+  OpenCvThreadsOff() : saved_(cv::getNumThreads()) { cv::setNumThreads(1); }
+  ~OpenCvThreadsOff() { cv::setNumThreads(saved_); }
+  OpenCvThreadsOff(const OpenCvThreadsOff&) = delete;
+  OpenCvThreadsOff& operator=(const OpenCvThreadsOff&) = delete;
+
+ private:
+  int saved_;
+};
+
+// Files handed out in order to `n` threads; take(i) waits for file i. The destructor
+// stops handing out files and joins, so an early error (rethrown by the caller) waits only
+// for the files already being detected.
+class DetectPool {
+ public:
+  DetectPool(const std::vector<std::string>& images, const Board& board, const DetectOptions& opt,
+             const std::vector<DetectGeometry>& geometry, int n)
+      : results_(images.size()) {
+    for (int t = 0; t < n; ++t)
+      threads_.emplace_back([this, &images, &board, &opt, &geometry] {
+        for (;;) {
+          const size_t i = next_.fetch_add(1);
+          if (i >= images.size() || stop_.load()) return;
+          FileDetections r =
+              read_and_detect(images[i], board, opt, i < geometry.size() ? &geometry[i] : nullptr);
+          r.done = true;
+          {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            results_[i] = std::move(r);
+          }
+          ready_.notify_all();
+        }
+      });
+  }
+  ~DetectPool() {
+    stop_.store(true);
+    for (std::thread& t : threads_) t.join();
+  }
+  DetectPool(const DetectPool&) = delete;
+  DetectPool& operator=(const DetectPool&) = delete;
+
+  FileDetections take(size_t i) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    ready_.wait(lock, [&] { return results_[i].done; });
+    return std::move(results_[i]);
+  }
+
+ private:
+  std::vector<FileDetections> results_;
+  std::atomic<size_t> next_{0};
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::vector<std::thread> threads_;  // last: started after the members they use
+};
+
+}  // namespace
+
+int resolve_jobs(int jobs) {
+  if (jobs > 0) return jobs;
+  return std::max(1, int(std::thread::hardware_concurrency()));
+}
+
 Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
                        const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
                        void (*progress)(const std::string&, void*), void* user,
@@ -353,19 +471,23 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
   auto say = [&](const std::string& s) {
     if (progress) progress(s, user);
   };
+  // The files are detected on `jobs` threads but taken here in file order: the dataset,
+  // its warnings, the progress lines and the first error are those of one thread.
+  const int jobs = int(std::min<size_t>(size_t(resolve_jobs(opt.jobs)), images.size()));
+  std::optional<OpenCvThreadsOff> opencv_off;
+  std::optional<DetectPool> pool;
+  if (jobs > 1) {
+    opencv_off.emplace();
+    pool.emplace(images, board, opt, geometry, jobs);
+  }
   std::string spacing_from;  // the file the dataset's pixel spacing came from
   for (size_t i = 0; i < images.size(); ++i) {
     const std::string& path = images[i];
-    ImageMeta meta;
-    std::vector<cv::Mat> frames =
-        read_image_frames(path, &meta);  // throws ImageError naming the file
-    GeometryOverride ov;
-    if (i < geometry.size()) {
-      ov.alpha_deg = geometry[i].alpha_deg;
-      ov.beta_deg = geometry[i].beta_deg;
-      ov.sid_mm = geometry[i].sid_mm;
-    }
-    require_geometry(&meta, path, ov);
+    FileDetections file =
+        pool ? pool->take(i)
+             : read_and_detect(path, board, opt, i < geometry.size() ? &geometry[i] : nullptr);
+    if (file.error) std::rethrow_exception(file.error);
+    const ImageMeta& meta = file.meta;
     if (d.width == 0) {
       d.width = meta.width;
       d.height = meta.height;
@@ -391,16 +513,10 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                          " mm; one dataset needs one detector (binning or zoom changed?)");
       }
     }
-    DetectOptions o = opt;
-    // A DICOM photometric tag gives the polarity (MONOCHROME1 stores it inverted); only
-    // files without one (PNG, TIFF) have it decided from the image.
-    if (opt.auto_polarity && meta.photometric == "MONOCHROME1") o.wires_dark = !opt.wires_dark;
-    if (opt.auto_polarity &&
-        (meta.photometric == "MONOCHROME1" || meta.photometric == "MONOCHROME2"))
-      o.polarity_from_image = false;
-    for (size_t fr = 0; fr < frames.size(); ++fr) {
-      const std::string name = frames.size() > 1 ? path + " frame " + std::to_string(fr + 1) : path;
-      ViewDetection det = detect_view(frames[fr], board, o);
+    for (size_t fr = 0; fr < file.frames.size(); ++fr) {
+      const std::string name =
+          file.frames.size() > 1 ? path + " frame " + std::to_string(fr + 1) : path;
+      ViewDetection& det = file.frames[fr];
       if (detections) detections->push_back(det);
       if (!det.ok) {
         const std::string msg = name + ": no usable board: " + det.reason;

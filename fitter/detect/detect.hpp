@@ -18,6 +18,8 @@
 
 namespace carm::fit {
 
+constexpr int kMaxJobs = 256;  // the most threads --jobs may ask for
+
 struct DetectOptions {
   double wire_width_px = 0;        // projected wire width; 0 = estimated from the image (scale.hpp)
   bool wires_dark = true;          // wires attenuate: darker than the background (raw X-ray)
@@ -33,6 +35,9 @@ struct DetectOptions {
   // fitted by D(H(X)) and undistorted; a view whose dewarp is refused is rejected.
   bool dewarp = false;
   DewarpOptions dewarp_options;
+  // Threads detect_dataset detects the files on (0 = one per core, resolve_jobs); the
+  // dataset is the same whatever the count.
+  int jobs = 0;
   // Throws std::invalid_argument naming the bad option.
   void validate() const;
 };
@@ -68,7 +73,9 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
 // with the same angles) -> a dataset of labelled points. Angles/SID from the DICOM tags; a
 // file without them is refused by name unless `geometry` supplies them (one entry per
 // file, NaN = from the file). Views without a usable board are left out with a message in
-// Dataset::warnings naming the file. `progress` (may be null) gets one line per image.
+// Dataset::warnings naming the file. `progress` (may be null) gets one line per image, in
+// file order. The files are detected on opt.jobs threads (OpenCV's own threads off
+// meanwhile); the dataset, warnings, lines and errors do not depend on the count.
 struct DetectGeometry {
   double alpha_deg, beta_deg, sid_mm;  // NaN = from the file
 };
@@ -78,6 +85,9 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
                        void (*progress)(const std::string& line, void* user), void* user,
                        std::vector<ViewDetection>* detections);
+
+// `jobs` threads, or one per core (std::thread::hardware_concurrency, at least 1) for 0.
+int resolve_jobs(int jobs);
 
 // A colour overlay: crossings (unlabelled: red, labelled: green with the id every 5th).
 cv::Mat draw_detection(const cv::Mat& image, const ViewDetection& det);

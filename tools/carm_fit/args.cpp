@@ -60,7 +60,8 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       throw UsageError(e.what());
     }
     if (detect_option) {
-      o.detect_options_given = true;
+      // --jobs also runs the baselines in parallel: it applies to a dataset file too.
+      if (a != "--jobs") o.detect_options_given = true;
     } else if (a == "-h" || a == "--help") {
       o.help = true;
     } else if (a == "-o" || a == "--output") {

@@ -8,6 +8,7 @@
 #include "board/board.hpp"
 #include "calib/calibrate.hpp"
 #include "dataset/dataset.hpp"
+#include "detect/detect.hpp"
 #include "imageio/imageio.hpp"
 #include "plot/fit_report_svg.hpp"
 #include "truth/truth.hpp"
@@ -25,6 +26,9 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <thread>
+#include <utility>
+#include <vector>
 
 namespace carm::fit {
 namespace {
@@ -99,6 +103,33 @@ Baseline fit_baseline(const Dataset& data, const FitOptions& base, ModelKind kin
     b.error = e.what();
   }
   return b;
+}
+
+// The baselines in `kinds` order. On more than one thread each runs on its own (calibrate
+// shares no mutable state between calls; the figures are the same as one after the other)
+// and their stage lines are replaced by one line, since two would interleave.
+std::vector<Baseline> fit_baselines(const Dataset& data, const FitOptions& base,
+                                    const std::vector<std::pair<ModelKind, const char*>>& kinds,
+                                    const Truth* truth, bool quiet, int jobs) {
+  std::vector<Baseline> out(kinds.size());
+  if (jobs < 2 || kinds.size() < 2) {
+    for (size_t k = 0; k < kinds.size(); ++k)
+      out[k] = fit_baseline(data, base, kinds[k].first, kinds[k].second, truth, quiet);
+    return out;
+  }
+  if (!quiet) {
+    std::fprintf(stderr, "carm-fit: baselines");
+    for (const auto& [kind, name] : kinds) std::fprintf(stderr, " %s", name);
+    std::fprintf(stderr, " in parallel\n");
+  }
+  std::vector<std::thread> threads;
+  for (size_t k = 1; k < kinds.size(); ++k)  // fit_baseline catches what calibrate throws
+    threads.emplace_back([&, k] {
+      out[k] = fit_baseline(data, base, kinds[k].first, kinds[k].second, truth, true);
+    });
+  out[0] = fit_baseline(data, base, kinds[0].first, kinds[0].second, truth, true);
+  for (std::thread& t : threads) t.join();
+  return out;
 }
 
 // "R.json" -> "R.svg"; any other name gets ".svg" appended.
@@ -206,12 +237,11 @@ int run(const CliOptions& cli, OutputSet& out) {
     FitOptions base = opt;
     base.progress = nullptr;
     base.accept_poor_fit = true;  // baselines are comparisons; the gate judges the model
-    if (fit.model.kind != ModelKind::Dumay)
-      ctx.baselines.push_back(fit_baseline(data, base, ModelKind::Dumay, "dumay",
-                                           truth ? &*truth : nullptr, cli.quiet));
-    if (fit.model.kind != ModelKind::PerView)
-      ctx.baselines.push_back(fit_baseline(data, base, ModelKind::PerView, "per_view",
-                                           truth ? &*truth : nullptr, cli.quiet));
+    std::vector<std::pair<ModelKind, const char*>> kinds;
+    if (fit.model.kind != ModelKind::Dumay) kinds.emplace_back(ModelKind::Dumay, "dumay");
+    if (fit.model.kind != ModelKind::PerView) kinds.emplace_back(ModelKind::PerView, "per_view");
+    ctx.baselines = fit_baselines(data, base, kinds, truth ? &*truth : nullptr, cli.quiet,
+                                  resolve_jobs(cli.detect.jobs));
   }
 
   // Provenance the engine does not know.

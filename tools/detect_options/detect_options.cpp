@@ -17,6 +17,8 @@ std::string detect_options_usage(int column) {
       {"--wires-dark",
        {"wires darker than the background (raw X-ray); without either,",
         "a DICOM photometric tag decides, else both are tried"}},
+      {"--jobs N",
+       {"detect the images on N threads, 1..256 (default: one per", "core); the output is the same for any N"}},
       {"--dewarp",
        {"image intensifier: fit and remove the distortion per view", "from the crossings "
         "(docs/detection.md); recorded in the output"}},
@@ -42,6 +44,18 @@ bool parse_detect_option(const std::vector<std::string>& args, std::size_t* i,
   }
   if (a == "--dewarp") {
     opt->dewarp = true;
+    return true;
+  }
+  if (a == "--jobs") {
+    if (*i + 1 >= args.size()) throw DetectOptionError(a + " needs a value (a thread count)");
+    const std::string& text = args[++*i];
+    char* end = nullptr;
+    errno = 0;
+    const long v = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || errno != 0 || v < 1 || v > kMaxJobs)
+      throw DetectOptionError(a + ": expected a thread count, 1.." + std::to_string(kMaxJobs) +
+                              ", got \"" + text + "\"");
+    opt->jobs = int(v);
     return true;
   }
   if (a != "--wire-width") return false;
