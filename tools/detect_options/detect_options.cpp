@@ -18,7 +18,8 @@ std::string detect_options_usage(int column) {
        {"wires darker than the background (raw X-ray); without either,",
         "a DICOM photometric tag decides, else both are tried"}},
       {"--jobs N",
-       {"detect the images on N threads, 1..256 (default: one per", "core); the output is the same for any N"}},
+       {"detect the images (and run carm-fit's baselines) on N", "threads, 1..256 (default: one per core); the output is",
+        "the same for any N"}},
       {"--dewarp",
        {"image intensifier: fit and remove the distortion per view", "from the crossings "
         "(docs/detection.md); recorded in the output"}},
