@@ -10,6 +10,7 @@
 #include <optional>
 #include <thread>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "detect/border.hpp"
