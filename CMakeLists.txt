@@ -49,6 +49,8 @@ set(CARM_VENV_PYTHON "${CMAKE_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH
 add_subdirectory(runtime)
 
 if(CARM_BUILD_FITTER)
+  # The provenance the fitter and its tools write and print: carm.h's version.
+  add_compile_definitions(CARM_FITTER_VERSION="${CARM_HEADER_VERSION}")
   add_subdirectory(fitter)
 endif()
 add_subdirectory(tools)

@@ -3,8 +3,6 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
 find_package(NLopt REQUIRED)
 find_package(cJSON REQUIRED)
-# The provenance the fitter writes into every model: carm.h's version (cmake/carm_version.cmake).
-add_compile_definitions(CARM_FITTER_VERSION="${CARM_HEADER_VERSION}")
 
 add_subdirectory(geometry) # rotations, rigid transforms, projection, rays, lattices
 add_subdirectory(json)     # strict JSON for every input file: check, then cJSON parses

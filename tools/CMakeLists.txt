@@ -1,6 +1,5 @@
 # Command-line front ends, the simulator and the blob decoder.
 if(CARM_BUILD_FITTER)
-  add_compile_definitions(CARM_FITTER_VERSION="${CARM_HEADER_VERSION}")  # carm.h's version
   add_subdirectory(cli_options) # usage_error / number, shared by the tools' mains
   add_subdirectory(detect_options) # the detection flags of carm-detect and carm-fit
   add_subdirectory(carm_fit)   # carm-fit, the calibration command line

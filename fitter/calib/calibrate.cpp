@@ -24,18 +24,10 @@ namespace {
 
 // The SIDs of the motion views, grouped tol.same_sid_mm apart, with their view counts.
 std::vector<std::pair<double, int>> motion_sids(const Dataset& d, const Tolerances& tol) {
-  std::vector<std::pair<double, int>> out;
-  for (const DatasetView& v : d.views) {
-    if (v.setup != Setup::Motion) continue;
-    bool found = false;
-    for (auto& s : out)
-      if (std::fabs(s.first - v.sid_mm) <= tol.same_sid_mm) {
-        ++s.second;
-        found = true;
-      }
-    if (!found) out.push_back({v.sid_mm, 1});
-  }
-  return out;
+  std::vector<int> motion;
+  for (std::size_t i = 0; i < d.views.size(); ++i)
+    if (d.views[i].setup == Setup::Motion) motion.push_back(static_cast<int>(i));
+  return sid_groups(d, motion, tol);
 }
 
 // Three or more distinct SIDs (tol.same_sid_mm apart) of plate views: (31) has 3 unknowns.

@@ -139,13 +139,7 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
       // One polynomial frame for all SIDs: u0, v0 do not depend on the SID in M3.
       m.data = build_chain_data(data_, views, frame1, du, dv);
       m.cfg.focal = FocalKind::LinearSid;
-      std::vector<double> sids;
-      for (int i : views)
-        if (std::none_of(sids.begin(), sids.end(),
-                         [&](double s) {
-                           return std::fabs(s - data_.views[i].sid_mm) <= opt_.tolerances.same_sid_mm;
-                         }))
-          sids.push_back(data_.views[i].sid_mm);
+      const auto sids = sid_groups(data_, views, opt_.tolerances);
       bool have_law = false;
       try {
         const FocalLaw law = estimate_focal_law(data_, opt_.tolerances);

@@ -100,6 +100,22 @@ ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_ind
   return d;
 }
 
+std::vector<std::pair<double, int>> sid_groups(const Dataset& d, const std::vector<int>& views,
+                                               const Tolerances& tol) {
+  std::vector<std::pair<double, int>> out;
+  for (int i : views) {
+    const double sid = d.views[i].sid_mm;
+    bool found = false;
+    for (auto& s : out)
+      if (std::fabs(s.first - sid) <= tol.same_sid_mm) {
+        ++s.second;
+        found = true;
+      }
+    if (!found) out.push_back({sid, 1});
+  }
+  return out;
+}
+
 std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid,
                                      const Tolerances& tol) {
   std::vector<int> out;

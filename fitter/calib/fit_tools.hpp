@@ -32,6 +32,11 @@ ChainData build_chain_data(const Dataset& data, const std::vector<int>& view_ind
 std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid,
                                      const Tolerances& tol);
 
+// The SIDs of the dataset views `views`, grouped tol.same_sid_mm apart (the first view of a
+// group stands for it), with their view counts.
+std::vector<std::pair<double, int>> sid_groups(const Dataset& d, const std::vector<int>& views,
+                                               const Tolerances& tol);
+
 // Per-point residuals (2 each) of a problem at its current state; inactive points too.
 std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p);
 
