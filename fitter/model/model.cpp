@@ -35,6 +35,7 @@ const char* model_kind_name(ModelKind kind) {
     case ModelKind::M3: return "m3";
     case ModelKind::Dumay: return "dumay";
     case ModelKind::PerView: return "per-view";
+    case ModelKind::Flex: return "flex";
   }
   return "unknown";
 }
@@ -77,6 +78,75 @@ std::vector<double> AnglePoly::basis(double alpha_deg, double beta_deg) const {
   return b;
 }
 
+const char* flex_channel_name(int channel) {
+  static const char* const names[kFlexChannels] = {"rot.x", "rot.y", "rot.z", "t.x", "t.y",
+                                                   "t.z",   "focal", "aspect", "skew"};
+  return channel >= 0 && channel < kFlexChannels ? names[channel] : "unknown";
+}
+
+int FlexBasis::term_count(FlexBasisKind kind, int order) {
+  if (order < 0) return 0;
+  if (kind == FlexBasisKind::Poly) return AnglePoly::term_count(order);
+  static const int gravity[3] = {1, 4, 9};
+  return order <= 2 ? gravity[order] : 0;
+}
+
+std::vector<double> FlexBasis::eval(double alpha_deg, double beta_deg) const {
+  if (kind == FlexBasisKind::Poly) {
+    AnglePoly p;
+    p.degree = order;
+    p.alpha_c = alpha_c;
+    p.alpha_s = alpha_s;
+    p.beta_c = beta_c;
+    p.beta_s = beta_s;
+    return p.basis(alpha_deg, beta_deg);
+  }
+  // Gravity carried into the source-motion frame: the inverse alpha rotation, then the
+  // inverse beta rotation (about the ref x axis).
+  const Mat3 Ra = Eigen::AngleAxisd(alpha_deg * kDegToRad, gravity_axis).toRotationMatrix();
+  const double b = beta_deg * kDegToRad, c = std::cos(b), s = std::sin(b);
+  const Vec3 ga = Ra.transpose() * gravity_ref;
+  const Vec3 g(ga.x(), c * ga.y() + s * ga.z(), -s * ga.y() + c * ga.z());
+  std::vector<double> t = {1.0};
+  if (order >= 1) t.insert(t.end(), {g.x(), g.y(), g.z()});
+  if (order >= 2)
+    t.insert(t.end(), {g.x() * g.x(), g.y() * g.y(), g.x() * g.y(), g.x() * g.z(), g.y() * g.z()});
+  return t;
+}
+
+std::string FlexBasis::term_name(int j) const {
+  if (kind == FlexBasisKind::Gravity) {
+    static const char* const names[9] = {"1",     "gx",    "gy",    "gz",   "gx^2",
+                                         "gy^2", "gx gy", "gx gz", "gy gz"};
+    return j >= 0 && j < 9 ? names[j] : "?";
+  }
+  int n = 0;  // j = n (n + 1) / 2 + m for the term x^(n-m) y^m
+  while ((n + 1) * (n + 2) / 2 <= j) ++n;
+  const int m = j - n * (n + 1) / 2;
+  auto power = [](const char* v, int e) {
+    return e == 0 ? std::string() : e == 1 ? std::string(v) : std::string(v) + "^" + std::to_string(e);
+  };
+  const std::string x = power("x", n - m), y = power("y", m);
+  if (x.empty() && y.empty()) return "1";
+  return x.empty() ? y : y.empty() ? x : x + " " + y;
+}
+
+FlexValues FlexTerms::eval(double alpha_deg, double beta_deg) const {
+  const std::vector<double> b = basis.eval(alpha_deg, beta_deg);
+  double v[kFlexChannels];
+  for (int c = 0; c < kFlexChannels; ++c) {
+    v[c] = 0.0;
+    for (std::size_t j = 0; j < coef[c].size() && j < b.size(); ++j) v[c] += coef[c][j] * b[j];
+  }
+  FlexValues out;
+  out.rot = Vec3(v[kFlexRotX], v[kFlexRotY], v[kFlexRotZ]);
+  out.t = Vec3(v[kFlexTX], v[kFlexTY], v[kFlexTZ]);
+  out.focal = v[kFlexFocal];
+  out.aspect = v[kFlexAspect];
+  out.skew = v[kFlexSkew];
+  return out;
+}
+
 EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, double sid_mm,
                           Pose* out) {
   if (!std::isfinite(alpha_deg) || !std::isfinite(beta_deg) || !std::isfinite(sid_mm))
@@ -84,6 +154,7 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
   Pose pose;
   const Domain& d = m.domain;
   double f = 0.0, u0 = 0.0, v0 = 0.0;
+  FlexValues fv;  // zero: no correction (every kind but Flex)
 
   if (m.kind == ModelKind::PerView) {
     double dist = 0.0;
@@ -97,7 +168,11 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
     pose.t = c.t;
     if (dist > d.angle_tol_deg) pose.flags |= kNotCalibratedView;
   } else {
-    const Mat4 T = T_w_cam(m.kin, alpha_deg, beta_deg);
+    Mat4 T = T_w_cam(m.kin, alpha_deg, beta_deg);
+    if (m.kind == ModelKind::Flex) {
+      fv = m.flex.eval(alpha_deg, beta_deg);
+      T = T * rigid(exp_so3(fv.rot), fv.t);  // MODEL.md: E0 Ealpha Ebeta Eac Eflex
+    }
     pose.R = T.topLeftCorner<3, 3>().transpose();
     pose.t = -pose.R * T.topRightCorner<3, 1>();
     if (m.focal_kind == FocalKind::Fixed) {
@@ -120,13 +195,16 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
     }
   }
 
-  pose.K << f, 0, u0, 0, f, v0, 0, 0, 1;
+  const double fx = f * (1.0 + fv.focal), fy = fx * (1.0 + fv.aspect);
+  pose.K << fx, fv.skew, u0, 0, fy, v0, 0, 0, 1;
   pose.P.leftCols<3>() = pose.K * pose.R;
   pose.P.col(3) = pose.K * pose.t;
   pose.source_w = -pose.R.transpose() * pose.t;
-  const double z = f * m.pixel_pitch_mm;
+  // The detector lies at depth fx * pitch; its centre pixel back-projected to that depth.
+  const double z = fx * m.pixel_pitch_mm;
   const double uc = 0.5 * (m.image_width - 1.0), vc = 0.5 * (m.image_height - 1.0);
-  const Vec3 centre_cam((uc - u0) / f * z, (vc - v0) / f * z, z);
+  const double yn = (vc - v0) / fy, xn = (uc - u0 - fv.skew * yn) / fx;
+  const Vec3 centre_cam(xn * z, yn * z, z);
   pose.detector_centre_w = pose.R.transpose() * (centre_cam - pose.t);
 
   if (alpha_deg < d.alpha_min_deg || alpha_deg > d.alpha_max_deg || beta_deg < d.beta_min_deg ||

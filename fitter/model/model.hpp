@@ -13,10 +13,10 @@
 namespace carm::fit {
 
 // Numbers fixed by docs/blob-format.md; they never change meaning.
-enum class ModelKind : std::uint32_t { M1 = 1, M2 = 2, M3 = 3, Dumay = 4, PerView = 5 };
+enum class ModelKind : std::uint32_t { M1 = 1, M2 = 2, M3 = 3, Dumay = 4, PerView = 5, Flex = 6 };
 enum class FocalKind : std::uint32_t { Fixed = 1, LinearSid = 2 };
 
-const char* model_kind_name(ModelKind kind);  // "m1", "m2", "m3", "dumay", "per-view"
+const char* model_kind_name(ModelKind kind);  // "m1", "m2", "m3", "dumay", "per-view", "flex"
 
 // The kinematic chain of MODEL.md (4)-(8): T_w_cam = E0 * Ealpha * Ebeta * Eac.
 struct Kinematics {
@@ -44,6 +44,49 @@ struct AnglePoly {
   double eval(double alpha_deg, double beta_deg) const;
   // The monomials x^(n-m) y^m at (alpha, beta), in coefficient order.
   std::vector<double> basis(double alpha_deg, double beta_deg) const;
+};
+
+// The flex terms of MODEL.md ("Beyond the paper: flex"): smooth functions of (alpha, beta)
+// that correct the rigid chain for the gantry's bending. Each channel is a linear
+// combination of the first n terms of one shared basis.
+enum class FlexBasisKind : std::uint32_t { Poly = 1, Gravity = 2 };
+
+// The channels, in storage order. rot: rotation vector of Eflex (rad); t: its translation
+// (mm), both in the imaging frame; focal: relative focal change df; aspect: m - 1; skew: s (px).
+enum FlexChannel : int {
+  kFlexRotX = 0, kFlexRotY, kFlexRotZ, kFlexTX, kFlexTY, kFlexTZ, kFlexFocal, kFlexAspect,
+  kFlexSkew, kFlexChannels
+};
+const char* flex_channel_name(int channel);  // "rot.x" .. "t.z", "focal", "aspect", "skew"
+
+struct FlexBasis {
+  FlexBasisKind kind = FlexBasisKind::Poly;
+  // Poly: total degree 0..6, monomials x^(n-m) y^m in AnglePoly's order and normalisation.
+  // Gravity: 0, 1 or 2: 1; gx, gy, gz; gx^2, gy^2, gx gy, gx gz, gy gz (gz^2 = 1 - gx^2 - gy^2
+  // is left out), g the unit gravity direction in the source-motion frame.
+  int order = 1;
+  double alpha_c = 0.0, alpha_s = 30.0, beta_c = 0.0, beta_s = 30.0;  // Poly
+  // Gravity: g = Rx(beta)^T Rot(axis, alpha)^T gravity_ref. The axis is the chain's alpha
+  // axis at fit time, fixed, so that the basis is a fixed function of the read-outs.
+  Vec3 gravity_ref = Vec3::UnitZ();  // unit, ref frame
+  Vec3 gravity_axis = Vec3::UnitY();  // unit, ref frame
+
+  static int term_count(FlexBasisKind kind, int order);
+  int term_count() const { return term_count(kind, order); }
+  std::vector<double> eval(double alpha_deg, double beta_deg) const;  // term_count() values
+  std::string term_name(int j) const;  // "1", "x", "y", "x^2", "x y", "gx", "gx gy", ...
+};
+
+struct FlexValues {
+  Vec3 rot = Vec3::Zero(), t = Vec3::Zero();
+  double focal = 0.0, aspect = 0.0, skew = 0.0;
+};
+
+struct FlexTerms {
+  FlexBasis basis;
+  // Channel c uses the first coef[c].size() basis terms (0: the channel is absent).
+  std::array<std::vector<double>, kFlexChannels> coef;
+  FlexValues eval(double alpha_deg, double beta_deg) const;
 };
 
 struct ViewKey {
@@ -86,7 +129,8 @@ struct Model {
   double f_px = 0.0, sid_cal_mm = 0.0;  // Fixed
   double k_px_per_mm = 0.0, delta_mm = 0.0;  // LinearSid
 
-  AnglePoly u0_poly, v0_poly;  // M2, M3, Dumay
+  AnglePoly u0_poly, v0_poly;  // M2, M3, Dumay, Flex
+  FlexTerms flex;              // Flex
   Domain domain;
   std::vector<Eigen::Vector2d> view_pp;  // M1: (u0, v0) of each domain view
   std::vector<PerViewCamera> view_cams;  // PerView: one camera per domain view
@@ -100,7 +144,7 @@ enum EvalFlags : std::uint32_t {
 };
 
 struct Pose {
-  Mat3 K = Mat3::Identity();
+  Mat3 K = Mat3::Identity();  // flex: with aspect and skew
   Mat3 R = Mat3::Identity();  // world -> camera
   Vec3 t = Vec3::Zero();
   Mat34 P = Mat34::Zero();  // K [R | t], unscaled
