@@ -1,5 +1,6 @@
 #include "calib/chain_problem.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace carm::fit {
@@ -37,7 +38,20 @@ ChainProblem::ChainProblem(const ChainData* data, const ChainConfig& cfg,
     nv_ = AnglePoly::term_count(cfg.deg_v);
   }
   off_v_ = off_u_ + nu_;
-  n_global_ = off_v_ + nv_;
+  off_flex_ = off_v_ + nv_;
+  const int nb = cfg.flex_basis.term_count();
+  for (int c = 0; c < kFlexChannels; ++c) {
+    off_channel_[c] = off_flex_ + n_flex_;
+    const int n = std::min(std::max(cfg.flex_terms[c], 0), nb);
+    cfg_.flex_terms[c] = n;
+    n_flex_ += n;
+    state_.flex[c].resize(n, 0.0);
+  }
+  n_global_ = off_flex_ + n_flex_;
+  flex_basis_.resize(data->views.size());
+  if (n_flex_ > 0)
+    for (std::size_t j = 0; j < data->views.size(); ++j)
+      flex_basis_[j] = cfg.flex_basis.eval(data->views[j].alpha_deg, data->views[j].beta_deg);
   state_.cu.resize(nu_, 0.0);
   state_.cv.resize(nv_, 0.0);
   if (cfg.pp_per_view) state_.pp.resize(data->views.size(), Eigen::Vector2d::Zero());
@@ -57,6 +71,43 @@ Eigen::Vector2d ChainProblem::principal_point(int j) const {
   for (int i = 0; i < nu_; ++i) u += state_.cu[i] * v.basis_u[i];
   for (int i = 0; i < nv_; ++i) w += state_.cv[i] * v.basis_v[i];
   return {u, w};
+}
+
+FlexValues ChainProblem::flex_values(int j) const {
+  FlexValues out;
+  if (n_flex_ == 0) return out;
+  double v[kFlexChannels];
+  for (int c = 0; c < kFlexChannels; ++c) {
+    v[c] = 0;
+    for (int t = 0; t < cfg_.flex_terms[c]; ++t) v[c] += state_.flex[c][t] * flex_basis_[j][t];
+  }
+  out.rot = Vec3(v[kFlexRotX], v[kFlexRotY], v[kFlexRotZ]);
+  out.t = Vec3(v[kFlexTX], v[kFlexTY], v[kFlexTZ]);
+  out.focal = v[kFlexFocal];
+  out.aspect = v[kFlexAspect];
+  out.skew = v[kFlexSkew];
+  return out;
+}
+
+Mat3 ChainProblem::intrinsics(int j) const {
+  const FlexValues fv = flex_values(j);
+  const double fx = focal(data_->views[j]) * (1.0 + fv.focal), fy = fx * (1.0 + fv.aspect);
+  const Eigen::Vector2d pp = principal_point(j);
+  Mat3 K;
+  K << fx, fv.skew, pp.x(), 0, fy, pp.y(), 0, 0, 1;
+  return K;
+}
+
+void ChainProblem::prior(double* r, double* J) const {
+  const int ng = n_global_;
+  int k = 0;
+  for (int c = 0; c < kFlexChannels; ++c) {
+    const double w = cfg_.flex_prior_scale[c] > 0 ? 1.0 / cfg_.flex_prior_scale[c] : 0.0;
+    for (int t = 0; t < cfg_.flex_terms[c]; ++t, ++k) {
+      r[k] = w * state_.flex[c][t];
+      J[static_cast<std::size_t>(k) * ng + off_channel_[c] + t] = w;
+    }
+  }
 }
 
 void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const {
@@ -87,6 +138,13 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
     const Mat3 IRa = A2 * (Mat3::Identity() - Rat);
     const Eigen::Matrix<double, 3, 2> Ga = so3_right_jacobian(phi) * al * B;
     const Eigen::Vector3d ref_off = -R0t * k.E0_t;
+    // Flex: Xf = Rf^T (Xc - tf), K with fx = f (1 + df), fy = fx (1 + aspect), skew s.
+    const bool flex = n_flex_ > 0;
+    const FlexValues fv = flex_values(j);
+    const Mat3 Rft = flex ? Mat3(exp_so3(fv.rot).transpose()) : Mat3::Identity();
+    const Mat3 Jrm = flex ? so3_right_jacobian(-fv.rot) : Mat3::Identity();
+    const double fx = f * (1.0 + fv.focal), fy = fx * (1.0 + fv.aspect);
+    const std::vector<double>& bf = flex_basis_[j];
 
     for (int i = v.begin; i < v.end; ++i) {
       const Vec3 Xref = R0t * data_->X[i] + ref_off;
@@ -94,9 +152,15 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
       const Vec3 Xa = q + p;
       const Vec3 Xm = Rbt * (Xa - O) + O;
       const Vec3 Xc = Ract * Xm;
+      const Vec3 Y = flex ? Vec3(Xc - fv.t) : Xc;
+      const Vec3 Xf = flex ? Vec3(Rft * Y) : Xc;
       double r[2];
-      const bool front = Xc.z() > 1e-6;
-      if (front) {
+      const bool front = Xf.z() > 1e-6;
+      if (front && flex) {
+        const double xn = Xf.x() / Xf.z(), yn = Xf.y() / Xf.z();
+        r[0] = fx * xn + fv.skew * yn + pp.x() - data_->uv[i].x();
+        r[1] = fy * yn + pp.y() - data_->uv[i].y();
+      } else if (front) {
         r[0] = f * Xc.x() / Xc.z() + pp.x() - data_->uv[i].x();
         r[1] = f * Xc.y() / Xc.z() + pp.y() - data_->uv[i].y();
       } else {
@@ -112,9 +176,19 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
         sink.add(i, j, r, Jg.data(), zero);
         continue;
       }
-      const double iz = 1.0 / Xc.z();
+      const double iz = 1.0 / Xf.z();
+      // P: d(u, v) / d Xc, through the flex correction when there is one.
       Eigen::Matrix<double, 2, 3> P;
-      P << f * iz, 0, -f * Xc.x() * iz * iz, 0, f * iz, -f * Xc.y() * iz * iz;
+      Eigen::Matrix<double, 2, 3> Pf;  // d(u, v) / d Xf
+      Eigen::Vector2d dfv(Xc.x() * iz, Xc.y() * iz);  // d(u, v) / d f (the focal law's f)
+      if (flex) {
+        const double xn = Xf.x() * iz, yn = Xf.y() * iz;
+        Pf << fx * iz, fv.skew * iz, -(fx * xn + fv.skew * yn) * iz, 0, fy * iz, -fy * yn * iz;
+        P = Pf * Rft;
+        dfv = Eigen::Vector2d((1.0 + fv.focal) * xn, (1.0 + fv.focal) * (1.0 + fv.aspect) * yn);
+      } else {
+        P << f * iz, 0, -f * Xc.x() * iz * iz, 0, f * iz, -f * Xc.y() * iz * iz;
+      }
       Eigen::Map<Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> J(Jg.data(), 2, ng);
       const Eigen::Matrix<double, 2, 3> PA1 = P * A1;
       J.block<2, 3>(0, 0) = PA1 * skew(Xref);
@@ -128,7 +202,6 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
         J.col(10) = P * IRa.col(2);
       }
       J.block<2, 3>(0, 11) = P * skew(Xc);
-      const Eigen::Vector2d dfv(Xc.x() * iz, Xc.y() * iz);
       if (cfg_.focal == FocalKind::Fixed) {
         J.col(off_focal_) = dfv;
       } else {
@@ -142,6 +215,26 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
       for (int t = 0; t < nv_; ++t) {
         J(0, off_v_ + t) = 0;
         J(1, off_v_ + t) = v.basis_v[t];
+      }
+      if (flex) {
+        const double xn = Xf.x() * iz, yn = Xf.y() * iz;
+        // d Xf / d rot = Rf^T [Y]x Jr(-rot); d Xf / d t = -Rf^T.
+        const Eigen::Matrix<double, 2, 3> Jrot = Pf * (Rft * skew(Y) * Jrm);
+        const Eigen::Matrix<double, 2, 3> Jt = -P;
+        const Eigen::Vector2d Jfoc(f * xn, f * (1.0 + fv.aspect) * yn);
+        const Eigen::Vector2d Jasp(0, fx * yn), Jskew(yn, 0);
+        for (int c = 0; c < kFlexChannels; ++c) {
+          Eigen::Vector2d d;
+          if (c <= kFlexRotZ) d = Jrot.col(c - kFlexRotX);
+          else if (c <= kFlexTZ) d = Jt.col(c - kFlexTX);
+          else if (c == kFlexFocal) d = Jfoc;
+          else if (c == kFlexAspect) d = Jasp;
+          else d = Jskew;
+          for (int t = 0; t < cfg_.flex_terms[c]; ++t) {
+            J(0, off_channel_[c] + t) = d.x() * bf[t];
+            J(1, off_channel_[c] + t) = d.y() * bf[t];
+          }
+        }
       }
       sink.add(i, j, r, Jg.data(), Jl);
     }
@@ -170,6 +263,8 @@ void ChainProblem::plus(const double* dg, const double* dl) {
   }
   for (int t = 0; t < nu_; ++t) state_.cu[t] += dg[off_u_ + t];
   for (int t = 0; t < nv_; ++t) state_.cv[t] += dg[off_v_ + t];
+  for (int c = 0; c < kFlexChannels; ++c)
+    for (int t = 0; t < cfg_.flex_terms[c]; ++t) state_.flex[c][t] += dg[off_channel_[c] + t];
   if (cfg_.pp_per_view && dl)
     for (std::size_t j = 0; j < state_.pp.size(); ++j)
       state_.pp[j] += Eigen::Vector2d(dl[2 * j], dl[2 * j + 1]);
@@ -187,6 +282,10 @@ std::vector<std::string> ChainProblem::names() const {
   }
   for (int t = 0; t < nu_; ++t) n.push_back("u0[" + std::to_string(t) + "]");
   for (int t = 0; t < nv_; ++t) n.push_back("v0[" + std::to_string(t) + "]");
+  for (int c = 0; c < kFlexChannels; ++c)
+    for (int t = 0; t < cfg_.flex_terms[c]; ++t)
+      n.push_back(std::string("flex.") + flex_channel_name(c) + "[" +
+                  cfg_.flex_basis.term_name(t) + "]");
   return n;
 }
 
@@ -205,6 +304,9 @@ std::pair<int, int> ChainProblem::block(const std::string& name) const {
   if (name == "delta") return {off_focal_ + 1, fixed_f ? 0 : 1};
   if (name == "u0") return {off_u_, nu_};
   if (name == "v0") return {off_v_, nv_};
+  if (name == "flex") return {off_flex_, n_flex_};
+  for (int c = 0; c < kFlexChannels; ++c)
+    if (name == std::string("flex.") + flex_channel_name(c)) return {off_channel_[c], cfg_.flex_terms[c]};
   return {0, 0};
 }
 

@@ -104,6 +104,26 @@ bool is_fixed(const std::vector<bool>& mask, int i) {
   return !mask.empty() && mask[static_cast<std::size_t>(i)];
 }
 
+// The problem's prior residuals into the cost and, with the Jacobian, into U and gg (free
+// columns, upper triangle).
+void add_prior(const BlockProblem& p, const SolveOptions& opt, NormalEquations* ne, bool jac) {
+  const int np = p.prior_count(), ng = p.global_dim();
+  if (np == 0) return;
+  std::vector<double> r(np), J(static_cast<std::size_t>(np) * ng, 0.0);
+  p.prior(r.data(), J.data());
+  for (int k = 0; k < np; ++k) ne->cost += 0.5 * r[k] * r[k];
+  if (!jac) return;
+  for (int k = 0; k < np; ++k) {
+    const double* row = J.data() + static_cast<std::size_t>(k) * ng;
+    for (int c = 0; c < ng; ++c) {
+      if (row[c] == 0.0 || is_fixed(opt.global_fixed, c)) continue;
+      ne->gg[c] += row[c] * r[k];
+      for (int i = 0; i <= c; ++i)
+        if (!is_fixed(opt.global_fixed, i)) ne->U(i, c) += row[i] * row[c];
+    }
+  }
+}
+
 int free_count(const BlockProblem& p, const SolveOptions& opt) {
   int n = 0;
   for (int i = 0; i < p.global_dim(); ++i) n += !is_fixed(opt.global_fixed, i);
@@ -212,6 +232,7 @@ NormalEquations accumulate(const BlockProblem& problem, const SolveOptions& opt)
   NormalSink sink(problem, opt, &ne, true);
   problem.evaluate(true, sink);
   sink.finish();
+  add_prior(problem, opt, &ne, true);
   return ne;
 }
 
@@ -264,6 +285,7 @@ SolveSummary solve(BlockProblem& problem, const SolveOptions& opt) {
       NormalEquations trial;
       NormalSink vs(problem, opt, &trial, false);
       problem.evaluate(false, vs);
+      add_prior(problem, opt, &trial, false);
       const double actual = cost - trial.cost;
       const double rho = pred > 0 ? actual / pred : -1;
       step_norm = std::sqrt(s.dg.squaredNorm() + s.dl.squaredNorm());

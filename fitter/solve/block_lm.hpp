@@ -41,6 +41,15 @@ class BlockProblem {
   virtual void evaluate(bool with_jacobian, ResidualSink& sink) const = 0;
   // Moves the state by a tangent step: dg (global_dim), dl (group_count * local_dim).
   virtual void plus(const double* dg, const double* dl) = 0;
+  // Global-only residuals that regularise the problem (a weak prior on terms the data may
+  // barely see): not robustified, never rejected, not in the pixel rms, but in the cost, the
+  // normal equations and the covariance. r gets prior_count() values, J prior_count() x
+  // global_dim() row-major. None by default.
+  virtual int prior_count() const { return 0; }
+  virtual void prior(double* r, double* J) const {
+    (void)r;
+    (void)J;
+  }
   virtual void save() = 0;     // remember the current state
   virtual void restore() = 0;  // go back to the last saved state
 };

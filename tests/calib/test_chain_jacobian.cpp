@@ -177,6 +177,127 @@ TEST(ChainGradients, AxisNearCoordinateAxesAndSmallAngles) {
   }
 }
 
+// A flex configuration with every channel present: the gravity basis of order 2 (or a
+// polynomial of degree 2) and coefficients of a real gantry's size.
+void add_flex(FlexBasisKind kind, ChainConfig* cfg, ChainState* s) {
+  cfg->flex_basis.kind = kind;
+  cfg->flex_basis.order = 2;
+  cfg->flex_basis.gravity_ref = Vec3(0.01, -0.02, 1).normalized();
+  cfg->flex_basis.gravity_axis = s->kin.a;
+  const int nb = cfg->flex_basis.term_count();
+  const double size[kFlexChannels] = {2e-3, -1.5e-3, 1e-3, 1.5, -2.0, 3.0, 1e-2, 3e-3, 2.0};
+  for (int c = 0; c < kFlexChannels; ++c) {
+    cfg->flex_terms[c] = nb;
+    cfg->flex_prior_scale[c] = 10 * std::fabs(size[c]);
+    s->flex[c].resize(nb);
+    for (int t = 0; t < nb; ++t) s->flex[c][t] = size[c] * (t % 2 ? -0.5 : 1.0) / (1 + t);
+  }
+}
+
+// The flex residuals equal reference_eval's projection of the same model (fitter/model):
+// the problem and the evaluation the blob records agree term by term.
+TEST(ChainValues, FlexResidualsMatchReferenceEval) {
+  for (const FlexBasisKind kind : {FlexBasisKind::Gravity, FlexBasisKind::Poly}) {
+    ChainData d = board_views(1, 1);
+    ChainConfig cfg;
+    cfg.focal = FocalKind::LinearSid;
+    cfg.pp_per_view = false;
+    cfg.deg_u = 1;
+    cfg.deg_v = 1;
+    ChainState s = odd_state();
+    s.cu = {512, 3, -2};
+    s.cv = {500, -1, 2};
+    add_flex(kind, &cfg, &s);
+    ChainProblem p(&d, cfg, s);
+    Model m;
+    m.kind = ModelKind::Flex;
+    m.kin = s.kin;
+    m.focal_kind = FocalKind::LinearSid;
+    m.k_px_per_mm = s.k;
+    m.delta_mm = s.delta;
+    m.u0_poly.degree = 1;
+    m.u0_poly.coef = s.cu;
+    m.v0_poly.degree = 1;
+    m.v0_poly.coef = s.cv;
+    m.flex.basis = cfg.flex_basis;
+    m.flex.coef = s.flex;
+    Collect c;
+    p.evaluate(false, c);
+    for (std::size_t j = 0; j < d.views.size(); ++j) {
+      const ChainView& v = d.views[j];
+      Pose pose;
+      ASSERT_EQ(reference_eval(m, v.alpha_deg, v.beta_deg, v.sid_mm, &pose), EvalStatus::Ok);
+      EXPECT_GT(std::fabs(pose.K(0, 1)), 0.1) << "test set-up: the skew must not vanish";
+      for (int i = v.begin; i < v.end; ++i) {
+        Eigen::Vector2d uv;
+        ASSERT_TRUE(project(pose.P, d.X[i], &uv));
+        EXPECT_NEAR(c.res[i].x(), uv.x() - d.uv[i].x(), 1e-8);
+        EXPECT_NEAR(c.res[i].y(), uv.y() - d.uv[i].y(), 1e-8);
+      }
+    }
+  }
+}
+
+// Without flex terms the flex code path is off and the residuals are the chain's.
+TEST(ChainValues, FlexWithZeroCoefficientsIsTheChain) {
+  ChainData d = board_views(0, 0);
+  ChainConfig cfg;
+  ChainState s = odd_state();
+  s.pp.assign(d.views.size(), Eigen::Vector2d(510, 505));
+  ChainProblem rigid(&d, cfg, s);
+  add_flex(FlexBasisKind::Gravity, &cfg, &s);
+  for (auto& ch : s.flex) std::fill(ch.begin(), ch.end(), 0.0);
+  ChainProblem flex(&d, cfg, s);
+  Collect a, b;
+  rigid.evaluate(false, a);
+  flex.evaluate(false, b);
+  ASSERT_EQ(a.res.size(), b.res.size());
+  for (std::size_t i = 0; i < a.res.size(); ++i) EXPECT_LT((a.res[i] - b.res[i]).norm(), 1e-9);
+}
+
+TEST(ChainGradients, FlexEveryChannelBothBases) {
+  for (const FlexBasisKind kind : {FlexBasisKind::Gravity, FlexBasisKind::Poly}) {
+    for (const FocalKind focal : {FocalKind::Fixed, FocalKind::LinearSid}) {
+      ChainData d = board_views(1, 2);
+      ChainConfig cfg;
+      cfg.focal = focal;
+      cfg.pp_per_view = false;
+      cfg.deg_u = 1;
+      cfg.deg_v = 2;
+      ChainState s = odd_state();
+      s.cu = {512, 3, -2};
+      s.cv = {500, -1, 2, 0.5, 0.1, -0.2};
+      add_flex(kind, &cfg, &s);
+      ChainProblem p(&d, cfg, s);
+      const auto c = solve::check_jacobian(p);
+      const auto names = p.names();
+      for (std::size_t k = 0; k < c.global_rel_err.size(); ++k)
+        EXPECT_LT(c.global_rel_err[k], kFdTol) << names[k];
+    }
+  }
+}
+
+// The prior: one residual per flex coefficient, coefficient / scale, Jacobian 1 / scale.
+TEST(ChainPrior, OneResidualPerFlexCoefficient) {
+  ChainData d = board_views(0, 0);
+  ChainConfig cfg;
+  cfg.pp_per_view = false;
+  ChainState s = odd_state();
+  s.cu = {512};
+  s.cv = {500};
+  add_flex(FlexBasisKind::Gravity, &cfg, &s);
+  ChainProblem p(&d, cfg, s);
+  ASSERT_EQ(p.prior_count(), kFlexChannels * 9);
+  std::vector<double> r(p.prior_count()), J(static_cast<std::size_t>(p.prior_count()) * p.global_dim(), 0.0);
+  p.prior(r.data(), J.data());
+  const auto [off, n] = p.block("flex.skew");
+  ASSERT_EQ(n, 9);
+  const int k = kFlexSkew * 9 + 3;  // the skew channel's 4th term
+  EXPECT_NEAR(r[k], s.flex[kFlexSkew][3] / cfg.flex_prior_scale[kFlexSkew], 1e-15);
+  EXPECT_NEAR(J[static_cast<std::size_t>(k) * p.global_dim() + off + 3],
+              1.0 / cfg.flex_prior_scale[kFlexSkew], 1e-15);
+}
+
 TEST(ChainGradients, RightJacobianOfExp) {
   // so3_right_jacobian: Exp(phi + d) ~ Exp(phi) Exp(Jr d).
   const Vec3 phi(0.3, -0.4, 0.5), d(1e-6, -2e-6, 1.5e-6);
