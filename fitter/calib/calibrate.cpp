@@ -111,7 +111,14 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
 
   FitContext ctx(data, opt);
   ModelKind kind;
-  if (opt.kind) {
+  bool try_flex = false;
+  if (opt.kind == ModelKind::Flex) {
+    kind = plate || sids.size() >= 2 ? ModelKind::M3 : ModelKind::M2;
+    try_flex = true;
+    ctx.note(std::string("model flex: over m") + (kind == ModelKind::M3 ? "3 (" : "2 (") +
+             (kind == ModelKind::M3 ? "the focal law is known" : "one SID, no plate series") +
+             ")");
+  } else if (opt.kind) {
     kind = *opt.kind;
     if (kind == ModelKind::M3 && !plate && sids.size() < 2)
       throw FitError(
@@ -135,9 +142,12 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
              model_kind_name(kind) + " uses the " + std::to_string(n_main) +
              " views at SID " + fmt(sid_main, 1) + " mm only");
 
+  if (!opt.kind && opt.flex_auto && (kind == ModelKind::M2 || kind == ModelKind::M3))
+    try_flex = true;
+
   check_blob_limits(data, kind, sid_main, opt.tolerances);
 
-  FitResult res = ctx.run(kind, sid_main);
+  FitResult res = ctx.run(kind, sid_main, try_flex);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return res;
 }

@@ -16,7 +16,11 @@
 namespace carm::fit {
 
 struct FitOptions {
-  std::optional<ModelKind> kind;  // empty: the most general model the data supports
+  // Empty: the most general model the data supports, and flex over it when cross-validation
+  // says flex predicts held-out orientations better (flex_auto). Flex: M3 (M2 at one SID
+  // without a plate series) with flex terms, or that base when no flex candidate beats it.
+  std::optional<ModelKind> kind;
+  bool flex_auto = true;          // with kind empty, try flex over M2 / M3
   int deg_u = -1, deg_v = -1;     // M2/M3 polynomial degrees; -1: chosen by cross-validation
   int max_degree = 4;             // cross-validation tries 0..max_degree
   int cv_folds = 7;               // folds of whole orientations
@@ -75,6 +79,16 @@ struct CvRow {
   double heldout_mean_px = 0, heldout_rms_px = 0;
 };
 
+// One candidate of the flex cross-validation (MODEL.md "flex"): the rigid base model
+// ("m2" / "m3") or a flex basis with the channels it corrects; error at the held-out
+// orientations of its folds.
+struct FlexCvRow {
+  std::string candidate;  // e.g. "m3", "aspect+skew", "gravity order 1", "poly degree 2"
+  int n_params = 0;       // free flex coefficients (0 for the base)
+  double heldout_mean_px = 0, heldout_rms_px = 0;
+  bool chosen = false;
+};
+
 // Projection uncertainty (1 sigma, px) at one orientation, from the parameter covariance.
 struct UncertaintyRow {
   double alpha_deg = 0, beta_deg = 0, sid_mm = 0;
@@ -92,6 +106,7 @@ struct FitResult {
   std::vector<Rejection> rejected;
   std::vector<AxisCheckRow> axis_check;
   std::vector<CvRow> cv;
+  std::vector<FlexCvRow> flex_cv;  // flex models and the automatic choice: the candidates
   std::vector<UncertaintyRow> uncertainty;
   std::vector<std::string> notes;  // what was held, what was chosen and why
   double seconds = 0;

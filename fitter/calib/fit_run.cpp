@@ -82,7 +82,7 @@ void FitContext::check_other_sids(const InitResult& init, double sid_main) {
   for (const std::string& n : found) note("init: " + n);
 }
 
-FitResult FitContext::run(ModelKind kind, double sid_main) {
+FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex) {
   auto progress = [&](const std::string& s, double f) {
     if (opt_.progress) opt_.progress(s, f);
   };
@@ -199,6 +199,14 @@ FitResult FitContext::run(ModelKind kind, double sid_main) {
     progress(model_kind_name(kind), 0.5);
     robust_fit(&m, {{"E0", "r", "a", "p", "Eac"}, {}}, {}, model_kind_name(kind), true);
     final_fit = m;
+    if (try_flex) {
+      progress("flex", 0.6);
+      Fit flex;
+      if (fit_flex(m, model_kind_name(kind), &flex)) {
+        final_fit = flex;
+        kind = ModelKind::Flex;
+      }
+    }
   } else if (kind == ModelKind::Dumay) {
     progress("dumay", 0.5);
     Fit d;
@@ -234,8 +242,18 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   Fit fit = fit_in;
   ChainProblem prob(&fit.data, fit.cfg, fit.state);
   recheck_identifiability(kind, &fit, &prob);
-  for (const HeldParam& h : fit.held)
+  int flex_held = 0;
+  for (const HeldParam& h : fit.held) {
+    if (h.name.rfind("flex.", 0) == 0) {
+      ++flex_held;  // one line for all of them below; each is in the parameter table
+      continue;
+    }
     note("held " + h.name + " at its starting value: " + h.why);
+  }
+  if (flex_held > 0)
+    note("held " + std::to_string(flex_held) + " flex terms at 0 (constant pose and focal "
+         "terms, which the rigid chain and the focal law already express, and terms the "
+         "calibrated orientations do not excite; see the parameter table)");
 
   // Per-view cameras: the model for PerView, the quality gate's baseline and the axis
   // check's input for all.
@@ -287,6 +305,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   quality_gate(kind, res);
   res->log = log_;
   res->cv = cv_rows_;
+  res->flex_cv = flex_cv_rows_;
   res->notes = notes_;
 }
 

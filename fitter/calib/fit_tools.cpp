@@ -131,6 +131,46 @@ std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid,
   return out;
 }
 
+std::vector<int> orientation_folds(int n_views, int folds, std::uint32_t seed) {
+  std::vector<int> order(n_views);
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937 rng(seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  folds = std::max(1, std::min(folds, n_views));
+  std::vector<int> fold(n_views);
+  for (int i = 0; i < n_views; ++i) fold[order[i]] = i % folds;
+  return fold;
+}
+
+ChainData chain_subset(const ChainData& d, const std::vector<int>& keep,
+                       const std::vector<bool>& mask, std::vector<bool>* mask_out,
+                       int max_points_per_view) {
+  ChainData out;
+  mask_out->clear();
+  for (int j : keep) {
+    ChainView v = d.views[j];
+    v.begin = static_cast<int>(out.X.size());
+    std::vector<int> pts;
+    for (int i = d.views[j].begin; i < d.views[j].end; ++i)
+      if (max_points_per_view <= 0 || mask.empty() || mask[i]) pts.push_back(i);
+    if (max_points_per_view > 0 && static_cast<int>(pts.size()) > max_points_per_view) {
+      std::vector<int> spread;
+      for (int k = 0; k < max_points_per_view; ++k)
+        spread.push_back(pts[static_cast<std::size_t>(k) * pts.size() / max_points_per_view]);
+      pts = spread;
+    }
+    for (int i : pts) {
+      out.X.push_back(d.X[i]);
+      out.uv.push_back(d.uv[i]);
+      out.point_id.push_back(d.point_id[i]);
+      mask_out->push_back(mask.empty() || mask[i]);
+    }
+    v.end = static_cast<int>(out.X.size());
+    out.views.push_back(v);
+  }
+  return out;
+}
+
 std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p) {
   ResidualCollector c(p.point_count());
   p.evaluate(false, c);
@@ -331,13 +371,8 @@ void FitContext::cross_validate(const Fit& m1, int* du_out, int* dv_out,
       }
     if (count[j] > 0) mean[j] /= count[j];
   }
-  std::vector<int> order(nv);
-  std::iota(order.begin(), order.end(), 0);
-  std::mt19937 rng(opt_.seed);
-  std::shuffle(order.begin(), order.end(), rng);
   const int folds = std::min(opt_.cv_folds, nv);
-  std::vector<int> fold(nv);
-  for (int i = 0; i < nv; ++i) fold[order[i]] = i % folds;
+  const std::vector<int> fold = orientation_folds(nv, folds, opt_.seed);
 
   auto fit_poly = [&](int deg, int comp, const std::vector<int>& use) {
     AnglePoly p = frame;

@@ -37,6 +37,17 @@ std::vector<int> usable_motion_views(const Dataset& d, double sid, bool any_sid,
 std::vector<std::pair<double, int>> sid_groups(const Dataset& d, const std::vector<int>& views,
                                                const Tolerances& tol);
 
+// Fold of each of n views for k-fold cross-validation over whole orientations: a seeded
+// shuffle, then round robin (folds = min(folds, n)).
+std::vector<int> orientation_folds(int n_views, int folds, std::uint32_t seed);
+
+// The views `keep` (indices into d.views) of a ChainData with their points, and the
+// matching entries of a per-point mask. max_points_per_view > 0: only that many of each
+// view's points where the mask is set, evenly spread over the view's list.
+ChainData chain_subset(const ChainData& d, const std::vector<int>& keep,
+                       const std::vector<bool>& mask, std::vector<bool>* mask_out,
+                       int max_points_per_view = 0);
+
 // Per-point residuals (2 each) of a problem at its current state; inactive points too.
 std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p);
 
@@ -66,7 +77,9 @@ class FitContext {
  public:
   FitContext(const Dataset& data, const FitOptions& opt) : data_(data), opt_(opt) {}
   void note(const std::string& s) { notes_.push_back(s); }
-  FitResult run(ModelKind kind, double sid_main);
+  // kind: M1, M2, M3, Dumay or PerView; try_flex (M2 / M3 only): flex terms over it when
+  // cross-validation prefers them (the result's model kind is then Flex).
+  FitResult run(ModelKind kind, double sid_main, bool try_flex = false);
 
  private:
   struct Fit {
@@ -99,12 +112,20 @@ class FitContext {
   void finish(const Fit& fit, ModelKind kind, double sid_main, FitResult* res);
   void recheck_identifiability(ModelKind kind, Fit* fit, ChainProblem* prob);
   void refuse_implausible(ModelKind kind, const FitResult& res) const;
+  // flex_fit.cpp. The base fit (M2 or M3) with flex terms; the basis, its order and the
+  // channels chosen by cross-validation over whole orientations against the base itself.
+  // Returns false (and leaves *out alone) when no flex candidate beats the base there.
+  bool fit_flex(const Fit& base, const std::string& base_name, Fit* out);
+  // Mean / rms point error at the held-out views of each fold, refitting on the others
+  // from `start` with its mask (no rejection, no new holds).
+  void fold_errors(const Fit& start, const std::vector<int>& fold, double* mean, double* rms);
 
   const Dataset& data_;
   const FitOptions& opt_;
   std::vector<std::string> notes_;
   std::vector<IterationLog> log_;
   std::vector<CvRow> cv_rows_;
+  std::vector<FlexCvRow> flex_cv_rows_;
   std::string stage_;
   bool quiet_ = false;  // per-view fits: no iteration log
 };

@@ -64,6 +64,10 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
     m.u0_poly.coef = {mean.x()};
     m.v0_poly.coef = {mean.y()};
   }
+  if (kind == ModelKind::Flex) {
+    m.flex.basis = p.config().flex_basis;
+    m.flex.coef = s.flex;
+  }
   if (kind == ModelKind::M1) m.view_pp = s.pp;
   if (kind == ModelKind::PerView) {
     m.view_cams = cams;

@@ -30,15 +30,13 @@ Mat34 camera_matrix(const PerViewCamera& c) {
 
 Mat34 camera_of(const ChainProblem& p, int j) {
   const ChainView& v = p.data().views[j];
-  const Mat4 T = T_w_cam(p.state().kin, v.alpha_deg, v.beta_deg);
-  PerViewCamera c;
-  c.R = T.topLeftCorner<3, 3>().transpose();
-  c.t = -c.R * T.topRightCorner<3, 1>();
-  c.f = p.focal(v);
-  const Eigen::Vector2d pp = p.principal_point(j);
-  c.u0 = pp.x();
-  c.v0 = pp.y();
-  return camera_matrix(c);
+  const FlexValues fv = p.flex_values(j);
+  const Mat4 T = T_w_cam(p.state().kin, v.alpha_deg, v.beta_deg) * rigid(exp_so3(fv.rot), fv.t);
+  const Mat3 R = T.topLeftCorner<3, 3>().transpose();
+  Mat34 P;
+  P.leftCols<3>() = p.intrinsics(j) * R;
+  P.col(3) = p.intrinsics(j) * (-R * T.topRightCorner<3, 1>());
+  return P;
 }
 
 std::vector<Eigen::Vector2d> per_view_residuals(const ChainData& d,
