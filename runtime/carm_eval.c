@@ -123,6 +123,99 @@ static void chain(const carm_model *m, carm_real sa, carm_real ca, carm_real sb,
   chain_row(E + 6, G, B1, B2, m->p[0], d1, d2, m->q[2], Rwc + 6, c_w + 2);
 }
 
+/* FLEX: the basis terms 0 .. n_terms - 1 at (alpha, beta) into b (docs/blob-format.md
+ * 3.8). POLY: the monomials x^(n-k) y^k in PPOL's order, from tables of powers. GRAVITY: the
+ * unit gravity direction in the source-motion frame, g = Rx(beta)^T Rot(axis, alpha)^T g_ref,
+ * from the sines and cosines carm_eval already has. */
+static void flex_basis(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                       carm_real sa, carm_real ca, carm_real sb, carm_real cb,
+                       carm_real b[CARM_MAX_FLEX_TERMS]) {
+  const uint32_t n = m->table.flex.n_terms;
+  if (m->table.flex.basis == 1) {
+    const carm_real x = (alpha_deg - m->table.flex.alpha_c) * m->table.flex.inv_alpha_s;
+    const carm_real y = (beta_deg - m->table.flex.beta_c) * m->table.flex.inv_beta_s;
+    carm_real xp[CARM_MAX_POLY_DEGREE + 1], yp[CARM_MAX_POLY_DEGREE + 1];
+    uint32_t deg, k, j = 0;
+    const uint32_t order = m->table.flex.order;
+    xp[0] = yp[0] = 1;
+    for (deg = 1; deg <= order; ++deg) {
+      xp[deg] = xp[deg - 1] * x;
+      yp[deg] = yp[deg - 1] * y;
+    }
+    for (deg = 0; j < n; ++deg)
+      for (k = 0; k <= deg && j < n; ++k, ++j) b[j] = xp[deg - k] * yp[k];
+  } else {
+    const carm_real *ga = m->table.flex.ga, *gb = m->table.flex.gb, *gc = m->table.flex.gc;
+    const carm_real g0 = ga[0] + ca * gb[0] + sa * gc[0];
+    const carm_real g1 = ga[1] + ca * gb[1] + sa * gc[1];
+    const carm_real g2 = ga[2] + ca * gb[2] + sa * gc[2];
+    const carm_real gx = g0, gy = cb * g1 + sb * g2, gz = cb * g2 - sb * g1;
+    b[0] = 1;
+    b[1] = gx;
+    b[2] = gy;
+    b[3] = gz;
+    b[4] = gx * gx;
+    b[5] = gy * gy;
+    b[6] = gx * gy;
+    b[7] = gx * gz;
+    b[8] = gy * gz;
+  }
+}
+
+/* FLEX: the channels at (alpha, beta), then T_w_cam <- T_w_cam [Exp(rot) | t] applied to the
+ * chain's camera -> world rotation Rwc and source c_w; *focal, *aspect, *skew out. */
+static void flex_correct(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                         carm_real sa, carm_real ca, carm_real sb, carm_real cb, carm_real Rwc[9],
+                         carm_real c_w[3], carm_real *focal, carm_real *aspect, carm_real *skew) {
+  carm_real b[CARM_MAX_FLEX_TERMS], v[CARM_FLEX_CHANNELS], Rf[9], R0[9];
+  carm_real th2, A, B;
+  const uint32_t n = m->table.flex.n_terms;
+  uint32_t j;
+  int ch, i;
+  flex_basis(m, alpha_deg, beta_deg, sa, ca, sb, cb, b);
+  for (ch = 0; ch < CARM_FLEX_CHANNELS; ++ch) {
+    const carm_real *cf = m->table.flex.coef[ch];
+    carm_real acc = 0;
+    for (j = 0; j < n; ++j) acc += cf[j] * b[j];
+    v[ch] = acc;
+  }
+  /* Exp(w) = I + A [w]x + B [w]x^2, A = sin(th) / th, B = (1 - cos(th)) / th^2, from the
+   * half angle (1 - cos th = 2 sin^2(th / 2): no cancellation at the small angles of flex) */
+  th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+  if (th2 > 0) {
+    const carm_real th = CARM__SQRT(th2);
+    carm_real sh, chh;
+    carm__sincosd(th * (carm_real)(90.0 / 3.14159265358979323846), &sh, &chh);
+    A = 2 * sh * chh / th;
+    B = 2 * (sh / th) * (sh / th);
+  } else {
+    A = 1;
+    B = (carm_real)0.5;
+  }
+  /* B [w]x^2 = B (w w^T - th2 I) */
+  for (i = 0; i < 9; ++i) Rf[i] = B * v[i / 3] * v[i % 3];
+  Rf[0] += 1 - B * th2;
+  Rf[4] += 1 - B * th2;
+  Rf[8] += 1 - B * th2;
+  Rf[1] -= A * v[2];
+  Rf[2] += A * v[1];
+  Rf[3] += A * v[2];
+  Rf[5] -= A * v[0];
+  Rf[6] -= A * v[1];
+  Rf[7] += A * v[0];
+  memcpy(R0, Rwc, sizeof R0);
+  for (i = 0; i < 3; ++i) {
+    const carm_real *r = R0 + 3 * i;
+    c_w[i] += r[0] * v[3] + r[1] * v[4] + r[2] * v[5];
+    Rwc[3 * i] = r[0] * Rf[0] + r[1] * Rf[3] + r[2] * Rf[6];
+    Rwc[3 * i + 1] = r[0] * Rf[1] + r[1] * Rf[4] + r[2] * Rf[7];
+    Rwc[3 * i + 2] = r[0] * Rf[2] + r[1] * Rf[5] + r[2] * Rf[8];
+  }
+  *focal = v[6];
+  *aspect = v[7];
+  *skew = v[8];
+}
+
 /* 1 when every value the pose can get from the model is finite (the slow, exact check). */
 static int pose_is_finite(const carm_pose *p) {
   int i, j, ok = 1;
@@ -132,6 +225,70 @@ static int pose_is_finite(const carm_pose *p) {
     ok &= isfinite(p->t[i]) && isfinite(p->source_w[i]) && isfinite(p->detector_centre_w[i]);
   }
   return ok;
+}
+
+/* One test for all outputs: a sum is NaN or infinite when any term is. R is left out: its
+ * entries are products of validated rotations, |R_ij| <= 1 (FLEX: also for a non-finite
+ * rotation vector, whose NaN reaches t and P). Four partial sums keep the dependency chain
+ * short. A sum of finite terms may still overflow (absurd magnitudes only): then the exact
+ * check decides. f: K[0][0] (FLEX: with K[0][1] and K[1][1]). */
+static inline carm_status check_finite_pose(carm_pose *out, carm_real f) {
+  const carm_real s0 = (f + out->K[0][2]) + (out->K[1][2] + out->t[0]) + (out->t[1] + out->t[2]);
+  const carm_real s1 = (out->P[0][0] + out->P[0][1]) + (out->P[0][2] + out->P[0][3]) +
+                       (out->P[1][0] + out->P[1][1]) + (out->P[1][2] + out->P[1][3]);
+  const carm_real s2 = (out->source_w[0] + out->source_w[1]) + out->source_w[2];
+  const carm_real s3 = (out->detector_centre_w[0] + out->detector_centre_w[1]) +
+                       out->detector_centre_w[2];
+  if (!isfinite((s0 + s1) + (s2 + s3)) && !pose_is_finite(out)) {
+    memset(out, 0, sizeof *out);
+    return CARM_ERR_NONFINITE_RESULT;
+  }
+  return CARM_OK;
+}
+
+/* FLEX's pose: K with fx = f (1 + focal), fy = fx (1 + aspect) and the skew, P = K [R | t],
+ * and the detector centre under ((W-1)/2, (H-1)/2) at depth fx * pitch through that K. */
+static carm_status flex_pose(const carm_model *m, carm_real f, carm_real focal, carm_real aspect,
+                             carm_real skew, carm_real u0, carm_real v0, const carm_real Rwc[9],
+                             const carm_real t[3], const carm_real c_w[3], uint32_t flags,
+                             carm_pose *out) {
+  const carm_real fx = f * (1 + focal), fy = fx * (1 + aspect);
+  carm_real yn, centre[3];
+  int i;
+  if (!(fx > 0 && fy > 0)) {
+    /* NaN terms fall through to the finiteness check: not a pose with f <= 0 */
+    if (isfinite(fx) && isfinite(fy)) return CARM_ERR_BAD_POSE;
+  }
+  out->K[0][0] = fx; out->K[0][1] = skew; out->K[0][2] = u0;
+  out->K[1][0] = 0;  out->K[1][1] = fy;   out->K[1][2] = v0;
+  out->K[2][0] = 0;  out->K[2][1] = 0;    out->K[2][2] = 1;
+  for (i = 0; i < 3; ++i) {
+    const carm_real r0 = Rwc[3 * i], r1 = Rwc[3 * i + 1], r2 = Rwc[3 * i + 2];
+    out->R[0][i] = r0;
+    out->R[1][i] = r1;
+    out->R[2][i] = r2;
+    out->P[0][i] = fx * r0 + skew * r1 + u0 * r2;
+    out->P[1][i] = fy * r1 + v0 * r2;
+    out->P[2][i] = r2;
+    out->t[i] = t[i];
+    out->source_w[i] = c_w[i];
+  }
+  out->P[0][3] = fx * t[0] + skew * t[1] + u0 * t[2];
+  out->P[1][3] = fy * t[1] + v0 * t[2];
+  out->P[2][3] = t[2];
+  /* K^-1 (uc, vc, 1) scaled to depth fx * pitch */
+  yn = (m->vc - v0) / fy;
+  centre[0] = (m->uc - u0 - skew * yn) * m->pixel_pitch_mm;
+  centre[1] = yn * fx * m->pixel_pitch_mm;
+  centre[2] = fx * m->pixel_pitch_mm;
+  for (i = 0; i < 3; ++i)
+    out->detector_centre_w[i] =
+        Rwc[3 * i] * centre[0] + Rwc[3 * i + 1] * centre[1] + Rwc[3 * i + 2] * centre[2] + c_w[i];
+  out->flags = flags;
+  {
+    const carm_real k = fy + skew;
+    return check_finite_pose(out, fx + k);
+  }
 }
 
 carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
@@ -153,6 +310,7 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
                               carm_real cb, carm_pose *out) {
   carm_real Rwc[9], c_w[3], t[3]; /* Rwc = R^T: camera -> world */
   carm_real f, u0, v0, z;
+  carm_real focal = 0, aspect = 0, skew = 0; /* FLEX only */
   carm_real centre[3];
   uint32_t flags = 0;
   int i;
@@ -196,6 +354,8 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
       eval_pp(m, x, y, &u0, &v0);
     }
     chain(m, sa, ca, sb, cb, Rwc, c_w);
+    if (m->kind == CARM_KIND_FLEX)
+      flex_correct(m, alpha_deg, beta_deg, sa, ca, sb, cb, Rwc, c_w, &focal, &aspect, &skew);
     /* t = -R c_w with R = Rwc^T: column j of Rwc dotted with c_w */
     t[0] = -(Rwc[0] * c_w[0] + Rwc[3] * c_w[1] + Rwc[6] * c_w[2]);
     t[1] = -(Rwc[1] * c_w[0] + Rwc[4] * c_w[1] + Rwc[7] * c_w[2]);
@@ -205,6 +365,9 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
   if (alpha_deg < m->alpha_min || alpha_deg > m->alpha_max || beta_deg < m->beta_min ||
       beta_deg > m->beta_max || sid_mm < m->sid_min || sid_mm > m->sid_max)
     flags |= CARM_FLAG_OUTSIDE_DOMAIN;
+
+  if (m->kind == CARM_KIND_FLEX)
+    return flex_pose(m, f, focal, aspect, skew, u0, v0, Rwc, t, c_w, flags, out);
 
   out->K[0][0] = f;  out->K[0][1] = 0; out->K[0][2] = u0;
   out->K[1][0] = 0;  out->K[1][1] = f; out->K[1][2] = v0;
@@ -232,21 +395,5 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
   out->detector_centre_w[1] = Rwc[3] * centre[0] + Rwc[4] * centre[1] + Rwc[5] * centre[2] + c_w[1];
   out->detector_centre_w[2] = Rwc[6] * centre[0] + Rwc[7] * centre[1] + Rwc[8] * centre[2] + c_w[2];
   out->flags = flags;
-  /* One test for all outputs: a sum is NaN or infinite when any term is. R is left out: its
-   * entries are products of validated rotations, |R_ij| <= 1. Four partial sums keep the
-   * dependency chain short. A sum of finite terms may still overflow (absurd magnitudes
-   * only): then the exact check decides. */
-  {
-    const carm_real s0 = (f + u0) + (v0 + out->t[0]) + (out->t[1] + out->t[2]);
-    const carm_real s1 = (out->P[0][0] + out->P[0][1]) + (out->P[0][2] + out->P[0][3]) +
-                         (out->P[1][0] + out->P[1][1]) + (out->P[1][2] + out->P[1][3]);
-    const carm_real s2 = (c_w[0] + c_w[1]) + c_w[2];
-    const carm_real s3 = (out->detector_centre_w[0] + out->detector_centre_w[1]) +
-                         out->detector_centre_w[2];
-    if (!isfinite((s0 + s1) + (s2 + s3)) && !pose_is_finite(out)) {
-      memset(out, 0, sizeof *out);
-      return CARM_ERR_NONFINITE_RESULT;
-    }
-  }
-  return CARM_OK;
+  return check_finite_pose(out, f);
 }

@@ -44,11 +44,11 @@ static inline int carm__is_loaded(const carm_model *m) {
          m->loaded_check == CARM__LOADED_CHECK(m->kind);
 }
 
-/* fx, fy finite and > 0, u0, v0 finite: the part of K that carm_project uses. */
+/* fx, fy finite and > 0, the skew, u0, v0 finite: the part of K that carm_project uses. */
 static inline int carm__pose_intrinsics_ok(const carm_pose *pose) {
   const carm_real fx = pose->K[0][0], fy = pose->K[1][1];
-  return isfinite(fx) && isfinite(fy) && fx > 0 && fy > 0 && isfinite(pose->K[0][2]) &&
-         isfinite(pose->K[1][2]);
+  return isfinite(fx) && isfinite(fy) && fx > 0 && fy > 0 && isfinite(pose->K[0][1]) &&
+         isfinite(pose->K[0][2]) && isfinite(pose->K[1][2]);
 }
 
 /* R and t (and the source, when with_source) finite. carm_project asks only after a

@@ -16,7 +16,7 @@
 #define MAX_STRING_BYTES 255u
 
 /* The sections this reader knows, in the order it interprets them. */
-enum { S_MODL, S_DOMN, S_KINE, S_INTR, S_PPOL, S_VIEW, S_META, S_COUNT };
+enum { S_MODL, S_DOMN, S_KINE, S_INTR, S_PPOL, S_FLEX, S_VIEW, S_META, S_COUNT };
 
 typedef struct section_ref {
   int present;
@@ -162,7 +162,7 @@ static carm_status expect_min_size(const loader *l, int s, size_t minimum) {
 static int known_section(uint32_t tag, int *index, int *critical) {
   static const char names[S_COUNT][4] = {
       {'M', 'O', 'D', 'L'}, {'D', 'O', 'M', 'N'}, {'K', 'I', 'N', 'E'}, {'I', 'N', 'T', 'R'},
-      {'P', 'P', 'O', 'L'}, {'V', 'I', 'E', 'W'}, {'M', 'E', 'T', 'A'}};
+      {'P', 'P', 'O', 'L'}, {'F', 'L', 'E', 'X'}, {'V', 'I', 'E', 'W'}, {'M', 'E', 'T', 'A'}};
   int s;
   for (s = 0; s < S_COUNT; ++s)
     if (tag == le32((const uint8_t *)names[s])) {
@@ -229,15 +229,16 @@ static carm_status check_header_and_framing(loader *l, uint32_t *version_minor) 
   return CARM_OK;
 }
 
-/* Required (1) / forbidden (-1) / optional (0) sections per kind, rows M1 .. PER_VIEW. */
+/* Required (1) / forbidden (-1) / optional (0) sections per kind, rows M1 .. FLEX. */
 static carm_status check_section_set(const loader *l, uint32_t kind) {
-  static const signed char rule[5][S_COUNT] = {
-      /*  MODL DOMN KINE INTR PPOL VIEW META */
-      {1, 1, 1, 1, -1, 1, 0},  /* M1 */
-      {1, 1, 1, 1, 1, -1, 0},  /* M2 */
-      {1, 1, 1, 1, 1, -1, 0},  /* M3 */
-      {1, 1, 1, 1, 1, -1, 0},  /* DUMAY */
-      {1, 1, -1, -1, -1, 1, 0} /* PER_VIEW */
+  static const signed char rule[6][S_COUNT] = {
+      /*  MODL DOMN KINE INTR PPOL FLEX VIEW META */
+      {1, 1, 1, 1, -1, -1, 1, 0},   /* M1 */
+      {1, 1, 1, 1, 1, -1, -1, 0},   /* M2 */
+      {1, 1, 1, 1, 1, -1, -1, 0},   /* M3 */
+      {1, 1, 1, 1, 1, -1, -1, 0},   /* DUMAY */
+      {1, 1, -1, -1, -1, -1, 1, 0}, /* PER_VIEW */
+      {1, 1, 1, 1, 1, 1, -1, 0}     /* FLEX */
   };
   int s;
   for (s = 0; s < S_COUNT; ++s) {
@@ -257,7 +258,7 @@ static carm_status load_modl(const loader *l, carm_model *m) {
   double pitch;
   TRY(expect_size(l, S_MODL, 24));
   TRY(read_u32(l, &c, &v));
-  if (v < CARM_KIND_M1 || v > CARM_KIND_PER_VIEW) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
+  if (v < CARM_KIND_M1 || v > CARM_KIND_FLEX) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
   m->kind = v;
   TRY(read_u32(l, &c, &v));
   if (v & ~1u) return fail(l, CARM_ERR_RESERVED, c.pos - 4);
@@ -382,9 +383,9 @@ static carm_status load_intr(const loader *l, carm_model *m, double sid_min) {
   double v1, v2;
   TRY(expect_size(l, S_INTR, 24));
   TRY(read_u32(l, &c, &kind));
-  if (!(kind == 1 && (m->kind == CARM_KIND_M1 || m->kind == CARM_KIND_M2 ||
-                      m->kind == CARM_KIND_DUMAY)) &&
-      !(kind == 2 && (m->kind == CARM_KIND_M3 || m->kind == CARM_KIND_DUMAY)))
+  if (!(kind == 1 && m->kind != CARM_KIND_M3) &&
+      !(kind == 2 && (m->kind == CARM_KIND_M3 || m->kind == CARM_KIND_DUMAY ||
+                      m->kind == CARM_KIND_FLEX)))
     return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
   TRY(expect_zero_u32(l, &c));
   TRY(read_f64(l, &c, POSITIVE, &v1));
@@ -447,6 +448,70 @@ static carm_status load_ppol(const loader *l, carm_model *m) {
   m->inv_alpha_s = (carm_real)(1.0 / as);
   m->beta_c = (carm_real)bc;
   m->inv_beta_s = (carm_real)(1.0 / bs);
+  return CARM_OK;
+}
+
+/* FLEX (1.1), in the order of docs/blob-format.md 3.8: sizes and counts, then the values.
+ * The coefficients go to m->table.flex zero-padded to the largest count, and the gravity
+ * vectors are split for the alpha rotation, so that eval has no per-channel loop bounds. */
+static carm_status load_flex(const loader *l, carm_model *m) {
+  cursor c = section_cursor(l, S_FLEX);
+  uint32_t basis, order, n_coef[CARM_FLEX_CHANNELS], n_terms, n_max = 0;
+  size_t total = 0;
+  double norm[4], g[3], a[3], ag;
+  int ch, i;
+  uint32_t j;
+  TRY(expect_min_size(l, S_FLEX, 128));
+  TRY(read_u32(l, &c, &basis));
+  if (basis != 1 && basis != 2) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
+  TRY(read_u32(l, &c, &order));
+  if (order > (basis == 1 ? 6u : 2u)) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
+  /* POLY: (order + 1)(order + 2) / 2 monomials; GRAVITY: 1, 4, 9 terms */
+  n_terms = basis == 1 ? (order + 1) * (order + 2) / 2 : (order + 1) * (order + 1);
+  c.pos += 80; /* the reals, read below once the size is known to match */
+  for (ch = 0; ch < CARM_FLEX_CHANNELS; ++ch) {
+    TRY(read_u32(l, &c, &n_coef[ch]));
+    if (n_coef[ch] > n_terms) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
+    if (n_coef[ch] > n_max) n_max = n_coef[ch];
+    total += n_coef[ch];
+  }
+  TRY(expect_zero_u32(l, &c));
+  TRY(expect_size(l, S_FLEX, 128 + 8 * total));
+  c.pos = l->sec[S_FLEX].payload + 8;
+  TRY(read_f64(l, &c, ANY, &norm[0]));
+  TRY(read_f64(l, &c, POSITIVE, &norm[1]));
+  TRY(read_f64(l, &c, ANY, &norm[2]));
+  TRY(read_f64(l, &c, POSITIVE, &norm[3]));
+  for (i = 0; i < 2; ++i) { /* gravity_ref, then gravity_axis: unit vectors */
+    double *v = i == 0 ? g : a;
+    const size_t start = c.pos;
+    TRY(read_f64s(l, &c, ANY, v, 3));
+    if (!(fabs(sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - 1.0) <= AXIS_TOL))
+      return fail(l, CARM_ERR_NOT_ROTATION, start);
+  }
+  c.pos += 40; /* the counts and the reserved word, checked above */
+  for (ch = 0; ch < CARM_FLEX_CHANNELS; ++ch)
+    for (j = 0; j < CARM_MAX_FLEX_TERMS; ++j) {
+      double v = 0.0;
+      if (j < n_coef[ch]) TRY(read_f64(l, &c, ANY, &v));
+      m->table.flex.coef[ch][j] = (carm_real)v;
+    }
+  m->table.flex.basis = basis;
+  m->table.flex.order = order;
+  m->table.flex.n_terms = n_max;
+  m->table.flex.alpha_c = (carm_real)norm[0];
+  m->table.flex.inv_alpha_s = (carm_real)(1.0 / norm[1]);
+  m->table.flex.beta_c = (carm_real)norm[2];
+  m->table.flex.inv_beta_s = (carm_real)(1.0 / norm[3]);
+  /* Rot(a, alpha)^T g = (a.g) a + cos(alpha) (g - (a.g) a) + sin(alpha) (g x a) */
+  ag = a[0] * g[0] + a[1] * g[1] + a[2] * g[2];
+  for (i = 0; i < 3; ++i) {
+    m->table.flex.ga[i] = (carm_real)(ag * a[i]);
+    m->table.flex.gb[i] = (carm_real)(g[i] - ag * a[i]);
+  }
+  m->table.flex.gc[0] = (carm_real)(g[1] * a[2] - g[2] * a[1]);
+  m->table.flex.gc[1] = (carm_real)(g[2] * a[0] - g[0] * a[2]);
+  m->table.flex.gc[2] = (carm_real)(g[0] * a[1] - g[1] * a[0]);
   return CARM_OK;
 }
 
@@ -570,6 +635,7 @@ static carm_status load_all(loader *l, carm_model *m) {
   if (l->sec[S_KINE].present) TRY(load_kine(l, m));
   if (l->sec[S_INTR].present) TRY(load_intr(l, m, sid_min));
   if (l->sec[S_PPOL].present) TRY(load_ppol(l, m));
+  if (l->sec[S_FLEX].present) TRY(load_flex(l, m));
   if (l->sec[S_VIEW].present) TRY(load_view(l, m));
   if (l->sec[S_META].present) TRY(load_meta(l, m));
   return CARM_OK;

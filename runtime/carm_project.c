@@ -16,7 +16,8 @@ carm_status carm_project(const carm_pose *pose, const carm_real X[3], carm_real 
   if (!isfinite(xc[0]) || !isfinite(xc[1]) || !isfinite(xc[2]))
     return carm__pose_finite(pose, 0) ? CARM_ERR_NONFINITE_RESULT : CARM_ERR_BAD_POSE;
   if (!(xc[2] > 0)) return CARM_ERR_BEHIND_SOURCE;
-  u = pose->K[0][0] * (xc[0] / xc[2]) + pose->K[0][2];
+  /* K[0][1], the skew, is 0 but for FLEX models */
+  u = pose->K[0][0] * (xc[0] / xc[2]) + pose->K[0][1] * (xc[1] / xc[2]) + pose->K[0][2];
   v = pose->K[1][1] * (xc[1] / xc[2]) + pose->K[1][2];
   if (!isfinite(u) || !isfinite(v)) return CARM_ERR_NONFINITE_RESULT;
   uv[0] = u;
@@ -31,8 +32,8 @@ carm_status carm_backproject(const carm_pose *pose, const carm_real uv[2], carm_
   if (!pose || !uv || !origin_w || !dir_w) return CARM_ERR_NULL_ARGUMENT;
   if (!isfinite(uv[0]) || !isfinite(uv[1])) return CARM_ERR_NONFINITE_INPUT;
   if (!carm__pose_intrinsics_ok(pose) || !carm__pose_finite(pose, 1)) return CARM_ERR_BAD_POSE;
-  d[0] = (uv[0] - pose->K[0][2]) / pose->K[0][0];
   d[1] = (uv[1] - pose->K[1][2]) / pose->K[1][1];
+  d[0] = (uv[0] - pose->K[0][2] - pose->K[0][1] * d[1]) / pose->K[0][0]; /* K^-1, skew too */
   d[2] = 1;
   if (!isfinite(d[0]) || !isfinite(d[1])) return CARM_ERR_NONFINITE_RESULT;
   /* camera -> world: R^T d */

@@ -59,6 +59,7 @@ carm_status carm_gl_projection(const carm_pose *pose, uint32_t width, uint32_t h
   depth = far_mm - near_mm;
   for (i = 0; i < 16; ++i) m[i] = 0;
   m[0] = 2 * pose->K[0][0] / W;                       /* (0, 0) */
+  m[4] = -2 * pose->K[0][1] / W;                      /* (0, 1): the skew (y_eye = -y_cam) */
   m[5] = 2 * pose->K[1][1] / H;                       /* (1, 1) */
   m[8] = 1 - 2 * (pose->K[0][2] + (carm_real)0.5) / W; /* (0, 2) */
   m[9] = 2 * (pose->K[1][2] + (carm_real)0.5) / H - 1; /* (1, 2) */

@@ -1,4 +1,4 @@
-// The .carm blob of docs/blob-format.md (version 1.0): the writer the fitter uses, a
+// The .carm blob of docs/blob-format.md (version 1.1): the writer the fitter uses, a
 // validating C++ reader (tests, round trips), and the readable JSON twin MODEL.json.
 #pragma once
 
@@ -13,7 +13,11 @@
 namespace carm::fit {
 
 constexpr std::uint16_t kBlobVersionMajor = 1;
-constexpr std::uint16_t kBlobVersionMinor = 0;
+constexpr std::uint16_t kBlobVersionMinor = 1;  // the newest minor this code reads and writes
+
+// The minor version encode_blob writes for a model kind: 1 for FLEX (its section is new in
+// 1.1), 0 for every other kind, so that their bytes stay those of a 1.0 writer.
+std::uint16_t blob_version_minor(ModelKind kind);
 
 // What the default C runtime (include/carm/carm.h) can load. encode_blob refuses a model
 // above any of these, so that every blob written loads in the default runtime; input
@@ -58,7 +62,8 @@ inline Model decode_blob(const std::vector<std::uint8_t>& bytes) {
 }
 
 // The JSON twin: one object per section, fields named as in the spec, doubles as %.17g,
-// plus "format": "carm-model-json" and "blob_version": "1.0". Validates like encode_blob.
+// plus "format": "carm-model-json" and "blob_version": "1.0" ("1.1" for FLEX). Validates
+// like encode_blob.
 std::string blob_to_json(const Model& m);
 
 // Writes X.carm and its twin X.json (carm_path must end in ".carm"): both are written to

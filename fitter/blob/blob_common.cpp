@@ -15,19 +15,39 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
   return crc ^ 0xFFFFFFFFu;
 }
 
+std::uint16_t blob_version_minor(ModelKind kind) {
+  return kind == ModelKind::Flex ? 1 : 0;
+}
+
 namespace blob_detail {
 
 bool needs_kine(ModelKind k) {
   return k != ModelKind::PerView;
 }
 bool needs_ppol(ModelKind k) {
-  return k == ModelKind::M2 || k == ModelKind::M3 || k == ModelKind::Dumay;
+  return k == ModelKind::M2 || k == ModelKind::M3 || k == ModelKind::Dumay ||
+         k == ModelKind::Flex;
 }
 bool needs_view(ModelKind k) {
   return k == ModelKind::M1 || k == ModelKind::PerView;
 }
+bool needs_flex(ModelKind k) {
+  return k == ModelKind::Flex;
+}
 bool valid_kind(std::uint32_t k) {
-  return k >= 1 && k <= 5;
+  return k >= 1 && k <= 6;
+}
+bool focal_kind_allowed(ModelKind k, std::uint32_t focal_kind) {
+  const bool either = k == ModelKind::Dumay || k == ModelKind::Flex;
+  if (focal_kind == static_cast<std::uint32_t>(FocalKind::Fixed)) return k != ModelKind::M3;
+  if (focal_kind == static_cast<std::uint32_t>(FocalKind::LinearSid))
+    return k == ModelKind::M3 || either;
+  return false;
+}
+int flex_max_order(std::uint32_t basis_kind) {
+  if (basis_kind == static_cast<std::uint32_t>(FlexBasisKind::Poly)) return kMaxDegree;
+  if (basis_kind == static_cast<std::uint32_t>(FlexBasisKind::Gravity)) return kMaxGravityOrder;
+  return -1;
 }
 
 double orthonormality_error(const Mat3& R) {

@@ -39,7 +39,8 @@ std::string blob_to_json(const Model& model) {
   const json::Tree root = json::new_object();
   cJSON* r = root.get();
   cJSON_AddStringToObject(r, "format", "carm-model-json");
-  cJSON_AddStringToObject(r, "blob_version", "1.0");
+  const std::string version = "1." + std::to_string(blob_version_minor(m.kind));
+  cJSON_AddStringToObject(r, "blob_version", version.c_str());
 
   cJSON* modl = cJSON_AddObjectToObject(r, "MODL");
   add_int(modl, "model_kind", static_cast<double>(m.kind));
@@ -99,6 +100,28 @@ std::string blob_to_json(const Model& model) {
     const double row[3] = {v.alpha_deg, v.beta_deg, v.sid_mm};
     return exact_array(row, 3);
   });
+
+  if (needs_flex(m.kind)) {
+    const FlexTerms& f = m.flex;
+    cJSON* flex = cJSON_AddObjectToObject(r, "FLEX");
+    add_int(flex, "basis_kind", static_cast<double>(f.basis.kind));
+    cJSON_AddStringToObject(flex, "basis_kind_name",
+                            f.basis.kind == FlexBasisKind::Poly ? "POLY" : "GRAVITY");
+    add_int(flex, "order", f.basis.order);
+    add_exact(flex, "alpha_c", f.basis.alpha_c);
+    add_exact(flex, "alpha_s", f.basis.alpha_s);
+    add_exact(flex, "beta_c", f.basis.beta_c);
+    add_exact(flex, "beta_s", f.basis.beta_s);
+    cJSON_AddItemToObject(flex, "gravity_ref", vec3_array(f.basis.gravity_ref));
+    cJSON_AddItemToObject(flex, "gravity_axis", vec3_array(f.basis.gravity_axis));
+    cJSON* counts = cJSON_AddObjectToObject(flex, "n_coef");
+    cJSON* coef = cJSON_AddObjectToObject(flex, "coef");
+    for (int ch = 0; ch < kFlexChannels; ++ch) {
+      add_int(counts, flex_channel_name(ch), static_cast<double>(f.coef[ch].size()));
+      cJSON_AddItemToObject(coef, flex_channel_name(ch),
+                            exact_array(f.coef[ch].data(), static_cast<int>(f.coef[ch].size())));
+    }
+  }
 
   if (needs_view(m.kind)) {
     cJSON* view = cJSON_AddObjectToObject(r, "VIEW");

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 #include "blob/blob_internal.hpp"
 
@@ -128,7 +129,8 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
     bool critical;
   };
   static const Known kKnown[] = {{"MODL", true}, {"KINE", true}, {"INTR", true}, {"PPOL", true},
-                                 {"DOMN", true}, {"VIEW", true}, {"META", false}};
+                                 {"DOMN", true}, {"VIEW", true}, {"META", false},
+                                 {"FLEX", true}};
   std::map<std::string, Section> found;
   std::map<std::string, bool> seen;  // every tag, known or skipped
   std::size_t pos = kHeaderSize;
@@ -172,7 +174,7 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
   std::size_t o = modl.payload;
   Model m;
   const std::uint32_t kind = b.u32(o);
-  if (!valid_kind(kind)) bad(o, "MODL.model_kind", "must be 1 .. 5, is " + std::to_string(kind));
+  if (!valid_kind(kind)) bad(o, "MODL.model_kind", "must be 1 .. 6, is " + std::to_string(kind));
   m.kind = static_cast<ModelKind>(kind);
   m.flags = b.u32(o + 4);
   if (m.flags & ~1u) bad(o + 4, "MODL.flags", "reserved bits are set");
@@ -197,6 +199,7 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
   require("PPOL", needs_ppol(m.kind));
   require("DOMN", true);
   require("VIEW", needs_view(m.kind));
+  require("FLEX", needs_flex(m.kind));
 
   // DOMN first: INTR and VIEW are checked against it.
   const Section& domn = found.at("DOMN");
@@ -247,21 +250,19 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
     expect_size(intr, "INTR", kIntrSize);
     o = intr.payload;
     const std::uint32_t fk = b.u32(o);
-    const bool fixed_ok = m.kind != ModelKind::M3;
-    const bool linear_ok = m.kind == ModelKind::M3 || m.kind == ModelKind::Dumay;
     b.zero_u32(o + 4, "INTR.reserved");
-    if (fk == 1 && fixed_ok) {
+    if (!focal_kind_allowed(m.kind, fk))
+      bad(o, "INTR.focal_kind", "is " + std::to_string(fk) + ", not allowed for " + kind_name);
+    if (fk == 1) {
       m.focal_kind = FocalKind::Fixed;
       m.f_px = b.positive(o + 8, "INTR.f_px");
       m.sid_cal_mm = b.positive(o + 16, "INTR.sid_cal_mm");
-    } else if (fk == 2 && linear_ok) {
+    } else {
       m.focal_kind = FocalKind::LinearSid;
       m.k_px_per_mm = b.positive(o + 8, "INTR.k_px_per_mm");
       m.delta_mm = b.f64(o + 16, "INTR.delta_mm");
       if (!(d.sid_min_mm + m.delta_mm > 0))
         bad(o + 16, "INTR.delta_mm", "sid + delta must be > 0 over the SID range");
-    } else {
-      bad(o, "INTR.focal_kind", "is " + std::to_string(fk) + ", not allowed for " + kind_name);
     }
   }
 
@@ -291,6 +292,54 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
       m.u0_poly.coef[j] = b.f64(o + 40 + 8 * j, "PPOL.a_j[" + std::to_string(j) + "]");
     for (std::size_t j = 0; j < n_v; ++j)
       m.v0_poly.coef[j] = b.f64(o + 40 + 8 * (n_u + j), "PPOL.b_j[" + std::to_string(j) + "]");
+  }
+
+  if (needs_flex(m.kind)) {  // 1.1: the order of docs/blob-format.md 3.8
+    const Section& flex = found.at("FLEX");
+    if (flex.size < kFlexFixedSize) expect_size(flex, "FLEX", kFlexFixedSize);
+    o = flex.payload;
+    FlexTerms& f = m.flex;
+    const std::uint32_t basis = b.u32(o), order = b.u32(o + 4);
+    const int max_order = flex_max_order(basis);
+    if (max_order < 0)
+      bad(o, "FLEX.basis_kind", "must be 1 (POLY) or 2 (GRAVITY), is " + std::to_string(basis));
+    if (order > static_cast<std::uint32_t>(max_order))
+      bad(o + 4, "FLEX.order",
+          "must be 0 .. " + std::to_string(max_order) + " for this basis, is " +
+              std::to_string(order));
+    f.basis.kind = static_cast<FlexBasisKind>(basis);
+    f.basis.order = static_cast<int>(order);
+    const std::uint32_t n_terms = static_cast<std::uint32_t>(f.basis.term_count());
+    std::size_t total = 0;
+    std::uint32_t n_coef[kFlexChannels];
+    for (int ch = 0; ch < kFlexChannels; ++ch) {
+      n_coef[ch] = b.u32(o + 88 + 4 * ch);
+      if (n_coef[ch] > n_terms)
+        bad(o + 88 + 4 * ch, std::string("FLEX.n_coef[") + flex_channel_name(ch) + "]",
+            "is " + std::to_string(n_coef[ch]) + "; the basis has " + std::to_string(n_terms) +
+                " terms");
+      total += n_coef[ch];
+    }
+    b.zero_u32(o + 124, "FLEX.reserved");
+    expect_size(flex, "FLEX", kFlexFixedSize + 8 * total);
+    f.basis.alpha_c = b.f64(o + 8, "FLEX.alpha_c");
+    f.basis.alpha_s = b.positive(o + 16, "FLEX.alpha_s");
+    f.basis.beta_c = b.f64(o + 24, "FLEX.beta_c");
+    f.basis.beta_s = b.positive(o + 32, "FLEX.beta_s");
+    for (auto [off, field, out] :
+         {std::tuple<std::size_t, const char*, Vec3*>{40, "FLEX.gravity_ref", &f.basis.gravity_ref},
+          {64, "FLEX.gravity_axis", &f.basis.gravity_axis}}) {
+      *out = b.vec3(o + off, field);
+      if (std::fabs(out->norm() - 1.0) > kAxisTol)
+        bad(o + off, field, "must be a unit vector, |g| = " + num(out->norm()));
+    }
+    std::size_t c = o + kFlexFixedSize;
+    for (int ch = 0; ch < kFlexChannels; ++ch) {
+      const std::string field = std::string("FLEX.coef[") + flex_channel_name(ch) + "]";
+      f.coef[ch].resize(n_coef[ch]);
+      for (std::uint32_t j = 0; j < n_coef[ch]; ++j, c += 8)
+        f.coef[ch][j] = b.f64(c, field + "[" + std::to_string(j) + "]");
+    }
   }
 
   if (needs_view(m.kind)) {

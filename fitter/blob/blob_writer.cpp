@@ -94,6 +94,38 @@ AnglePoly canonical_poly(const std::string& field, const AnglePoly& p) {
   return p;
 }
 
+// FLEX (1.1): a known basis within its order limit, each channel at most the basis's terms,
+// everything finite, the normalisation positive, both gravity vectors unit (stored for
+// either basis kind, so that one layout serves both).
+FlexTerms canonical_flex(const FlexTerms& f) {
+  FlexTerms c;
+  const std::uint32_t kind = static_cast<std::uint32_t>(f.basis.kind);
+  const int max_order = flex_max_order(kind);
+  if (max_order < 0)
+    reject("FLEX.basis_kind", "must be 1 (POLY) or 2 (GRAVITY), is " + std::to_string(kind));
+  if (f.basis.order < 0 || f.basis.order > max_order)
+    reject("FLEX.order", "must be 0 .. " + std::to_string(max_order) + " for this basis, is " +
+                             std::to_string(f.basis.order));
+  c.basis = f.basis;
+  check_finite("FLEX.alpha_c", f.basis.alpha_c);
+  check_positive("FLEX.alpha_s", f.basis.alpha_s);
+  check_finite("FLEX.beta_c", f.basis.beta_c);
+  check_positive("FLEX.beta_s", f.basis.beta_s);
+  c.basis.gravity_ref = canonical_axis("FLEX.gravity_ref", f.basis.gravity_ref);
+  c.basis.gravity_axis = canonical_axis("FLEX.gravity_axis", f.basis.gravity_axis);
+  const std::size_t n_terms = static_cast<std::size_t>(f.basis.term_count());
+  for (int ch = 0; ch < kFlexChannels; ++ch) {
+    const std::string field = std::string("FLEX.coef[") + flex_channel_name(ch) + "]";
+    if (f.coef[ch].size() > n_terms)
+      reject(field, "has " + std::to_string(f.coef[ch].size()) + " terms; the basis has " +
+                        std::to_string(n_terms));
+    for (std::size_t j = 0; j < f.coef[ch].size(); ++j)
+      check_finite(field + "[" + std::to_string(j) + "]", f.coef[ch][j]);
+    c.coef[ch] = f.coef[ch];
+  }
+  return c;
+}
+
 class ByteWriter {
  public:
   void u16(std::uint16_t v) {
@@ -146,7 +178,7 @@ Model canonical_model(const Model& m) {
   Model c;  // fields the kind does not store stay at their defaults, as a reader sets them
   if (!valid_kind(static_cast<std::uint32_t>(m.kind)))
     reject("MODL.model_kind",
-           "must be 1 .. 5, is " + std::to_string(static_cast<std::uint32_t>(m.kind)));
+           "must be 1 .. 6, is " + std::to_string(static_cast<std::uint32_t>(m.kind)));
   c.kind = m.kind;
   if (m.flags & ~1u)
     reject("MODL.flags", "only bit 0 (dewarped) is defined; reserved bits are set");
@@ -208,15 +240,18 @@ Model canonical_model(const Model& m) {
     c.kin.p = m.kin.p;
     c.kin.Eac = canonical_rotation("KINE.Eac_R", m.kin.Eac);
 
-    const bool fixed_ok = m.kind != ModelKind::M3;
-    const bool linear_ok = m.kind == ModelKind::M3 || m.kind == ModelKind::Dumay;
     c.focal_kind = m.focal_kind;
-    if (m.focal_kind == FocalKind::Fixed && fixed_ok) {
+    if (!focal_kind_allowed(m.kind, static_cast<std::uint32_t>(m.focal_kind)))
+      reject("INTR.focal_kind", std::string("model kind ") + model_kind_name(m.kind) +
+                                    " cannot use focal kind " +
+                                    std::to_string(static_cast<std::uint32_t>(m.focal_kind)) +
+                                    " (M1, M2: FIXED; M3: LINEAR_SID; DUMAY, FLEX: either)");
+    if (m.focal_kind == FocalKind::Fixed) {
       check_positive("INTR.f_px", m.f_px);
       check_positive("INTR.sid_cal_mm", m.sid_cal_mm);
       c.f_px = m.f_px;
       c.sid_cal_mm = m.sid_cal_mm;
-    } else if (m.focal_kind == FocalKind::LinearSid && linear_ok) {
+    } else {
       check_positive("INTR.k_px_per_mm", m.k_px_per_mm);
       check_finite("INTR.delta_mm", m.delta_mm);
       if (!(d.sid_min_mm + m.delta_mm > 0))
@@ -225,11 +260,6 @@ Model canonical_model(const Model& m) {
                    num(d.sid_min_mm + m.delta_mm));
       c.k_px_per_mm = m.k_px_per_mm;
       c.delta_mm = m.delta_mm;
-    } else {
-      reject("INTR.focal_kind", std::string("model kind ") + model_kind_name(m.kind) +
-                                    " cannot use focal kind " +
-                                    std::to_string(static_cast<std::uint32_t>(m.focal_kind)) +
-                                    " (M1, M2: FIXED; M3: LINEAR_SID; DUMAY: either)");
     }
   }
 
@@ -243,6 +273,8 @@ Model canonical_model(const Model& m) {
     if (m.kind == ModelKind::Dumay && (m.u0_poly.degree != 0 || m.v0_poly.degree != 0))
       reject("PPOL.deg_u", "DUMAY must have degree 0 principal-point polynomials");
   }
+
+  if (needs_flex(m.kind)) c.flex = canonical_flex(m.flex);
 
   if (m.kind == ModelKind::M1) {
     if (m.view_pp.size() != d.views.size())
@@ -351,6 +383,22 @@ std::vector<std::uint8_t> encode_blob(const Model& model) {
   put_section(body, "DOMN", true, domn);
   ++count;
 
+  if (needs_flex(m.kind)) {
+    const FlexTerms& f = m.flex;
+    ByteWriter flex;
+    flex.u32(static_cast<std::uint32_t>(f.basis.kind));
+    flex.u32(static_cast<std::uint32_t>(f.basis.order));
+    for (double v : {f.basis.alpha_c, f.basis.alpha_s, f.basis.beta_c, f.basis.beta_s}) flex.f64(v);
+    flex.vec3(f.basis.gravity_ref);
+    flex.vec3(f.basis.gravity_axis);
+    for (const std::vector<double>& ch : f.coef) flex.u32(static_cast<std::uint32_t>(ch.size()));
+    flex.u32(0);
+    for (const std::vector<double>& ch : f.coef)
+      for (double v : ch) flex.f64(v);
+    put_section(body, "FLEX", true, flex);
+    ++count;
+  }
+
   if (needs_view(m.kind)) {
     ByteWriter view;
     view.u32(static_cast<std::uint32_t>(d.views.size()));
@@ -394,7 +442,7 @@ std::vector<std::uint8_t> encode_blob(const Model& model) {
   ByteWriter out;
   out.bytes(kMagic, sizeof kMagic);
   out.u16(kBlobVersionMajor);
-  out.u16(kBlobVersionMinor);
+  out.u16(blob_version_minor(m.kind));
   out.u32(static_cast<std::uint32_t>(kHeaderSize + body.data().size() + kCrcSize));
   out.u32(count);
   out.u32(0);

@@ -93,6 +93,8 @@ typedef double carm_real;
 #endif
 #define CARM_MAX_POLY_DEGREE 6    /* fixed by the format */
 #define CARM_MAX_POLY_TERMS 28    /* (6 + 1)(6 + 2) / 2 */
+#define CARM_FLEX_CHANNELS 9      /* rot.x .. rot.z, t.x .. t.z, focal, aspect, skew */
+#define CARM_MAX_FLEX_TERMS 28    /* POLY of order 6 (GRAVITY has at most 9) */
 
 /* Attributes; they vanish on compilers that lack them. Define CARM_NO_ATTRIBUTES to drop
  * them all (tests that pass NULL on purpose do so). */
@@ -162,6 +164,7 @@ typedef enum carm_model_kind {
   CARM_KIND_M3 = 3,
   CARM_KIND_DUMAY = 4,
   CARM_KIND_PER_VIEW = 5,
+  CARM_KIND_FLEX = 6, /* blob 1.1: M2 / M3 with the flex terms of section FLEX */
   CARM__KIND_FORCE_32BIT = 0x7FFFFFFF /* not a kind: 32-bit enum everywhere (carm_info.kind) */
 } carm_model_kind;
 
@@ -197,7 +200,8 @@ typedef struct carm_model {
   char device[CARM_META_STRING_CAPACITY], phantom[CARM_META_STRING_CAPACITY],
       fitter_version[CARM_META_STRING_CAPACITY];
   uint32_t meta_truncated; /* bit 0 device, 1 phantom, 2 fitter_version */
-  /* the view table of M1 / PER_VIEW */
+  /* the view table of M1 / PER_VIEW, or the flex terms of FLEX (a flex model has no view
+   * table, so they share the storage and sizeof(carm_model) does not grow) */
   union {
     struct {
       carm_real key[CARM_MAX_M1_VIEWS][2]; /* alpha, beta */
@@ -207,6 +211,16 @@ typedef struct carm_model {
       carm_real key[CARM_MAX_PER_VIEW_VIEWS][3];  /* alpha, beta, sid */
       carm_real cam[CARM_MAX_PER_VIEW_VIEWS][15]; /* f, u0, v0, R (9), t (3) */
     } pv;
+    struct {
+      uint32_t basis, order; /* 1 POLY, 2 GRAVITY; the basis order */
+      uint32_t n_terms;      /* basis terms evaluated: the largest channel count */
+      uint32_t reserved;
+      /* channel c's coefficients of basis terms 0 .. n_terms - 1, zero past its own count */
+      carm_real coef[CARM_FLEX_CHANNELS][CARM_MAX_FLEX_TERMS];
+      carm_real alpha_c, inv_alpha_s, beta_c, inv_beta_s; /* POLY */
+      /* GRAVITY: Rot(axis, alpha)^T g_ref = ga + cos(alpha) gb + sin(alpha) gc */
+      carm_real ga[3], gb[3], gc[3];
+    } flex;
   } table;
 } carm_model;
 
@@ -237,7 +251,8 @@ carm_status carm_load(carm_model *m, const void *blob, size_t size, size_t *bad_
 
 /* The geometry at one C-arm position. */
 typedef struct carm_pose {
-  carm_real K[3][3];   /* [[f, 0, u0], [0, f, v0], [0, 0, 1]], px */
+  carm_real K[3][3];   /* [[f, 0, u0], [0, f, v0], [0, 0, 1]], px; FLEX: [[fx, skew, u0],
+                          [0, fy, v0], [0, 0, 1]] */
   carm_real R[3][3];   /* world -> camera rotation */
   carm_real t[3];      /* world -> camera translation, mm */
   carm_real P[3][4];   /* K [R | t], unscaled: world mm -> homogeneous px */
@@ -268,6 +283,9 @@ typedef struct carm_pose {
  *     t) is that of the calibrated view nearest in (alpha, beta), Euclidean in degrees,
  *     lowest index on a tie; CARM_FLAG_NOT_CALIBRATED_VIEW is set when that view is
  *     farther than the blob's angle_tol_deg.
+ *   - FLEX: the M2 / M3 pose corrected by the flex terms (docs/blob-format.md 5.9). Where
+ *     the focal or aspect terms would make fx or fy <= 0 (only far outside the calibrated
+ *     domain, or with absurd coefficients), CARM_ERR_BAD_POSE: no pose with f <= 0.
  *
  * Returns:
  *   CARM_OK
@@ -277,6 +295,7 @@ typedef struct carm_pose {
  *   CARM_ERR_SID_NOT_CALIBRATED  FIXED focal and |sid - sid_cal| > sid_tol; LINEAR_SID and
  *                                sid <= -delta; or PER_VIEW and no calibrated view has
  *                                |sid - sid_j| <= sid_tol
+ *   CARM_ERR_BAD_POSE            FLEX: fx or fy would be <= 0
  *   CARM_ERR_NONFINITE_RESULT    some output would be infinite or NaN (overflow: only for
  *                                blobs with absurd magnitudes or absurd queries); every
  *                                CARM_OK result is finite
@@ -292,11 +311,12 @@ carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_d
  * Output:  uv[2]  pixel (u, v); not NULL; written only on CARM_OK, and then finite.
  * Inputs:  pose   from carm_eval (or filled by the caller); not NULL.
  *          X[3]   world point, mm; not NULL.
- * Computes X_cam = R X + t, then u = f x / z + u0, v = f y / z + v0 (equal to P X~ in exact
+ * Computes X_cam = R X + t, then u = fx x / z + s y / z + u0, v = fy y / z + v0 with
+ * fx = K[0][0], fy = K[1][1], s = K[0][1] (the skew; 0 but for FLEX) (equal to P X~ in exact
  * arithmetic, with less cancellation in single precision).
  * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NONFINITE_INPUT (X not finite),
- * CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite and > 0, u0 or v0 not finite, or R or t
- * not finite: e.g. a NaN rotation), CARM_ERR_BEHIND_SOURCE (z <= 0: at or behind the plane
+ * CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite and > 0, the skew, u0 or v0 not finite,
+ * or R or t not finite: e.g. a NaN rotation), CARM_ERR_BEHIND_SOURCE (z <= 0: at or behind the plane
  * through the source parallel to the detector), CARM_ERR_NONFINITE_RESULT (a component
  * of X_cam, or the pixel, overflows: a point near the largest carm_real, e.g. 1e308 mm in
  * double, or one just in front of the source plane and far off its axis). */

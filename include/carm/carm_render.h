@@ -55,20 +55,20 @@ carm_status carm_gl_view(const carm_pose *pose, carm_real out[16]);
  * carm_gl_view) and the viewport, a world point lands at window (u + 0.5, H - (v + 0.5)),
  * (u, v) = carm_project's pixel, and its depth is OpenGL's default: ndc_z = -1 at camera
  * z = near_mm, +1 at z = far_mm (glDepthRange(0, 1): window depth 0 .. 1). With fx =
- * K[0][0], fy = K[1][1], (u0, v0) = (K[0][2], K[1][2]), n = near_mm, f = far_mm:
+ * K[0][0], fy = K[1][1], s = K[0][1] (the skew, FLEX models only), (u0, v0) = (K[0][2],
+ * K[1][2]), n = near_mm, f = far_mm:
  *
- *   [ 2 fx / W   0          1 - 2 (u0 + 0.5) / W   0                ]
+ *   [ 2 fx / W   -2 s / W   1 - 2 (u0 + 0.5) / W   0                ]
  *   [ 0          2 fy / H   2 (v0 + 0.5) / H - 1   0                ]
  *   [ 0          0          -(f + n) / (f - n)     -2 f n / (f - n) ]
  *   [ 0          0          -1                     0                ]
  *
- * Skew K[0][1] is ignored, as carm_project ignores it (carm's K has none).
  * Output: out[16], not NULL, written only on CARM_OK.
  * Inputs: pose not NULL; width, height the image in pixels (carm_info.image_width /
  *   image_height), > 0; near_mm, far_mm distances along the camera z axis, mm,
  *   0 < near_mm < far_mm (e.g. 100 and the SID plus a margin).
  * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_BAD_POSE (as carm_project: fx, fy not
- * finite and > 0, or u0, v0 not finite), CARM_ERR_NONFINITE_INPUT (near or far NaN or
+ * finite and > 0, or the skew, u0, v0 not finite), CARM_ERR_NONFINITE_INPUT (near or far NaN or
  * infinite), CARM_ERR_BAD_VALUE (width or height 0, near <= 0 or far <= near),
  * CARM_ERR_NONFINITE_RESULT (an entry overflows: far near 1e308). */
 CARM_WARN_UNUSED CARM_NONNULL(1, 6)

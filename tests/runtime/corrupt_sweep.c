@@ -20,11 +20,15 @@ static void recrc(uint8_t *b, size_t n) {
   b[n - 1] = (uint8_t)(c >> 24);
 }
 
-/* An accepted blob must evaluate to finite numbers (or refuse the SID) everywhere. */
+/* An accepted blob must evaluate to finite numbers (or refuse the SID) everywhere. A FLEX
+ * model may also refuse a read-out where its terms make fx or fy <= 0 (CARM_ERR_BAD_POSE). */
 static int eval_finite(const carm_model *m) {
   static const double q[5][3] = {
       {0, 0, 1000}, {30, 20, 1000}, {-60, -30, 1100}, {200, 90, 950}, {-179, -89, 1e4}};
-  int i, k;
+  carm_info info;
+  int i, k, flex;
+  if (carm_get_info(m, &info) != CARM_OK) return 0;
+  flex = info.kind == CARM_KIND_FLEX;
   for (i = 0; i < 5; ++i) {
     carm_pose p;
     const carm_status s =
@@ -37,7 +41,8 @@ static int eval_finite(const carm_model *m) {
       for (k = 0; k < 3; ++k)
         if (!isfinite(p.t[k]) || !isfinite(p.detector_centre_w[k]) || !isfinite(p.source_w[k]))
           return 0;
-    } else if (s != CARM_ERR_SID_NOT_CALIBRATED && s != CARM_ERR_NONFINITE_RESULT) {
+    } else if (s != CARM_ERR_SID_NOT_CALIBRATED && s != CARM_ERR_NONFINITE_RESULT &&
+               !(flex && s == CARM_ERR_BAD_POSE)) {
       return 0;
     }
   }

@@ -1,4 +1,4 @@
-/* Golden vectors (golden/golden_v1.c: blobs by the C++ writer, expected values by the Eigen
+/* Golden vectors (golden/golden_v1.c and golden_v1_1.c: blobs by the C++ writer, expected values by the Eigen
  * reference) against the runtime, plus corruption sweeps over each golden blob.
  *
  * Double build: every query's status and flags equal, and every output x within
@@ -79,8 +79,8 @@ static double lattice_px_error(const carm_pose *p, const golden_query *g, double
         double d[3], X[3], h[3];
         carm_real Xf[3], uv[2];
         int i;
-        d[0] = (u - K[2]) / K[0] * depth;
-        d[1] = (v - K[5]) / K[4] * depth;
+        d[1] = (v - K[5]) / K[4] * depth; /* K^-1 (u, v, 1): FLEX's K has a skew K[1] */
+        d[0] = (u - K[2] - K[1] * d[1] / depth) / K[0] * depth;
         d[2] = depth;
         for (i = 0; i < 3; ++i) /* X = R^T (d - t) */
           X[i] = R[i] * (d[0] - t[0]) + R[3 + i] * (d[1] - t[1]) + R[6 + i] * (d[2] - t[2]);
@@ -155,7 +155,9 @@ static void test_model(const golden_model *gm) {
     {
       const double e = lattice_px_error(&p, g, info.image_width, info.image_height);
       if (!(e <= worst_px)) worst_px = e;
-      if (!(e <= TOL_F32_PX)) ++value_fail;
+      if (!(e <= TOL_F32_PX) && value_fail++ < 5)
+        printf("     %s query %lu (%g, %g, %g): lattice error %.3g px\n", gm->name,
+               (unsigned long)q, g->alpha_deg, g->beta_deg, g->sid_mm, e);
     }
 #else
     {
@@ -206,6 +208,11 @@ int main(void) {
     kinds_seen |= 1 << golden_models[i].model_kind;
     test_model(&golden_models[i]);
   }
-  CHECK(kinds_seen == 0x3E); /* every kind 1..5 has a golden blob */
+  CHECK(kinds_seen == 0x3E); /* every kind 1..5 has a 1.0 golden blob */
+  CHECK(golden_model_count_v1_1 > 0);
+  for (i = 0; i < golden_model_count_v1_1; ++i) {
+    CHECK(golden_models_v1_1[i].model_kind == CARM_KIND_FLEX);
+    test_model(&golden_models_v1_1[i]);
+  }
   CHECK_FINISH();
 }

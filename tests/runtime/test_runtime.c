@@ -569,8 +569,10 @@ static void test_validation(void) {
   /* values */
   n = fresh(CARM_KIND_M2, &lay);
   mo = lay.section[TB_MODL] + 16;
-  patch_u32(mo, 6, n);
+  patch_u32(mo, 7, n);
   EXPECT(CARM_ERR_BAD_VALUE, mo, n);
+  patch_u32(mo, 6, n); /* FLEX (1.1) is a kind, but it needs its FLEX section */
+  EXPECT(CARM_ERR_MISSING_SECTION, 16, n);
   patch_u32(mo, 0, n);
   EXPECT(CARM_ERR_BAD_VALUE, mo, n);
   patch_u32(mo, 2, n);
