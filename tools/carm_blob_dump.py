@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Validate and dump a .carm blob (docs/blob-format.md, version 1.0), field by field.
+"""Validate and dump a .carm blob (docs/blob-format.md, version 1.1), field by field.
 
 A second decoder written from the spec alone (standard library only), so that a bug in
 the C++ writer or the C runtime reader does not hide in both.
@@ -10,7 +10,8 @@ the C++ writer or the C runtime reader does not hide in both.
 section framing under "sections". --eval evaluates spec section 5 in pure Python (repeat it
 for several queries); non-finite values are accepted as nan, inf, -inf. Each evaluation has
 a status: 0 ok, 1 non-finite query, 2 SID not calibrated, 3 the result would overflow (a
-finite but absurd query; the runtime's CARM_ERR_NONFINITE_RESULT).
+finite but absurd query; the runtime's CARM_ERR_NONFINITE_RESULT), 4 a FLEX model's terms
+make fx or fy <= 0 there (the runtime's CARM_ERR_BAD_POSE).
 Exit status: 0 valid, 1 invalid (the message gives the byte offset and the field),
 2 usage error or unreadable file.
 """
@@ -21,9 +22,11 @@ import sys
 import zlib
 
 MAGIC = b"\x89CARM\r\n\x1a"
-KINDS = {1: "m1", 2: "m2", 3: "m3", 4: "dumay", 5: "per-view"}
+KINDS = {1: "m1", 2: "m2", 3: "m3", 4: "dumay", 5: "per-view", 6: "flex"}
 KNOWN = {"MODL": True, "KINE": True, "INTR": True, "PPOL": True, "DOMN": True,
-         "VIEW": True, "META": False}  # tag -> critical bit
+         "VIEW": True, "META": False, "FLEX": True}  # tag -> critical bit
+FLEX_CHANNELS = ("rot.x", "rot.y", "rot.z", "t.x", "t.y", "t.z", "focal", "aspect", "skew")
+FLEX_BASES = {1: ("POLY", 6), 2: ("GRAVITY", 2)}  # basis_kind -> name, highest order
 MAX_SECTIONS, MAX_VIEWS, MAX_DEGREE, MAX_STRING = 64, 1024, 6, 255
 MAX_ANGLE = 360.0  # DOMN angles (limits and views), degrees
 ROT_TOL = AXIS_TOL = 1e-9
@@ -80,6 +83,10 @@ class Reader:
         if not det3(R) > 0:
             raise Invalid(o, field, "det <= 0 (a reflection)")
         return R
+
+
+def flex_term_count(basis, order):
+    return (order + 1) * (order + 2) // 2 if basis == 1 else (order + 1) ** 2
 
 
 def det3(R):
@@ -151,7 +158,7 @@ def decode(buf):
     o, _ = payload("MODL", 24)
     kind = rd.u32(o)
     if kind not in KINDS:
-        raise Invalid(o, "MODL.model_kind", f"must be 1 .. 5, is {kind}")
+        raise Invalid(o, "MODL.model_kind", f"must be 1 .. 6, is {kind}")
     m = {"format": "carm-model-json", "blob_version": f"{major}.{minor}"}
     modl = m["MODL"] = {"model_kind": kind, "model_kind_name": KINDS[kind], "flags": rd.u32(o + 4),
                         "image_width": rd.u32(o + 8), "image_height": rd.u32(o + 12),
@@ -161,9 +168,9 @@ def decode(buf):
     for off, name in ((8, "image_width"), (12, "image_height")):
         if not 1 <= modl[name] <= 65535:
             raise Invalid(o + off, f"MODL.{name}", "must be 1 .. 65535")
-    chain, ppol, view = kind != 5, kind in (2, 3, 4), kind in (1, 5)
+    chain, ppol, view, flex = kind != 5, kind in (2, 3, 4, 6), kind in (1, 5), kind == 6
     for tag, needed in (("KINE", chain), ("INTR", chain), ("PPOL", ppol), ("DOMN", True),
-                        ("VIEW", view)):
+                        ("VIEW", view), ("FLEX", flex)):
         if needed and tag not in secs:
             raise Invalid(o, "MODL.model_kind", f"{KINDS[kind]} needs a {tag} section")
         if not needed and tag in secs:
@@ -213,7 +220,7 @@ def decode(buf):
             m["INTR"] = {"focal_kind": 1, "focal_kind_name": "FIXED",
                          "f_px": rd.f64(o + 8, "INTR.f_px", True),
                          "sid_cal_mm": rd.f64(o + 16, "INTR.sid_cal_mm", True)}
-        elif fk == 2 and kind in (3, 4):
+        elif fk == 2 and kind in (3, 4, 6):
             m["INTR"] = {"focal_kind": 2, "focal_kind_name": "LINEAR_SID",
                          "k_px_per_mm": rd.f64(o + 8, "INTR.k_px_per_mm", True),
                          "delta_mm": rd.f64(o + 16, "INTR.delta_mm")}
@@ -240,6 +247,40 @@ def decode(buf):
                      "beta_s": rd.f64(o + 32, "PPOL.beta_s", True),
                      "a_j": rd.f64s(o + 40, nu, "PPOL.a_j"),
                      "b_j": rd.f64s(o + 40 + 8 * nu, nvv, "PPOL.b_j")}
+
+    if flex:  # 1.1, section 3.8: sizes and counts first, then the values in file order
+        o, size = payload("FLEX")
+        if size < 128:
+            payload("FLEX", 128)
+        basis, order = rd.u32(o), rd.u32(o + 4)
+        if basis not in FLEX_BASES:
+            raise Invalid(o, "FLEX.basis_kind", f"must be 1 (POLY) or 2 (GRAVITY), is {basis}")
+        top = FLEX_BASES[basis][1]
+        if order > top:
+            raise Invalid(o + 4, "FLEX.order", f"must be 0 .. {top} for this basis, is {order}")
+        n_terms = flex_term_count(basis, order)
+        counts = [rd.u32(o + 88 + 4 * c) for c in range(9)]
+        for c, n_c in enumerate(counts):
+            if n_c > n_terms:
+                raise Invalid(o + 88 + 4 * c, f"FLEX.n_coef[{FLEX_CHANNELS[c]}]",
+                              f"is {n_c}; the basis has {n_terms} terms")
+        rd.zero(o + 124, "FLEX.reserved")
+        payload("FLEX", 128 + 8 * sum(counts))
+        fx = m["FLEX"] = {"basis_kind": basis, "basis_kind_name": FLEX_BASES[basis][0],
+                          "order": order, "alpha_c": rd.f64(o + 8, "FLEX.alpha_c"),
+                          "alpha_s": rd.f64(o + 16, "FLEX.alpha_s", True),
+                          "beta_c": rd.f64(o + 24, "FLEX.beta_c"),
+                          "beta_s": rd.f64(o + 32, "FLEX.beta_s", True)}
+        for off, name in ((40, "gravity_ref"), (64, "gravity_axis")):
+            g = fx[name] = rd.f64s(o + off, 3, "FLEX." + name)
+            norm = math.sqrt(sum(x * x for x in g))
+            if abs(norm - 1) > AXIS_TOL:
+                raise Invalid(o + off, "FLEX." + name, f"must be a unit vector, |g| = {norm!r}")
+        fx["n_coef"] = dict(zip(FLEX_CHANNELS, counts))
+        fx["coef"], c = {}, o + 128
+        for name, n_c in zip(FLEX_CHANNELS, counts):
+            fx["coef"][name] = rd.f64s(c, n_c, f"FLEX.coef[{name}]")
+            c += 8 * n_c
 
     if view:
         o, size = payload("VIEW")
@@ -321,6 +362,43 @@ def rodrigues(axis, angle):
     return [c * (i % 4 == 0) + s * K[i] + (1 - c) * axis[i // 3] * axis[i % 3] for i in range(9)]
 
 
+def exp_so3(w):
+    """Rotation of the rotation vector w: Rodrigues about w / |w| by |w| radians."""
+    th = math.sqrt(sum(x * x for x in w))
+    if th == 0:
+        return [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
+    return rodrigues([x / th for x in w], th)
+
+
+def flex_basis(fx, alpha, beta):
+    """The basis terms of section 3.8 at (alpha, beta), in coefficient order."""
+    order = fx["order"]
+    if fx["basis_kind"] == 1:
+        x = (alpha - fx["alpha_c"]) / fx["alpha_s"]
+        y = (beta - fx["beta_c"]) / fx["beta_s"]
+        terms = []
+        for n in range(order + 1):
+            for i in range(n + 1):
+                p = 1.0
+                for _ in range(n - i):
+                    p *= x
+                for _ in range(i):
+                    p *= y
+                terms.append(p)
+        return terms
+    # gravity into the source-motion frame: Rot(axis, alpha)^T, then Rx(beta)^T
+    ga = matvec(transpose(rodrigues(fx["gravity_axis"], math.radians(alpha))), fx["gravity_ref"])
+    c, s = math.cos(math.radians(beta)), math.sin(math.radians(beta))
+    gx, gy, gz = ga[0], c * ga[1] + s * ga[2], -s * ga[1] + c * ga[2]
+    return [1.0, gx, gy, gz, gx * gx, gy * gy, gx * gy, gx * gz, gy * gz][:(order + 1) ** 2]
+
+
+def flex_values(fx, alpha, beta):
+    b = flex_basis(fx, alpha, beta)
+    v = [sum(cf * t for cf, t in zip(fx["coef"][name], b)) for name in FLEX_CHANNELS]
+    return {"rot": v[0:3], "t": v[3:6], "focal": v[6], "aspect": v[7], "skew": v[8]}
+
+
 def nearest_view(views, alpha, beta, sid=None, sid_tol=None):
     best, best_d2 = None, math.inf
     for j, (a, b, s) in enumerate(views):
@@ -368,6 +446,9 @@ def evaluate_unchecked(m, alpha, beta, sid):
         c, s = math.cos(beta * rad), math.sin(beta * rad)
         ebeta = ([1, 0, 0, 0, c, -s, 0, s, c], [0, k["r"] * s, k["r"] - k["r"] * c])
         T = compose(compose(compose((k["E0_R"], k["E0_t"]), ealpha), ebeta), (k["Eac_R"], [0, 0, 0]))
+        if kind == 6:  # section 5.9: T_w_cam [Exp(rot) | t]
+            fv = flex_values(m["FLEX"], alpha, beta)
+            T = compose(T, (exp_so3(fv["rot"]), fv["t"]))
         R = transpose(T[0])
         t = [-x for x in matvec(R, T[1])]
         intr = m["INTR"]
@@ -398,14 +479,20 @@ def evaluate_unchecked(m, alpha, beta, sid):
                 terms = [power(x, n - i) * power(y, i) for n in range(deg + 1) for i in range(n + 1)]
                 return sum(cf * b for cf, b in zip(coef, terms))
             u0, v0 = poly(pp["a_j"], pp["deg_u"]), poly(pp["b_j"], pp["deg_v"])
-    K = [f, 0.0, u0, 0.0, f, v0, 0.0, 0.0, 1.0]
+    focal, aspect, skew = (fv["focal"], fv["aspect"], fv["skew"]) if kind == 6 else (0.0, 0.0, 0.0)
+    fx = f * (1 + focal)
+    fy = fx * (1 + aspect)
+    if not (fx > 0 and fy > 0) and math.isfinite(fx) and math.isfinite(fy):
+        return {"status": 4}
+    K = [fx, skew, u0, 0.0, fy, v0, 0.0, 0.0, 1.0]
     KR, Kt = matmul(K, R), matvec(K, t)
     P = [KR[0], KR[1], KR[2], Kt[0], KR[3], KR[4], KR[5], Kt[1], KR[6], KR[7], KR[8], Kt[2]]
     Rt = transpose(R)
     source = [-x for x in matvec(Rt, t)]
-    z = f * m["MODL"]["pixel_pitch_mm"]
+    z = fx * m["MODL"]["pixel_pitch_mm"]
     uc, vc = 0.5 * (m["MODL"]["image_width"] - 1), 0.5 * (m["MODL"]["image_height"] - 1)
-    centre_cam = [(uc - u0) / f * z, (vc - v0) / f * z, z]
+    yn = (vc - v0) / fy
+    centre_cam = [(uc - u0 - skew * yn) / fx * z, yn * z, z]  # K^-1 (uc, vc, 1) at depth z
     detector = matvec(Rt, [p - q for p, q in zip(centre_cam, t)])
     if not (d["alpha_min_deg"] <= alpha <= d["alpha_max_deg"]
             and d["beta_min_deg"] <= beta <= d["beta_max_deg"]
@@ -423,7 +510,7 @@ def print_human(m):
         kind = "critical" if s["critical"] else "non-critical"
         skipped = ", skipped (unknown)" if s["skipped"] else ""
         print(f"section {s['tag']} at byte {s['offset']}: {s['payload_size']} bytes, {kind}{skipped}")
-    for tag in ("MODL", "KINE", "INTR", "PPOL", "DOMN", "VIEW", "META"):
+    for tag in ("MODL", "KINE", "INTR", "PPOL", "DOMN", "FLEX", "VIEW", "META"):
         if tag in m:
             print(f"{tag}:")
             for key, value in m[tag].items():

@@ -3,12 +3,14 @@ if(CARM_BUILD_FITTER)
   find_package(GTest REQUIRED)
   find_package(Python3 COMPONENTS Interpreter)
   set(CARM_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.0)
+  set(CARM_GOLDEN_DIR_V1_1 ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.1)
   set(CARM_BLOB_DUMP ${CMAKE_CURRENT_SOURCE_DIR}/../../tools/carm_blob_dump.py)
 
-  add_executable(blob_test blob_test.cpp blob_limits_test.cpp conrad_test.cpp)
+  add_executable(blob_test blob_test.cpp blob_limits_test.cpp conrad_test.cpp blob_flex_test.cpp)
   target_link_libraries(blob_test PRIVATE carm_blob carm_util carm_model cjson carm_runtime
                                           GTest::gtest_main)
   target_compile_definitions(blob_test PRIVATE CARM_GOLDEN_DIR="${CARM_GOLDEN_DIR}"
+                                               CARM_GOLDEN_DIR_V1_1="${CARM_GOLDEN_DIR_V1_1}"
                                                CARM_SHARED_DIR="${CARM_SHARED_DIR}")
   include(GoogleTest)
   gtest_discover_tests(blob_test)
@@ -24,7 +26,9 @@ if(CARM_BUILD_FITTER)
              COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_blob_dump.py
                      ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR}
                      ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1.c
-                     $<TARGET_FILE:blob_verdicts>)
+                     $<TARGET_FILE:blob_verdicts>
+                     ${CARM_GOLDEN_DIR_V1_1}
+                     ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1_1.c)
     set_tests_properties(blob_dump_py PROPERTIES SKIP_RETURN_CODE 77)
 
     # The three readers (C runtime, C++ reader, Python decoder) give the same accept /
@@ -35,6 +39,11 @@ if(CARM_BUILD_FITTER)
              COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_reader_verdicts.py
                      ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR} $<TARGET_FILE:blob_verdicts>)
     set_tests_properties(blob_reader_verdicts PROPERTIES SKIP_RETURN_CODE 77)
+    # The same for the 1.1 golden blobs (FLEX).
+    add_test(NAME blob_reader_verdicts_v1_1
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_reader_verdicts.py
+                     ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR_V1_1} $<TARGET_FILE:blob_verdicts>)
+    set_tests_properties(blob_reader_verdicts_v1_1 PROPERTIES SKIP_RETURN_CODE 77)
   else()
     message(STATUS "tests/blob: python3 not found, blob_dump_py not registered")
   endif()

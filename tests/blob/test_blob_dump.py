@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Tests of tools/carm_blob_dump.py, the independent decoder.
 
-    test_blob_dump.py TOOL GOLDEN_DIR GOLDEN_C VERDICTS_EXE
+    test_blob_dump.py TOOL GOLDEN_DIR GOLDEN_C VERDICTS_EXE [GOLDEN_DIR GOLDEN_C]...
 
 Against truth its code did not produce: the golden blobs and JSON twins of the C++ writer,
 and the golden vectors of the Eigen reference_eval (parsed from golden_v1.c, hex floats).
+The first folder is v1.0 (its m3_deg4 and m1_12views get the field-level checks); further
+pairs (v1.1 and golden_v1_1.c: the FLEX kind) get every check that names no model.
 Exit 0 pass, 1 fail, 77 skip.
 """
 import glob
@@ -97,18 +99,24 @@ def differential(dump, verdicts_exe, name, buf, stride):
     return len(cases)
 
 
-def main(tool, golden_dir, golden_c, verdicts_exe):
-    blobs = sorted(glob.glob(os.path.join(golden_dir, "*.carm")))
-    if not blobs or not os.path.exists(golden_c):
-        print("SKIP: no golden files in", golden_dir)
-        return 77
+def main(tool, golden_dir, golden_c, verdicts_exe, *more):
+    pairs = [(golden_dir, golden_c)] + list(zip(more[0::2], more[1::2]))
+    blobs, golden = [], {}
+    for folder, c_file in pairs:
+        these = sorted(glob.glob(os.path.join(folder, "*.carm")))
+        if not these or not os.path.exists(c_file):
+            print("SKIP: no golden files in", folder)
+            return 77
+        with open(c_file) as fh:
+            parsed = parse_golden_c(fh.read())
+        check(set(parsed) == {os.path.basename(b)[:-5] for b in these},
+              f"{os.path.basename(c_file)} and the .carm files of {folder} name the same models")
+        blobs += these
+        golden.update(parsed)
     dump = load_tool(tool)
-    with open(golden_c) as fh:
-        golden = parse_golden_c(fh.read())
-    check(set(golden) == {os.path.basename(b)[:-5] for b in blobs},
-          "golden_v1.c and the .carm files name the same models")
     check("m3_deg4" in golden, "the benchmark's model m3_deg4 is golden")
-    check({k for k, _, _ in golden.values()} == {1, 2, 3, 4, 5}, "every model kind has a golden blob")
+    want_kinds = {1, 2, 3, 4, 5} | ({6} if more else set())
+    check({k for k, _, _ in golden.values()} == want_kinds, "every model kind has a golden blob")
 
     n_queries = 0
     for path in blobs:
@@ -122,7 +130,9 @@ def main(tool, golden_dir, golden_c, verdicts_exe):
         mine = {k: v for k, v in m.items() if k != "sections"}
         check(mine == twin, f"{name}: decoded fields equal the JSON twin")
         kind, cblob, queries = golden[name]
-        check(cblob == buf, f"{name}: blob in golden_v1.c equals the .carm file")
+        check(cblob == buf, f"{name}: blob in the golden C file equals the .carm file")
+        check(m["blob_version"] == ("1.1" if m["MODL"]["model_kind"] == 6 else "1.0"),
+              f"{name}: version 1.1 for FLEX, 1.0 for every other kind")
         check(m["MODL"]["model_kind"] == kind, f"{name}: model kind")
         statuses = set()
         for q in queries:
@@ -138,7 +148,7 @@ def main(tool, golden_dir, golden_c, verdicts_exe):
                     want = q[at:at + size]
                     check(close(r[key], want), f"{name} {q[:3]}: {key} {r[key]} != {want}")
             n_queries += 1
-        check({0, 1, 2} <= statuses or name in ("m3_deg4", "dumay"),
+        check({0, 1, 2} <= statuses or name in ("m3_deg4", "dumay", "flex_poly"),
               f"{name}: queries cover statuses 0, 1, 2")
 
         # The command line: exit 0, the JSON dump, --eval through argv (negative and inf too).
@@ -218,15 +228,42 @@ def main(tool, golden_dir, golden_c, verdicts_exe):
         p = run(tool, path, "--eval", "0", "0", "1000")
         check(p.returncode == 1 and f"byte {domn + 72} (DOMN.views[0].alpha_deg)" in p.stderr
               and "Traceback" not in p.stderr, f"angle 2.7e155 refused by field ({p.stderr})")
-    for name in ("m1_12views", "m3_deg4", "per_view"):
-        p = run(tool, os.path.join(golden_dir, name + ".carm"), "--json", "--eval", "2.7e155",
+    absurd = [os.path.join(golden_dir, n + ".carm") for n in ("m1_12views", "m3_deg4", "per_view")]
+    absurd += [b for b in blobs if os.path.basename(b).startswith("flex")]
+    for path in absurd:
+        name = os.path.basename(path)
+        p = run(tool, path, "--json", "--eval", "2.7e155",
                 "0", "1000", "--eval", "0", "0", "1e308")
         ok = p.returncode == 0 and "Traceback" not in p.stderr
         check(ok, f"{name}: --eval of absurd queries exits 0 ({p.stderr[-300:]})")
         if ok:
             for e in json.loads(p.stdout)["evaluations"]:
-                check(e["status"] in (0, 2, 3) and (e["status"] != 0 or all(
+                check(e["status"] in (0, 2, 3, 4) and (e["status"] != 0 or all(
                     math.isfinite(x) for x in e["P"])), f"{name}: {e['query']}: status {e['status']}")
+
+    # FLEX (1.1): a bad field is named as the spec names it, at its offset.
+    flex_path = os.path.join(pairs[-1][0], "flex_poly.carm")
+    if os.path.exists(flex_path):
+        with open(flex_path, "rb") as fh:
+            fbuf = fh.read()
+        fo = next(x["offset"] for x in dump.decode(fbuf)["sections"] if x["tag"] == "FLEX") + 16
+        for off, pack, value, field in ((4, "<I", 7, "FLEX.order"),
+                                        (88 + 4 * 6, "<I", 7, "FLEX.n_coef[focal]"),
+                                        (16, "<d", 0.0, "FLEX.alpha_s"),
+                                        (64, "<d", 1.5, "FLEX.gravity_axis"),
+                                        (128 + 8, "<d", math.inf, "FLEX.coef[rot.x][1]")):
+            bad = bytearray(fbuf)
+            struct.pack_into(pack, bad, fo + off, value)
+            try:
+                dump.decode(with_crc(bad))
+                check(False, f"bad {field} accepted")
+            except dump.Invalid as e:
+                check(str(e).startswith(f"byte {fo + off} ({field})"), f"bad {field} reported as: {e}")
+        # the focal term far outside the domain: fx <= 0 is status 4 (CARM_ERR_BAD_POSE)
+        bad = bytearray(fbuf)
+        struct.pack_into("<d", bad, fo + 128 + 8 * (6 + 6 + 3 + 6 + 6 + 3), -2.0)  # focal[0]
+        r = dump.evaluate(dump.decode(with_crc(bad)), 0.0, 0.0, 1000.0)
+        check(r["status"] == 4, f"fx <= 0: status 4, got {r['status']}")
 
     # Usage errors exit 2.
     check(run(tool).returncode == 2, "no arguments: exit 2")
@@ -239,7 +276,7 @@ def main(tool, golden_dir, golden_c, verdicts_exe):
         with open(path, "rb") as fh:
             name = os.path.basename(path)
             # Every bit of the benchmark's model, a sample of the others (time).
-            stride = 1 if name == "m3_deg4.carm" else 5
+            stride = 1 if name in ("m3_deg4.carm", "flex_poly.carm") else 5
             n_diff += differential(dump, verdicts_exe, name, fh.read(), stride)
 
     print(f"{len(blobs)} golden blobs, {n_queries} queries, {n_diff} differential cases, "
@@ -248,7 +285,7 @@ def main(tool, golden_dir, golden_c, verdicts_exe):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 5:
+    if len(sys.argv) < 5 or len(sys.argv) % 2 == 0:
         print(__doc__)
         sys.exit(2)
     sys.exit(main(*sys.argv[1:]))
