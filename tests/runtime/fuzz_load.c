@@ -2,7 +2,8 @@
  * fuzz_replay.c, which replays the committed corpus as an ordinary CTest test. Beyond "no
  * crash", it checks the loader's contract and aborts when it is broken: a rejected blob
  * leaves the model unloaded with bad_offset inside the blob; an accepted one evaluates to
- * finite numbers or a documented error. */
+ * finite numbers or a documented error (FLEX: also CARM_ERR_BAD_POSE where its terms make
+ * fx or fy <= 0). */
 #define CARM_NO_ATTRIBUTES 1
 #include <math.h>
 #include <stddef.h>
@@ -37,6 +38,7 @@ static void check_blob(const uint8_t *data, size_t size) {
   for (i = 0; i < 6; ++i) {
     const carm_status e = carm_eval(&m, (carm_real)q[i][0], (carm_real)q[i][1], (carm_real)q[i][2], &p);
     if (e == CARM_ERR_SID_NOT_CALIBRATED || e == CARM_ERR_NONFINITE_RESULT) continue;
+    if (e == CARM_ERR_BAD_POSE && info.kind == CARM_KIND_FLEX) continue;
     require(e == CARM_OK);
     for (k = 0; k < 12; ++k) require(isfinite(p.P[k / 4][k % 4]));
     for (k = 0; k < 3; ++k) require(isfinite(p.source_w[k]) && isfinite(p.detector_centre_w[k]));
