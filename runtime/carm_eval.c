@@ -179,18 +179,20 @@ static void flex_correct(const carm_model *m, carm_real alpha_deg, carm_real bet
     for (j = 0; j < n; ++j) acc += cf[j] * b[j];
     v[ch] = acc;
   }
-  /* Exp(w) = I + A [w]x + B [w]x^2, A = sin(th) / th, B = (1 - cos(th)) / th^2, from the
-   * half angle (1 - cos th = 2 sin^2(th / 2): no cancellation at the small angles of flex) */
+  /* Exp(w) = I + A [w]x + B [w]x^2, A = sin(th) / th, B = (1 - cos(th)) / th^2: a series at
+   * small angles; above, from the half angle (1 - cos th = 2 sin^2(th / 2)) */
   th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-  if (th2 > 0) {
+  if (th2 <= (carm_real)0.01) {
+    /* |th| <= 0.1 rad (flex rotations are ~1e-3): the series through th^8, whose first
+     * omitted terms (th^10 / 11!, th^10 / 12!) are below 3e-18, under a double's rounding */
+    A = 1 - th2 / 6 * (1 - th2 / 20 * (1 - th2 / 42 * (1 - th2 / 72)));
+    B = (carm_real)0.5 * (1 - th2 / 12 * (1 - th2 / 30 * (1 - th2 / 56 * (1 - th2 / 90))));
+  } else {
     const carm_real th = CARM__SQRT(th2);
     carm_real sh, chh;
     carm__sincosd(th * (carm_real)(90.0 / 3.14159265358979323846), &sh, &chh);
     A = 2 * sh * chh / th;
     B = 2 * (sh / th) * (sh / th);
-  } else {
-    A = 1;
-    B = (carm_real)0.5;
   }
   /* B [w]x^2 = B (w w^T - th2 I) */
   for (i = 0; i < 9; ++i) Rf[i] = B * v[i / 3] * v[i % 3];

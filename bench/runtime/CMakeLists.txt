@@ -50,3 +50,14 @@ if(CARM_BUILD_TESTS AND EXISTS "${CARM_VENV_PYTHON}")
   set_tests_properties(bench_python_eval_smoke PROPERTIES
     PASS_REGULAR_EXPRESSION "ratio python / c_loop" SKIP_REGULAR_EXPRESSION "SKIPPED:")
 endif()
+
+# carm_eval of the golden FLEX models against the golden M3, same run (bench/RESULTS.md).
+add_executable(carm_bench_flex bench_flex.cpp)
+target_link_libraries(carm_bench_flex PRIVATE carm_runtime)
+target_compile_features(carm_bench_flex PRIVATE cxx_std_17)
+target_compile_definitions(carm_bench_flex PRIVATE
+  CARM_BENCH_GOLDEN_DIR="${PROJECT_SOURCE_DIR}/tests/golden")
+if(CARM_BUILD_TESTS)  # builds, loads the golden blobs, every query answers; no timing verdict
+  add_test(NAME bench_flex_smoke COMMAND carm_bench_flex --reps 3)
+  set_tests_properties(bench_flex_smoke PROPERTIES PASS_REGULAR_EXPRESSION "ratio flex / M3")
+endif()
