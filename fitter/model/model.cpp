@@ -196,6 +196,7 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
   }
 
   const double fx = f * (1.0 + fv.focal), fy = fx * (1.0 + fv.aspect);
+  if (!(fx > 0.0) || !(fy > 0.0)) return EvalStatus::BadPose;
   pose.K << fx, fv.skew, u0, 0, fy, v0, 0, 0, 1;
   pose.P.leftCols<3>() = pose.K * pose.R;
   pose.P.col(3) = pose.K * pose.t;

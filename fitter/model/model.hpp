@@ -153,7 +153,8 @@ struct Pose {
   std::uint32_t flags = 0;
 };
 
-enum class EvalStatus { Ok, BadInput, SidNotCalibrated };
+// BadPose: the flex focal or aspect terms leave fx or fy <= 0 (the runtime's CARM_ERR_BAD_POSE).
+enum class EvalStatus { Ok, BadInput, SidNotCalibrated, BadPose };
 
 // docs/blob-format.md section 5, literally. `out` is written only on Ok.
 EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, double sid_mm,

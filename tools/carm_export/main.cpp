@@ -49,6 +49,7 @@ const char* kind_name(carm_model_kind k) {
     case CARM_KIND_M3: return "m3";
     case CARM_KIND_DUMAY: return "dumay";
     case CARM_KIND_PER_VIEW: return "per-view";
+    case CARM_KIND_FLEX: return "flex";
     default: return "unknown";
   }
 }

@@ -36,7 +36,8 @@ ModelKind parse_model_kind(const std::string& name) {
   if (name == "m3") return ModelKind::M3;
   if (name == "dumay") return ModelKind::Dumay;
   if (name == "per-view") return ModelKind::PerView;
-  throw UsageError("--model expects one of m1, m2, m3, dumay, per-view; got \"" + name + "\"");
+  if (name == "flex") return ModelKind::Flex;
+  throw UsageError("--model expects one of m1, m2, m3, flex, dumay, per-view; got \"" + name + "\"");
 }
 
 std::string json_path_for(const std::string& blob_path) { return stem(blob_path) + ".json"; }
@@ -88,6 +89,8 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       o.quiet = true;
     } else if (a == "--no-baselines") {
       o.baselines = false;
+    } else if (a == "--no-flex") {
+      o.flex_auto = false;
     } else if (a == "--accept-poor-fit") {
       o.accept_poor_fit = true;
     } else if (a.size() > 1 && a[0] == '-') {
@@ -125,9 +128,14 @@ in every image (docs/detection.md); DICOM files give their own angles and SID.
 
 Options:
   -o, --output MODEL.carm  the model blob to write (required; must end in .carm)
-  --model KIND             m1 | m2 | m3 | dumay | per-view; default: the most general
-                           model the data supports (M3 with a plate series or >= 2 SIDs,
-                           else M2, else M1), and carm-fit says why
+  --model KIND             m1 | m2 | m3 | flex | dumay | per-view; default: the most
+                           general model the data supports (M3 with a plate series or
+                           >= 2 SIDs, else M2, else M1), then flex over M2 / M3 when
+                           cross-validation says it predicts held-out orientations
+                           better, and carm-fit says why. flex: M3 (M2 at one SID) with
+                           the gantry's bending (docs/model.md), or that rigid model when
+                           flex does not beat it at held-out orientations
+  --no-flex                with no --model: do not try flex
   --report R.json          the fit report (default: MODEL.report.json beside the blob)
   --deg U,V                degrees 0..6 of the u0, v0 polynomials (M2, M3; 6 is the
                            blob's limit); default: chosen by cross-validation over whole

@@ -25,6 +25,7 @@ struct CliOptions {
   std::uint32_t seed = 1;
   bool quiet = false;
   bool baselines = true;              // also fit Dumay and per-view for comparison
+  bool flex_auto = true;              // with no --model, try flex over M2 / M3
   bool accept_poor_fit = false;       // write a fit the quality gate refuses (FitOptions)
   bool help = false;
 };

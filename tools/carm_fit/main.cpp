@@ -198,6 +198,7 @@ int run(const CliOptions& cli, OutputSet& out) {
   opt.deg_v = cli.deg_v;
   opt.seed = cli.seed;
   opt.accept_poor_fit = cli.accept_poor_fit;
+  opt.flex_auto = cli.flex_auto;
   try {
     opt.validate();
   } catch (const std::invalid_argument& e) {

@@ -124,6 +124,14 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
     num(r, "heldout_rms_px", c.heldout_rms_px);
   });
 
+  json::add_object_array(o, "flex_cross_validation", fit.flex_cv, [](cJSON* r, const FlexCvRow& c) {
+    cJSON_AddStringToObject(r, "candidate", c.candidate.c_str());
+    cJSON_AddNumberToObject(r, "n_params", c.n_params);
+    num(r, "heldout_mean_px", c.heldout_mean_px);
+    num(r, "heldout_rms_px", c.heldout_rms_px);
+    cJSON_AddBoolToObject(r, "chosen", c.chosen);
+  });
+
   json::add_object_array(o, "uncertainty", fit.uncertainty, [](cJSON* r, const UncertaintyRow& u) {
     num(r, "alpha_deg", u.alpha_deg);
     num(r, "beta_deg", u.beta_deg);
@@ -179,10 +187,16 @@ std::string summary_text(const FitResult& fit, const ReportContext& ctx) {
   std::ostringstream os;
   int n_held = 0;
   std::string held;
+  int flex_held = 0;
   for (const ParamReport& p : fit.params)
-    if (p.held) {
+    if (p.held && p.name.rfind("flex.", 0) == 0) {
+      ++flex_held;  // listed in the report; too many for one line
+    } else if (p.held) {
       held += (n_held++ ? ", " : "") + p.name;
     }
+  if (flex_held) {
+    held += (n_held++ ? ", " : "") + std::to_string(flex_held) + " flex terms";
+  }
   os << "model      " << model_kind_name(fit.model.kind) << " (" << fit.n_params
      << " parameters)\n";
   os << "views      " << fit.views.size() << ", points " << fit.n_points << ", rejected "
@@ -190,6 +204,15 @@ std::string summary_text(const FitResult& fit, const ReportContext& ctx) {
   os << "residual   rms " << fmt("%.3f", fit.rms_px) << " px, mean " << fmt("%.3f", fit.mean_px)
      << " px, max " << fmt("%.3f", fit.max_px) << " px\n";
   os << "held       " << (n_held ? held : std::string("none")) << "\n";
+  if (!fit.flex_cv.empty()) {
+    // The cross-validation that chose between the rigid chain and the flex bases.
+    os << "flex cv    ";
+    for (std::size_t i = 0; i < fit.flex_cv.size(); ++i) {
+      const FlexCvRow& r = fit.flex_cv[i];
+      os << (i ? ", " : "") << r.candidate << " " << fmt("%.3f", r.heldout_mean_px) << (r.chosen ? "*" : "");
+    }
+    os << " px held-out mean (* chosen)\n";
+  }
   os << "gate       " << (fit.gate_passed ? "passed" : "REFUSED, written by --accept-poor-fit")
      << ": per-view cameras leave " << fmt("%.3f", fit.per_view_rms_px) << " px rms\n";
   for (const Baseline& b : ctx.baselines) {

@@ -24,7 +24,7 @@ __all__ = ["Model", "Pose", "Poses", "Projection", "Error", "LoadError", "EvalEr
 __version__ = _carm.HEADER_VERSION
 FLAG_OUTSIDE_DOMAIN = _carm.FLAG_OUTSIDE_DOMAIN
 FLAG_NOT_CALIBRATED_VIEW = _carm.FLAG_NOT_CALIBRATED_VIEW
-KIND_NAMES = {1: "m1", 2: "m2", 3: "m3", 4: "dumay", 5: "per_view"}
+KIND_NAMES = {1: "m1", 2: "m2", 3: "m3", 4: "dumay", 5: "per_view", 6: "flex"}
 _OK = 0
 
 
