@@ -18,3 +18,9 @@ target_link_libraries(xray_cli_test PRIVATE carm_board carm_dataset cjson opencv
 target_compile_definitions(xray_cli_test PRIVATE CARM_XRAY_SIM_EXE="$<TARGET_FILE:carm-xray-sim>")
 add_dependencies(xray_cli_test carm-xray-sim)
 gtest_discover_tests(xray_cli_test TEST_PREFIX "sim." DISCOVERY_TIMEOUT 30)
+# The gravity flex (carm-sim --flex) against the rigid golden output and geometry measured from P.
+add_executable(sim_flex_test sim_flex_test.cpp)
+target_link_libraries(sim_flex_test PRIVATE carm_sim carm_dataset carm_model cjson GTest::gtest_main)
+target_compile_definitions(sim_flex_test PRIVATE CARM_SIM_EXE="$<TARGET_FILE:carm-sim>")
+add_dependencies(sim_flex_test carm-sim)
+gtest_discover_tests(sim_flex_test TEST_PREFIX "sim." DISCOVERY_TIMEOUT 30)

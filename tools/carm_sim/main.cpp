@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@ const char* kUsage =
     "  --sid S1,S2,...      SIDs in mm, one full orientation grid each (default 1000)\n"
     "  --roll90             detector mounted with a 90 degree roll\n"
     "  --flip-alpha         alpha axis along -y of the reference frame\n"
+    "  --flex               the gantry bends under gravity (docs/simulator.md): source and\n"
+    "                       detector move by mm and tilt by tenths of a degree, the SID by\n"
+    "                       up to ~35 mm over a wide sweep; truth.json carries the bent P\n"
+    "  --flex-scale S       multiply every deflection by S in [0, 5] (default 1; needs --flex)\n"
     "  --plate-series       append the plate-on-detector series (SID 900..1200, 6 values)\n"
     "  --holdout            also write OUTDIR/holdout.json: the paper's held-out orientations\n"
     "                       (alpha {-25,-15,0,15,25} x beta {-25,-15,15,25}) at each SID\n"
@@ -69,12 +74,28 @@ std::size_t count_outliers(const SimTruth& t) {
   return n;
 }
 
+// The bent gantry's spread over the written views: what the rigid chain cannot follow.
+void print_flex_range(const SimCarm& carm, const SimTruth& t) {
+  double lo = 1e300, hi = -1e300, tilt = 0;
+  for (const SimViewTruth& v : t.views) {
+    const double change = v.f * carm.pixel_pitch_mm - (v.sid_mm + carm.delta_mm);
+    lo = std::min(lo, change);
+    hi = std::max(hi, change);
+    tilt = std::max(tilt, v.deflection.detector.tilt_rad.norm() / kDegToRad);
+  }
+  if (!t.views.empty())
+    std::printf("flex: detector distance change %.2f..%.2f mm, detector tilt up to %.3f deg\n",
+                lo, hi, tilt);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string out;
   std::uint64_t seed = 1;
   bool random = false, holdout = false, holdout_sid_given = false;
+  bool flex = false, flex_scale_given = false;
+  double flex_scale = 1.0;
   RandomCarmOptions ropt;
   SimOptions opt;
   std::vector<double> holdout_sids;
@@ -108,6 +129,11 @@ int main(int argc, char** argv) {
       ropt.roll90 = true;
     } else if (a == "--flip-alpha") {
       ropt.flip_alpha_sense = true;
+    } else if (a == "--flex") {
+      flex = true;
+    } else if (a == "--flex-scale") {
+      flex_scale = kCli.number(a, value());
+      flex_scale_given = true;
     } else if (a == "--plate-series") {
       opt.plate_series = true;
     } else if (a == "--holdout") {
@@ -121,10 +147,12 @@ int main(int argc, char** argv) {
   }
   if (out.empty()) kCli.usage_error("-o OUTDIR is required");
   if (holdout_sid_given && !holdout) kCli.usage_error("--holdout-sid needs --holdout");
+  if (flex_scale_given && !flex) kCli.usage_error("--flex-scale needs --flex");
   // Each option by name, in the units its help gives (SIDs: the C-arm's physical range).
   std::vector<std::string> bad = {range_error("--noise", opt.noise_px, 0, 1e3, "px"),
                                   range_error("--drop", opt.drop_fraction, 0, 0.99),
-                                  range_error("--outliers", opt.outlier_fraction, 0, 1)};
+                                  range_error("--outliers", opt.outlier_fraction, 0, 1),
+                                  range_error("--flex-scale", flex_scale, 0, 5)};
   for (double s : opt.sids) bad.push_back(range_error("--sid", s, kSidMinMm, kSidMaxMm, "mm"));
   for (double s : holdout_sids)
     bad.push_back(range_error("--holdout-sid", s, kSidMinMm, kSidMaxMm, "mm"));
@@ -133,6 +161,7 @@ int main(int argc, char** argv) {
 
   SimCarm carm = random ? random_carm(seed, ropt) : default_carm(ropt.roll90);
   if (!random && ropt.flip_alpha_sense) carm.kin.a = -carm.kin.a;
+  if (flex) carm.flex = default_gravity_flex(flex_scale);
   opt.seed = seed;
   try {
     opt.validate();
@@ -168,13 +197,16 @@ int main(int argc, char** argv) {
     output.write(ds_path, dataset_to_json(d, ds_path));
     output.write(truth_path, truth_to_json(truth, holdout ? &htruth : nullptr));
     output.commit();  // the dataset and its truth appear together
-    std::printf("carm-sim: %s C-arm%s, seed %llu\n", carm.name.c_str(),
-                carm.roll90 ? " (detector rolled 90 deg)" : "",
+    char flex_text[64] = "";
+    if (flex) std::snprintf(flex_text, sizeof flex_text, ", bending under gravity x%g", flex_scale);
+    std::printf("carm-sim: %s C-arm%s%s, seed %llu\n", carm.name.c_str(),
+                carm.roll90 ? " (detector rolled 90 deg)" : "", flex_text,
                 static_cast<unsigned long long>(seed));
     std::printf("dataset.json: %zu views, %zu points, %zu outliers, noise %.3g px\n",
                 d.views.size(), count_points(d), count_outliers(truth), opt.noise_px);
     std::printf("truth: r %.3f mm, k %.6g px/mm, delta %.3f mm, plate eps %.3f mm\n", carm.kin.r,
                 carm.k_px_per_mm(), carm.delta_mm, carm.plate_eps_mm());
+    if (flex) print_flex_range(carm, truth);
     for (const std::string& w : d.warnings) std::printf("warning: %s\n", w.c_str());
     std::printf("%s\n", output.written_line().c_str());
   } catch (const OutputPathError& e) {

@@ -2,7 +2,7 @@
 # Imported targets are directory-scoped: find them here too, not only in fitter/.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(cJSON REQUIRED)
-add_library(carm_sim STATIC sim.cpp)
+add_library(carm_sim STATIC sim.cpp gravity_flex.cpp)
 add_library(carm::sim ALIAS carm_sim)
 # Users include it as "sim/sim.hpp".
 target_include_directories(carm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -138,19 +138,67 @@ Mat4 SimCarm::T_w_cam(double alpha_deg, double beta_deg) const {
 }
 
 Mat34 SimCarm::P(double alpha_deg, double beta_deg, double sid_mm) const {
-  const Mat4 T = T_w_cam(alpha_deg, beta_deg);
-  const Mat3 R = T.topLeftCorner<3, 3>().transpose();  // world -> camera
+  const Camera c = camera(alpha_deg, beta_deg, sid_mm);
+  const Mat3 R = c.T_w_cam.topLeftCorner<3, 3>().transpose();  // world -> camera
   Mat34 Rt;
   Rt.leftCols<3>() = R;
-  Rt.col(3) = -R * T.topRightCorner<3, 1>();
-  return K(alpha_deg, beta_deg, sid_mm) * Rt;
+  Rt.col(3) = -R * c.T_w_cam.topRightCorner<3, 1>();
+  return c.K * Rt;
 }
 
 Mat34 SimCarm::P_plate(double sid_mm) const {
   Mat34 Rt;
   Rt.leftCols<3>() = rot_z(plate.theta_deg);
   Rt.col(3) = Vec3(plate.t1_mm, plate.t2_mm, sid_mm + plate_eps_mm());
-  return K(plate.alpha_deg, plate.beta_deg, sid_mm) * Rt;
+  if (!flex.enabled) return K(plate.alpha_deg, plate.beta_deg, sid_mm) * Rt;
+  // The plate lies on the panel and moves with it; the flexed camera then looks at it.
+  const Camera c = camera(plate.alpha_deg, plate.beta_deg, sid_mm);
+  Mat4 T_plate = Mat4::Identity();
+  T_plate.topRows<3>() = Rt;
+  const Mat4 T = c.T_cam_flexed.inverse() * c.panel_motion * T_plate;
+  return c.K * T.topRows<3>();
+}
+
+Vec3 SimCarm::gravity_mot(double alpha_deg, double beta_deg) const {
+  // mot -> ref turns vectors by R_alpha R_beta; undo both, alpha first.
+  const Vec3 g_beta = rotate(kin.a.normalized(), -alpha_deg * kDegToRad, gravity_ref(flex));
+  return rotate(Vec3::UnitX(), -beta_deg * kDegToRad, g_beta);
+}
+
+Deflection SimCarm::deflection(double alpha_deg, double beta_deg) const {
+  return deflect(flex, gravity_mot(alpha_deg, beta_deg));
+}
+
+SimCarm::Camera SimCarm::camera(double alpha_deg, double beta_deg, double sid_mm) const {
+  Camera c;
+  c.K = K(alpha_deg, beta_deg, sid_mm);
+  c.T_w_cam = T_w_cam(alpha_deg, beta_deg);
+  if (!flex.enabled) return c;
+  // The deflection in the rigid imaging frame (x_mot = Eac x_cam).
+  const Deflection d = deflection(alpha_deg, beta_deg);
+  const Mat3 mot_to_cam = kin.Eac.transpose();
+  const Vec3 source = mot_to_cam * d.source.shift_mm;
+  const Vec3 shift = mot_to_cam * d.detector.shift_mm, tilt = mot_to_cam * d.detector.tilt_rad;
+  const Mat3 R_tilt =
+      tilt.norm() > 0.0 ? rotation(tilt, tilt.norm() / kDegToRad) : Mat3(Mat3::Identity());
+  // The rigid panel: plane z = sid + delta, pixel (0, 0) at (-u0, -v0) pitches from the
+  // central ray's foot D. It turns about D by the tilt and moves by the shift.
+  const double pitch = pixel_pitch_mm, dist = sid_mm + delta_mm;
+  const Vec3 D(0.0, 0.0, dist);
+  c.panel_motion.topLeftCorner<3, 3>() = R_tilt;
+  c.panel_motion.topRightCorner<3, 1>() = D + shift - R_tilt * D;
+  const Vec3 pixel0 = R_tilt * (Vec3(-c.K(0, 2) * pitch, -c.K(1, 2) * pitch, dist) - D) + D + shift;
+  const Vec3 normal = R_tilt.col(2);
+  const double distance = normal.dot(pixel0 - source);  // source to panel plane
+  const Vec3 foot = source + distance * normal;
+  c.K << distance / pitch, 0, R_tilt.col(0).dot(foot - pixel0) / pitch,  //
+      0, distance / pitch, R_tilt.col(1).dot(foot - pixel0) / pitch,     //
+      0, 0, 1;
+  // The flexed imaging frame: origin at the moved source, axes along the panel's.
+  c.T_cam_flexed.topLeftCorner<3, 3>() = R_tilt;
+  c.T_cam_flexed.topRightCorner<3, 1>() = source;
+  c.T_w_cam = c.T_w_cam * c.T_cam_flexed;
+  return c;
 }
 
 SimCarm default_carm(bool roll90) {
@@ -174,6 +222,12 @@ SimCarm default_carm(bool roll90) {
   c.plate.theta_deg = 17.0;
   c.plate.t1_mm = 4.0;
   c.plate.t2_mm = -6.0;
+  return c;
+}
+
+SimCarm default_flex_carm(double flex_scale, bool roll90) {
+  SimCarm c = default_carm(roll90);
+  c.flex = default_gravity_flex(flex_scale);
   return c;
 }
 
@@ -260,6 +314,12 @@ Dataset simulate(const SimCarm& carm, const SimOptions& opt, SimTruth* truth) {
   d.phantom_name = opt.phantom_name;
   d.device =
       "carm-sim " + carm.name + (carm.randomised ? " seed " + std::to_string(carm.seed) : "");
+  if (carm.flex.enabled) {
+    carm.flex.validate();
+    char scale[48];
+    std::snprintf(scale, sizeof scale, " gravity flex x%.6g", carm.flex.scale);
+    d.device += scale;
+  }
   SimTruth t;
   t.carm = carm;
   t.options = opt;
@@ -272,13 +332,14 @@ Dataset simulate(const SimCarm& carm, const SimOptions& opt, SimTruth* truth) {
     vt.sid_mm = sid;
     vt.setup = setup;
     vt.P = P;
-    vt.f = carm.f(sid);
-    if (setup == Setup::PlateOnDetector) {
-      vt.u0 = carm.u0(carm.plate.alpha_deg, carm.plate.beta_deg);
-      vt.v0 = carm.v0(carm.plate.alpha_deg, carm.plate.beta_deg);
-    } else {
-      vt.u0 = carm.u0(alpha, beta);
-      vt.v0 = carm.v0(alpha, beta);
+    // The plate series stands at the plate's orientation (its alpha, beta are the same).
+    const Mat3 K = carm.camera(alpha, beta, sid).K;
+    vt.f = K(0, 0);
+    vt.u0 = K(0, 2);
+    vt.v0 = K(1, 2);
+    if (carm.flex.enabled) {
+      vt.flexed = true;
+      vt.deflection = carm.deflection(alpha, beta);
     }
     DatasetView view;
     view.alpha_deg = alpha;
@@ -388,6 +449,14 @@ cJSON* views_json(const std::vector<SimViewTruth>& views) {
     add_exact(o, "f_px", v.f);
     add_exact(o, "u0_px", v.u0);
     add_exact(o, "v0_px", v.v0);
+    if (v.flexed) {  // provenance: the state of the bent gantry at this view, in `mot`
+      cJSON* fl = cJSON_AddObjectToObject(o, "flex");
+      const Deflection& d = v.deflection;
+      cJSON_AddItemToObject(fl, "gravity_mot", vec3_json(d.gravity_mot));
+      cJSON_AddItemToObject(fl, "source_shift_mm", vec3_json(d.source.shift_mm));
+      cJSON_AddItemToObject(fl, "detector_shift_mm", vec3_json(d.detector.shift_mm));
+      cJSON_AddItemToObject(fl, "detector_tilt_rad", vec3_json(d.detector.tilt_rad));
+    }
     cJSON* ids = cJSON_CreateArray();
     for (int id : v.outlier_ids) cJSON_AddItemToArray(ids, exact_number(id));
     cJSON_AddItemToObject(o, "outlier_ids", ids);
@@ -397,6 +466,28 @@ cJSON* views_json(const std::vector<SimViewTruth>& views) {
     cJSON_AddItemToArray(arr, o);
   }
   return arr;
+}
+
+// The gravity flex's parameters (written only when it is on: rigid truth files are unchanged).
+void add_flex(cJSON* carm, const GravityFlex& f) {
+  cJSON* o = cJSON_AddObjectToObject(carm, "flex");
+  cJSON_AddStringToObject(o, "model",
+                          "gravity flex (docs/simulator.md): quarter-circle cantilever arcs at "
+                          "both ends of the C plus the detector's SID slide; T_w_cam = rigid "
+                          "chain * [R(detector tilt) | source shift]; square-pixel K");
+  add_exact(o, "scale", f.scale);
+  cJSON_AddItemToObject(o, "gravity_ref", vec3_json(gravity_ref(f)));
+  add_exact(o, "gravity_tilt_deg", f.gravity_tilt_deg);
+  add_exact(o, "gravity_tilt_dir_deg", f.gravity_tilt_dir_deg);
+  add_exact(o, "arc_radius_mm", f.arc_radius_mm);
+  add_exact(o, "source_in_plane_mm", f.source_in_plane_mm);
+  add_exact(o, "source_out_of_plane_mm", f.source_out_of_plane_mm);
+  add_exact(o, "detector_in_plane_mm", f.detector_in_plane_mm);
+  add_exact(o, "detector_out_of_plane_mm", f.detector_out_of_plane_mm);
+  add_exact(o, "torsion_ratio", f.torsion_ratio);
+  add_exact(o, "slide_mm", f.slide_mm);
+  add_exact(o, "slide_play_mm", f.slide_play_mm);
+  add_exact(o, "slide_play_width_g", f.slide_play_width_g);
 }
 
 }  // namespace
@@ -435,6 +526,7 @@ std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout) {
   add_exact(pp, "cv", c.sag.cv);
   cJSON_AddItemToObject(pp, "su", exact_array(c.sag.su, 4));
   cJSON_AddItemToObject(pp, "sv", exact_array(c.sag.sv, 4));
+  if (c.flex.enabled) add_flex(carm, c.flex);
   cJSON* pl = cJSON_AddObjectToObject(carm, "plate");
   add_exact(pl, "gap_mm", c.plate.gap_mm);
   add_exact(pl, "eps_mm", c.plate_eps_mm());

@@ -4,7 +4,8 @@
 // orientation but is not a polynomial in the angles. It projects the paper's board
 // (27 x 27 crossings at 10 mm) over the paper's orientation grid at any list of SIDs, adds
 // Gaussian pixel noise, dropped points and gross outliers, and can add the plate-on-detector
-// series that fixes k and delta (MODEL.md (28)-(31)).
+// series that fixes k and delta (MODEL.md (28)-(31)). Optionally the gantry bends under
+// gravity (SimCarm::flex, gravity_flex.hpp; off by default).
 //
 // Reproducibility: all randomness comes from std::mt19937_64 (fully specified by the
 // standard) through the hand-written uniform() and Box-Muller normal_pair() below (the
@@ -24,6 +25,7 @@
 
 #include "dataset/dataset.hpp"
 #include "model/model.hpp"
+#include "sim/gravity_flex.hpp"
 
 namespace carm::fit {
 
@@ -86,6 +88,7 @@ struct SimCarm {
   int width = 1024, height = 1024;
   PrincipalPointSag sag;
   PlateSetup plate;
+  GravityFlex flex;  // off by default: the rigid chain
   // Provenance, written to the truth file.
   std::uint64_t seed = 0;
   bool randomised = false, roll90 = false;
@@ -102,6 +105,22 @@ struct SimCarm {
   Mat34 P(double alpha_deg, double beta_deg, double sid_mm) const;
   // Plate-on-detector series: plate frame mm -> homogeneous px at `sid_mm`.
   Mat34 P_plate(double sid_mm) const;
+
+  // The true camera at (alpha, beta, sid). Rigid (flex off): K() and T_w_cam(). With flex:
+  // the source (camera centre) and the detector panel (pixel axes, plane) moved by
+  // deflection(); K keeps square pixels and no skew (a rigid flat panel), its f is the
+  // source-to-panel distance / pitch and (u0, v0) the foot of the perpendicular from the
+  // source, so a panel tilt shows as a principal-point shift of about f x tilt.
+  struct Camera {
+    Mat3 K = Mat3::Identity();
+    Mat4 T_w_cam = Mat4::Identity();        // world <- the flexed imaging frame
+    Mat4 panel_motion = Mat4::Identity();   // the panel's rigid motion, in the rigid imaging frame
+    Mat4 T_cam_flexed = Mat4::Identity();   // rigid imaging frame <- flexed imaging frame
+  };
+  Camera camera(double alpha_deg, double beta_deg, double sid_mm) const;
+  // Gravity (unit) in the source-motion frame at (alpha, beta), and the deflection it causes.
+  Vec3 gravity_mot(double alpha_deg, double beta_deg) const;
+  Deflection deflection(double alpha_deg, double beta_deg) const;
   // eps of MODEL.md (30): the plate lies at depth d = sid + eps; eps = delta - gap.
   double plate_eps_mm() const { return delta_mm - plate.gap_mm; }
 };
@@ -113,6 +132,8 @@ struct RandomCarmOptions {
 
 // A fixed, documented C-arm (the values in sim.cpp), and one drawn from `seed`.
 SimCarm default_carm(bool roll90 = false);
+// default_carm() bending under gravity: default_gravity_flex(flex_scale) (gravity_flex.hpp).
+SimCarm default_flex_carm(double flex_scale = 1.0, bool roll90 = false);
 SimCarm random_carm(std::uint64_t seed, const RandomCarmOptions& opt = {});
 
 struct SimOptions {
@@ -138,6 +159,8 @@ struct SimViewTruth {
   Setup setup = Setup::Motion;
   Mat34 P = Mat34::Zero();
   double f = 0, u0 = 0, v0 = 0;
+  bool flexed = false;    // the C-arm had flex on; then `deflection` holds its state here
+  Deflection deflection;  // at the view's orientation (for the plate series: the plate's)
   std::vector<int> outlier_ids;                    // ids of the gross outliers in this view
   int n_behind = 0, n_outside = 0, n_dropped = 0;  // points lost, by reason
 };
