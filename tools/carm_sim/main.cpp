@@ -1,12 +1,12 @@
 // carm-sim: writes a simulated calibration dataset and its truth (tools/sim/sim.hpp).
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -84,8 +84,8 @@ void print_flex_range(const SimCarm& carm, const SimTruth& t) {
     tilt = std::max(tilt, v.deflection.detector.tilt_rad.norm() / kDegToRad);
   }
   if (!t.views.empty())
-    std::printf("flex: detector distance change %.2f..%.2f mm, detector tilt up to %.3f deg\n",
-                lo, hi, tilt);
+    std::printf("flex: detector distance change %.2f..%.2f mm, detector tilt up to %.3f deg\n", lo,
+                hi, tilt);
 }
 
 }  // namespace

@@ -37,11 +37,11 @@ Vec3 gravity_ref(const GravityFlex& flex) {
 Eigen::Matrix<double, 6, 3> quarter_arc_compliance(double radius_mm, double k_in_mm,
                                                    double k_out_mm, double torsion_ratio) {
   // Integrals over theta in [0, pi/2] of the arc q = (y, z) = (-R cos, R sin):
-  const double i_cc = kPi / 4;                  // cos^2
-  const double i_1s2 = 3 * kPi / 4 - 2;         // (1 - sin)^2
-  const double i_c1s = 0.5;                     // cos (1 - sin)
-  const double i_1s = kPi / 2 - 1;              // 1 - sin
-  const double i_s1s = 1 - kPi / 4;             // sin (1 - sin)
+  const double i_cc = kPi / 4;           // cos^2
+  const double i_1s2 = 3 * kPi / 4 - 2;  // (1 - sin)^2
+  const double i_c1s = 0.5;              // cos (1 - sin)
+  const double i_1s = kPi / 2 - 1;       // 1 - sin
+  const double i_s1s = 1 - kPi / 4;      // sin (1 - sin)
   const double R = radius_mm, tau = torsion_ratio;
   Eigen::Matrix<double, 6, 3> C = Eigen::Matrix<double, 6, 3>::Zero();
   // In plane: bending moment about x, M = R (cos Fz - (1 - sin) Fy).

@@ -13,7 +13,6 @@ namespace carm::fit {
 
 namespace {
 
-
 // Rotation of v by angle_rad about the unit axis n (Rodrigues' formula, written out).
 Vec3 rotate(const Vec3& n, double angle_rad, const Vec3& v) {
   const double c = std::cos(angle_rad), s = std::sin(angle_rad);

@@ -113,9 +113,9 @@ struct SimCarm {
   // source, so a panel tilt shows as a principal-point shift of about f x tilt.
   struct Camera {
     Mat3 K = Mat3::Identity();
-    Mat4 T_w_cam = Mat4::Identity();        // world <- the flexed imaging frame
-    Mat4 panel_motion = Mat4::Identity();   // the panel's rigid motion, in the rigid imaging frame
-    Mat4 T_cam_flexed = Mat4::Identity();   // rigid imaging frame <- flexed imaging frame
+    Mat4 T_w_cam = Mat4::Identity();       // world <- the flexed imaging frame
+    Mat4 panel_motion = Mat4::Identity();  // the panel's rigid motion, in the rigid imaging frame
+    Mat4 T_cam_flexed = Mat4::Identity();  // rigid imaging frame <- flexed imaging frame
   };
   Camera camera(double alpha_deg, double beta_deg, double sid_mm) const;
   // Gravity (unit) in the source-motion frame at (alpha, beta), and the deflection it causes.
@@ -159,9 +159,9 @@ struct SimViewTruth {
   Setup setup = Setup::Motion;
   Mat34 P = Mat34::Zero();
   double f = 0, u0 = 0, v0 = 0;
-  bool flexed = false;    // the C-arm had flex on; then `deflection` holds its state here
-  Deflection deflection;  // at the view's orientation (for the plate series: the plate's)
-  std::vector<int> outlier_ids;                    // ids of the gross outliers in this view
+  bool flexed = false;           // the C-arm had flex on; then `deflection` holds its state here
+  Deflection deflection;         // at the view's orientation (for the plate series: the plate's)
+  std::vector<int> outlier_ids;  // ids of the gross outliers in this view
   int n_behind = 0, n_outside = 0, n_dropped = 0;  // points lost, by reason
 };
 
