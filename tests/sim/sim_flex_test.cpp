@@ -219,28 +219,17 @@ TEST(FlexMagnitudes, AsDocumented) {
     // A rigid flat panel with square pixels: no aspect, no skew (to rounding).
     EXPECT_LT(std::max(std::fabs(aspect.lo), std::fabs(aspect.hi)), 1e-12);
     EXPECT_LT(std::max(std::fabs(skew.lo), std::fabs(skew.hi)), 1e-9);
-    if (pass == 0) {
-      EXPECT_GT(src.hi, 2.0);
-      EXPECT_LT(src.hi, 4.0);
-      EXPECT_GT(spread(src_v), 1.0);
-      EXPECT_LT(spread(src_v), 3.0);
-      EXPECT_GT(tilt.hi, 0.4);
-      EXPECT_LT(tilt.hi, 0.8);
-      EXPECT_GT(spread(tilt_v), 0.2);
-      EXPECT_LT(spread(tilt_v), 0.6);
-      EXPECT_GT(dist.span(), 6.0);
-      EXPECT_LT(dist.span(), 12.0);
-    } else {
-      EXPECT_GT(src.hi, 2.0);
-      EXPECT_LT(src.hi, 4.0);
-      EXPECT_GT(spread(src_v), 2.0);
-      EXPECT_LT(spread(src_v), 4.0);
-      EXPECT_GT(tilt.hi, 0.4);
-      EXPECT_LT(tilt.hi, 1.0);
-      EXPECT_GT(spread(tilt_v), 0.4);
-      EXPECT_LT(spread(tilt_v), 1.0);
-      EXPECT_GT(dist.span(), 30.0);
-      EXPECT_LT(dist.span(), 45.0);  // the real run: 41 mm
+    // The documented bands [lo, hi]: pass 0 the paper grid, pass 1 the wide sweep (the
+    // real run's distance changes by 41 mm over 197 deg).
+    const double bands[2][5][2] = {{{2, 4}, {1, 3}, {0.4, 0.8}, {0.2, 0.6}, {6, 12}},
+                                   {{2, 4}, {2, 4}, {0.4, 1.0}, {0.4, 1.0}, {30, 45}}};
+    const double got[5] = {src.hi, spread(src_v), tilt.hi, spread(tilt_v), dist.span()};
+    const char* what[5] = {"largest source shift mm", "source shift about its mean mm",
+                           "largest detector tilt deg", "detector tilt about its mean deg",
+                           "span of the distance change mm"};
+    for (int i = 0; i < 5; ++i) {
+      EXPECT_GE(got[i], bands[pass][i][0]) << what[i] << " pass " << pass;
+      EXPECT_LE(got[i], bands[pass][i][1]) << what[i] << " pass " << pass;
     }
     // Not zero-mean: the gantry is bent at every orientation, so the mean deflection is
     // part of what a rigid chain fitted to it absorbs.
