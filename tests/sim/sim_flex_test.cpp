@@ -314,6 +314,56 @@ TEST(FlexMagnitudes, RigidChainMissesTheBentCarm) {
   EXPECT_LT(worst, 60.0);
 }
 
+// The plate lies on the panel and moves with it: its image is still exactly a similarity
+// (plate parallel to the image plane), and the paper's relation (31) over the series still
+// gives k = 1 / pitch exactly; its delta becomes that of the bent distance at the plate's
+// orientation, not the rigid delta.
+TEST(FlexPlate, SeriesStaysASimilarityAndMeasuresTheBentDistance) {
+  SimCarm c = default_flex_carm();
+  c.plate.alpha_deg = 20, c.plate.beta_deg = -15;  // a bent, tilted panel
+  SimOptions opt;
+  opt.noise_px = 0;
+  opt.sids = {};
+  opt.plate_series = true;
+  SimTruth t;
+  const Dataset d = simulate(c, opt, &t);
+  Eigen::MatrixXd A(d.views.size(), 3);
+  Eigen::VectorXd rhs(d.views.size());
+  for (std::size_t j = 0; j < d.views.size(); ++j) {
+    const DatasetView& v = d.views[j];
+    Eigen::MatrixXd M(2 * v.points.size(), 4);
+    Eigen::VectorXd y(2 * v.points.size());
+    for (std::size_t i = 0; i < v.points.size(); ++i) {
+      const Vec3& X = d.phantom.at(v.points[i].id);
+      M.row(2 * i) << X.x(), -X.y(), 1, 0;
+      M.row(2 * i + 1) << X.y(), X.x(), 0, 1;
+      y(2 * i) = v.points[i].u;
+      y(2 * i + 1) = v.points[i].v;
+    }
+    const Eigen::Vector4d sim = M.colPivHouseholderQr().solve(y);
+    EXPECT_LT((M * sim - y).norm(), 1e-8) << "view " << j;
+    const double m = std::hypot(sim(0), sim(1));
+    A.row(j) << v.sid_mm, -m, 1;
+    rhs(j) = m * v.sid_mm;
+  }
+  const Eigen::Vector3d sol = A.colPivHouseholderQr().solve(rhs);
+  EXPECT_NEAR(sol(0), c.k_px_per_mm(), 1e-9 * c.k_px_per_mm());
+  // The bent distance f pitch = a sid + b: the tilted panel's normal has the component
+  // a = cos(tilt) < 1 along the rigid beam, and (31) sees b / a as its delta.
+  Eigen::MatrixXd L(t.views.size(), 2);
+  Eigen::VectorXd dist(t.views.size());
+  for (std::size_t j = 0; j < t.views.size(); ++j) {
+    L.row(j) << t.views[j].sid_mm, 1.0;
+    dist(j) = t.views[j].f * c.pixel_pitch_mm;
+  }
+  const Eigen::Vector2d line = L.colPivHouseholderQr().solve(dist);
+  EXPECT_LT((L * line - dist).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_GT(1.0 - line(0), 1e-6);
+  EXPECT_LT(1.0 - line(0), 1e-3);
+  EXPECT_NEAR(sol(2) / sol(0), line(1) / line(0), 1e-6);
+  EXPECT_GT(std::fabs(line(1) / line(0) - c.delta_mm), 10.0);  // the flex is there to be seen
+}
+
 std::string slurp(const std::string& path) {
   std::ifstream f(path);
   std::stringstream ss;
