@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "dataset/dataset.hpp"
+#include "plate_similarity.hpp"
 #include "sim/sim.hpp"
 
 namespace carm::fit {
@@ -331,18 +332,9 @@ TEST(FlexPlate, SeriesStaysASimilarityAndMeasuresTheBentDistance) {
   Eigen::VectorXd rhs(d.views.size());
   for (std::size_t j = 0; j < d.views.size(); ++j) {
     const DatasetView& v = d.views[j];
-    Eigen::MatrixXd M(2 * v.points.size(), 4);
-    Eigen::VectorXd y(2 * v.points.size());
-    for (std::size_t i = 0; i < v.points.size(); ++i) {
-      const Vec3& X = d.phantom.at(v.points[i].id);
-      M.row(2 * i) << X.x(), -X.y(), 1, 0;
-      M.row(2 * i + 1) << X.y(), X.x(), 0, 1;
-      y(2 * i) = v.points[i].u;
-      y(2 * i + 1) = v.points[i].v;
-    }
-    const Eigen::Vector4d sim = M.colPivHouseholderQr().solve(y);
-    EXPECT_LT((M * sim - y).norm(), 1e-8) << "view " << j;
-    const double m = std::hypot(sim(0), sim(1));
+    const PlateSimilarity sim = plate_similarity(v, d.phantom);
+    EXPECT_LT(sim.residual_px, 1e-8) << "view " << j;
+    const double m = sim.scale();
     A.row(j) << v.sid_mm, -m, 1;
     rhs(j) = m * v.sid_mm;
   }

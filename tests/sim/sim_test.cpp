@@ -17,6 +17,7 @@
 
 #include "dataset/dataset.hpp"
 #include "model/model.hpp"
+#include "plate_similarity.hpp"
 
 namespace carm::fit {
 namespace {
@@ -294,21 +295,12 @@ TEST(Simulate, PlateSeriesSatisfiesLinearRelation) {
     for (std::size_t j = 0; j < d.views.size(); ++j) {
       const DatasetView& v = d.views[j];
       EXPECT_EQ(v.setup, Setup::PlateOnDetector);
-      Eigen::MatrixXd M(2 * v.points.size(), 4);
-      Eigen::VectorXd y(2 * v.points.size());
-      for (std::size_t i = 0; i < v.points.size(); ++i) {
-        const Vec3& X = d.phantom.at(v.points[i].id);
-        M.row(2 * i) << X.x(), -X.y(), 1, 0;
-        M.row(2 * i + 1) << X.y(), X.x(), 0, 1;
-        y(2 * i) = v.points[i].u;
-        y(2 * i + 1) = v.points[i].v;
-      }
-      const Eigen::Vector4d s = M.colPivHouseholderQr().solve(y);
-      EXPECT_LT((M * s - y).norm(), 1e-8);  // exactly a similarity
-      const double m = std::hypot(s(0), s(1));
+      const PlateSimilarity s = plate_similarity(v, d.phantom);
+      EXPECT_LT(s.residual_px, 1e-8);  // exactly a similarity
+      const double m = s.scale();
       const double sid = v.sid_mm;
       EXPECT_NEAR(k * sid - m * eps + cc, m * sid, 1e-9 * m * sid);  // (31)
-      EXPECT_NEAR(std::atan2(s(1), s(0)) / kDeg, c.plate.theta_deg, 1e-9);
+      EXPECT_NEAR(s.angle_rad() / kDeg, c.plate.theta_deg, 1e-9);
       A.row(j) << sid, -m, 1;
       rhs(j) = m * sid;
     }
