@@ -14,3 +14,16 @@ add_custom_target(bench_pipeline
   DEPENDS carm-fit carm-detect carm-xray-sim
   USES_TERMINAL
   COMMENT "bench/fit/pipeline.py: images to model, --jobs 1 vs the default")
+# Every method on CONRAD's real gantry in one run (issue 8, docs/realdata.md): M2, per-view,
+# lookup tables of cameras, the true matrices' jitter, flex. Not a test:
+# `cmake --build build --target bench_realdata_flex` (or run carm-bench-realdata-flex --quick).
+add_executable(carm-bench-realdata-flex realdata_flex.cpp)
+target_link_libraries(carm-bench-realdata-flex PRIVATE carm_calib carm_truth carm_model
+                      carm_dataset carm_projtable carm_projtable_baselines)
+target_compile_definitions(carm-bench-realdata-flex PRIVATE
+  CARM_DEFAULT_PROJTABLE="${CARM_SHARED_DIR}/data/conrad-artis-projtable/projTable.txt")
+add_custom_target(bench_realdata_flex
+  COMMAND carm-bench-realdata-flex
+  DEPENDS carm-bench-realdata-flex
+  USES_TERMINAL
+  COMMENT "bench/fit/realdata_flex.cpp: every method on the real gantry (docs/realdata.md)")

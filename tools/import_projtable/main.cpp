@@ -26,12 +26,19 @@ u' = W - 1 - u.
 
 options:
   --phantom lattice|board  3-D lattice around the isocentre (default) or the paper's board
+                           (then the board's frame is the world of both files)
+  --board-facing DEG       the board faces the view at this written primary (default: the
+                           middle of the range)
   --lattice-n N            lattice points per axis (default 6)
   --lattice-pitch MM       lattice pitch (default 32)
-  --stride S               every S-th view is calibrated (default 8)
-  --offset O               the first calibrated view, 0..S-1 (default 0)
-  --secondary constant|file  one secondary for the run, the table's mean rounded to
-                           0.1 deg (default), or the file's per-view value
+  --primary-range LO HI    only the views whose written primary (unwrapped, centred on
+                           0: -98.6 .. 98.6 deg for CONRAD's run) is in [LO, HI] deg
+                           (default: the whole run)
+  --stride S               every S-th view (of the range) is calibrated (default 8)
+  --offset O               the first calibrated view of the range, 0..S-1 (default 0)
+  --secondary constant|file|round  one secondary for the run, the table's mean rounded
+                           to 0.1 deg (default), the file's per-view value, or the file's
+                           value rounded to 0.1 deg per view
   --noise PX               Gaussian pixel noise sigma (default 0)
   --seed N                 noise seed (default 1)
   --sid MM                 console SID to write (default: median f * pixel spacing)
@@ -81,9 +88,13 @@ int main(int argc, char** argv) {
         return 0;
       } else if (a == "--out") out = value();
       else if (a == "--phantom") opt.phantom = value();
+      else if (a == "--board-facing") opt.board_facing_deg = number();
       else if (a == "--lattice-n") opt.lattice_n = integer();
       else if (a == "--lattice-pitch") opt.lattice_pitch_mm = number();
-      else if (a == "--stride") opt.stride = integer();
+      else if (a == "--primary-range") {
+        opt.primary_lo_deg = number();
+        opt.primary_hi_deg = number();
+      } else if (a == "--stride") opt.stride = integer();
       else if (a == "--offset") opt.offset = integer();
       else if (a == "--secondary") opt.secondary = value();
       else if (a == "--noise") opt.noise_px = number();

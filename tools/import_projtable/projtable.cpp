@@ -55,6 +55,22 @@ std::string num(double v) {
   return s.str();
 }
 
+std::string json_matrix(const Eigen::MatrixXd& M) {  // rows of numbers
+  std::string o = "[";
+  for (Eigen::Index r = 0; r < M.rows(); ++r) {
+    o += r ? ", [" : "[";
+    for (Eigen::Index c = 0; c < M.cols(); ++c) o += (c ? ", " : "") + num(M(r, c));
+    o += "]";
+  }
+  return o + "]";
+}
+
+std::string short_num(double v) {  // for messages
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
 std::string json_escaped(const std::string& s) {
   std::string o;
   for (const char c : s) {
@@ -63,6 +79,35 @@ std::string json_escaped(const std::string& s) {
     o += c;
   }
   return o;
+}
+
+// tv->P = P scaled to P(2, 3) = 1 with points in front at w > 0, and its decomposition.
+void set_proper_camera(const Mat34& P, ImportTruthView* tv) {
+  tv->dec = decompose(P);
+  tv->P = P / P(2, 3);
+  if (tv->P.row(2).head<3>().dot(tv->dec.R.row(2).transpose()) < 0) tv->P = -tv->P;
+}
+
+// The board's pose (board -> world): centred at the isocentre, parallel to the detector of
+// the view nearest to the facing angle (its x, y along that image's axes, z along the
+// beam). A rotational run turns about one axis, and in CONRAD's world the board's default
+// place (Z = 0) contains that axis and every beam: it would be seen edge-on in every view.
+Mat4 board_pose(const std::vector<ImportTruthView>& all, const Imported& imp,
+                const ImportOptions& opt) {
+  double facing = opt.board_facing_deg;
+  if (std::isnan(facing)) {  // the middle of the selected part
+    double lo = 1e300, hi = -1e300;
+    for (const ImportTruthView& tv : all)
+      if (tv.alpha_deg >= opt.primary_lo_deg && tv.alpha_deg <= opt.primary_hi_deg) {
+        lo = std::min(lo, tv.alpha_deg);
+        hi = std::max(hi, tv.alpha_deg);
+      }
+    facing = 0.5 * (lo + hi);
+  }
+  const ImportTruthView* nearest = &all.front();
+  for (const ImportTruthView& tv : all)
+    if (std::abs(tv.alpha_deg - facing) < std::abs(nearest->alpha_deg - facing)) nearest = &tv;
+  return rigid(nearest->dec.R.transpose(), imp.isocentre);  // R's columns: the camera's axes
 }
 
 }  // namespace
@@ -186,8 +231,14 @@ void ImportOptions::validate() const {
   if (!(sid_mm >= 0) || !std::isfinite(sid_mm)) bad("--sid must be >= 0 (0: derived)");
   if (stride < 1) bad("--stride must be >= 1");
   if (offset < 0 || offset >= stride) bad("--offset must be in 0..stride-1");
-  if (secondary != "constant" && secondary != "file")
-    bad("--secondary must be \"constant\" or \"file\", not \"" + secondary + "\"");
+  if (secondary != "constant" && secondary != "file" && secondary != "round")
+    bad("--secondary must be \"constant\", \"file\" or \"round\", not \"" + secondary + "\"");
+  if (!std::isnan(board_facing_deg) && !(std::abs(board_facing_deg) <= 360))
+    bad("--board-facing must be a primary angle in [-360, 360] deg");
+  if (!(primary_lo_deg < primary_hi_deg) || !std::isfinite(primary_lo_deg) ||
+      !std::isfinite(primary_hi_deg))
+    bad("--primary-range: LO (" + short_num(primary_lo_deg) + ") must be below HI (" +
+        short_num(primary_hi_deg) + "), both finite degrees");
   if (!(noise_px >= 0) || !std::isfinite(noise_px)) bad("--noise must be >= 0 px");
 }
 
@@ -217,17 +268,16 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
     ImportTruthView tv;
     tv.table_index = static_cast<int>(i);
     tv.alpha_deg = primary[i] + shift;
-    tv.beta_deg =
-        opt.secondary == "file" ? table.views[i].secondary_deg : imp.secondary_written_deg;
-    Mat34 P = flip_u(table.views[i].P, opt.width);
+    const double file_beta = table.views[i].secondary_deg;
+    tv.beta_deg = opt.secondary == "file"    ? file_beta
+                  : opt.secondary == "round" ? std::round(10.0 * file_beta) / 10.0
+                                             : imp.secondary_written_deg;
     try {
-      tv.dec = decompose(P);
+      set_proper_camera(flip_u(table.views[i].P, opt.width), &tv);
     } catch (const ProjTableError& e) {
       throw ProjTableError(table.path + ": view @" + std::to_string(table.views[i].number) +
                            ": " + e.what());
     }
-    tv.P = P / P(2, 3);
-    if (tv.P.row(2).head<3>().dot(tv.dec.R.row(2).transpose()) < 0) tv.P = -tv.P;
     sids.push_back(0.5 * (tv.dec.fx + tv.dec.fy) * opt.pixel_spacing_mm);
     rays.push_back(central_ray(tv.P));
     all.push_back(tv);
@@ -239,6 +289,13 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
   imp.sid_max_mm = sorted.back();
   const double sid = opt.sid_mm > 0 ? opt.sid_mm : std::round(imp.sid_median_mm);
   imp.isocentre = rays_centre(rays);
+  if (opt.phantom == "board") {
+    // The board's frame becomes the world (as the phantom defines the world in a real
+    // calibration), so it lies in Z = 0 as the fitter's closed-form start wants.
+    imp.world_from_board = board_pose(all, imp, opt);
+    for (ImportTruthView& tv : all) set_proper_camera(tv.P * imp.world_from_board, &tv);
+    imp.isocentre = Vec3::Zero();
+  }
 
   Dataset& d = imp.data;
   d.width = opt.width;
@@ -255,9 +312,11 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
     d.phantom_name = "paper-board-27x27-10mm";
   }
   SimRng rng(opt.seed);
+  int in_part = 0;  // index of the view within the selected part
   for (ImportTruthView& tv : all) {
     tv.sid_mm = sid;
-    if (tv.table_index % opt.stride != opt.offset) {
+    if (tv.alpha_deg < opt.primary_lo_deg || tv.alpha_deg > opt.primary_hi_deg) continue;
+    if (in_part++ % opt.stride != opt.offset) {
       imp.holdout.push_back(tv);
       continue;
     }
@@ -281,9 +340,18 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
     d.views.push_back(v);
     imp.calibrated.push_back(tv);
   }
+  if (in_part == 0) {
+    const auto [a_lo, a_hi] = std::minmax_element(
+        all.begin(), all.end(),
+        [](const ImportTruthView& a, const ImportTruthView& b) { return a.alpha_deg < b.alpha_deg; });
+    throw ProjTableError(table.path + ": --primary-range " + short_num(opt.primary_lo_deg) + " " +
+                         short_num(opt.primary_hi_deg) + " selects no view (the written primary runs " +
+                         short_num(a_lo->alpha_deg) + " .. " + short_num(a_hi->alpha_deg) + " deg)");
+  }
   if (d.views.empty())
     throw ProjTableError(table.path + ": --offset " + std::to_string(opt.offset) +
-                         " leaves no view to calibrate");
+                         " leaves no view to calibrate in the " + std::to_string(in_part) +
+                         " selected views");
   return imp;
 }
 
@@ -297,13 +365,7 @@ std::string imported_truth_json(const Imported& imp, const ProjTable& table) {
         << ", \"alpha_deg\": " << num(v.alpha_deg) << ", \"beta_deg\": " << num(v.beta_deg)
         << ", \"sid_mm\": " << num(v.sid_mm) << ", \"setup\": \"motion\""
         << ", \"f_px\": " << num(0.5 * (v.dec.fx + v.dec.fy)) << ", \"u0_px\": " << num(v.dec.u0)
-        << ", \"v0_px\": " << num(v.dec.v0) << ", \"P\": [";
-      for (int r = 0; r < 3; ++r) {
-        o << (r ? ", [" : "[");
-        for (int c = 0; c < 4; ++c) o << (c ? ", " : "") << num(v.P(r, c));
-        o << "]";
-      }
-      o << "]}";
+        << ", \"v0_px\": " << num(v.dec.v0) << ", \"P\": " << json_matrix(v.P) << "}";
     }
     o << "\n  ]";
   };
@@ -312,7 +374,10 @@ std::string imported_truth_json(const Imported& imp, const ProjTable& table) {
     << "  \"import\": {\"phantom\": \"" << imp.options.phantom << "\", \"stride\": "
     << imp.options.stride << ", \"offset\": " << imp.options.offset
     << ", \"noise_px\": " << num(imp.options.noise_px) << ", \"seed\": " << imp.options.seed
-    << ", \"secondary\": \"" << imp.options.secondary << "\"},\n"
+    << ", \"secondary\": \"" << imp.options.secondary << "\""
+    << ", \"primary_range_deg\": [" << num(imp.options.primary_lo_deg) << ", "
+    << num(imp.options.primary_hi_deg) << "], \"world_from_board\": "
+    << json_matrix(imp.world_from_board) << "},\n"
     << "  \"isocentre_mm\": [" << num(imp.isocentre.x()) << ", " << num(imp.isocentre.y())
     << ", " << num(imp.isocentre.z()) << "],\n  \"views\": ";
   views(imp.calibrated);

@@ -13,6 +13,7 @@
 #include "model/model.hpp"
 
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -59,14 +60,24 @@ Decomposed decompose(const Mat34& P);
 std::map<int, Vec3> lattice_phantom(const Vec3& centre, int n, double pitch_mm);
 
 struct ImportOptions {
-  std::string phantom = "lattice";  // "lattice" (3-D, default) or "board" (the paper's)
+  // "lattice" (3-D, default, in the table's world) or "board" (the paper's, in Z = 0 of its
+  // own frame, which becomes the world: dataset, truth and isocentre are then in the
+  // board's frame; the board is centred at the isocentre, parallel to the detector of the
+  // view nearest to board_facing_deg).
+  std::string phantom = "lattice";
+  double board_facing_deg = std::numeric_limits<double>::quiet_NaN();  // NaN: the part's middle
   int lattice_n = 6;
   double lattice_pitch_mm = 32.0;   // 6 x 32 mm: +-80 mm, (nearly) inside the field everywhere
   double pixel_spacing_mm = 0.308;  // the Artis detector's pitch (the CONRAD file does not say)
   int width = 1240, height = 960;
   double sid_mm = 0;          // console SID written to every view; <= 0: median f * pitch
-  int stride = 8;             // every stride-th view goes into the dataset...
-  int offset = 0;             // ...starting at this index; the others are held out
+  // A part of the sweep: only the views whose written (unwrapped, centred) primary lies
+  // in [primary_lo_deg, primary_hi_deg] are imported; the default takes the whole run.
+  // The run's centring, isocentre, SID and constant secondary stay those of the whole run,
+  // so a part's views carry the same read-outs as in a whole-run import.
+  double primary_lo_deg = -360, primary_hi_deg = 360;
+  int stride = 8;             // every stride-th view of the part goes into the dataset...
+  int offset = 0;             // ...starting at this index in the part; the others are held out
   double noise_px = 0.0;      // Gaussian pixel noise, sigma
   std::uint64_t seed = 1;
   // The console read-outs written to the dataset. The file's primary angle wraps at +-180
@@ -76,13 +87,14 @@ struct ImportOptions {
   // The file's secondary drifts smoothly by ~0.9 deg over the run (it is derived from the
   // calibrated matrices); a console holds one secondary for a rotational run.
   // "constant": every view gets the table's mean secondary rounded to 0.1 deg (the default);
-  // "file": the file's per-view value.
+  // "file": the file's per-view value; "round": the file's value rounded to 0.1 deg per view
+  // (as a console that reports the drifting angle at its display resolution would).
   std::string secondary = "constant";
   void validate() const;      // throws std::invalid_argument naming the option
 };
 
 struct ImportTruthView {
-  int table_index = 0;  // index into ProjTable::views
+  int table_index = 0;  // index into ProjTable::views (consecutive views differ by 1)
   double alpha_deg = 0, beta_deg = 0, sid_mm = 0;
   Mat34 P = Mat34::Zero();  // flipped, proper, scaled so that P(2, 3) = 1
   Decomposed dec;
@@ -92,8 +104,9 @@ struct Imported {
   ImportOptions options;  // as given; written to the truth file (the noise seed with it)
   Dataset data;
   std::vector<ImportTruthView> calibrated;  // parallel to data.views
-  std::vector<ImportTruthView> holdout;     // the other views of the table
+  std::vector<ImportTruthView> holdout;     // the part's other views, in table order
   Vec3 isocentre = Vec3::Zero();            // the point nearest to all central rays
+  Mat4 world_from_board = Mat4::Identity();  // the board's pose in the table's world (board)
   double secondary_written_deg = 0;  // with secondary "constant"
   double sid_median_mm = 0, sid_min_mm = 0, sid_max_mm = 0;  // f * pitch over the run
 };
