@@ -18,25 +18,12 @@
 
 #include "calib/calibrate.hpp"
 #include "import_projtable/projtable.hpp"
+#include "shared_table.hpp"
 #include "truth/truth.hpp"
 
 using namespace carm::fit;
 
 namespace {
-
-std::string table_path() {
-  return std::string(CARM_SHARED_DIR) + "/data/conrad-artis-projtable/projTable.txt";
-}
-
-#define SKIP_WITHOUT_DATA()                                                              \
-  if (!std::filesystem::exists(table_path()))                                            \
-  GTEST_SKIP() << "shared data absent: " << table_path()                                 \
-               << " (set CARM_SHARED_DIR to the folder that holds data/)"
-
-const ProjTable& table() {
-  static const ProjTable t = read_projtable(table_path());
-  return t;
-}
 
 // The real camera at a console read-out: every primary angle of the run is distinct.
 TrueCamera real_camera(const Imported& imp) {
