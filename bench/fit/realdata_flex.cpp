@@ -240,14 +240,26 @@ std::vector<Mat34> dlt_cameras(const Case& c) {
   return P;
 }
 
+// The alpha of the view with the largest mean error, as text ("" when the views' figures
+// were not kept, as in the mean over parts).
+std::string worst_alpha(const TruthSummary& s) {
+  const ViewTruthError* w = nullptr;
+  for (const ViewTruthError& v : s.views)
+    if (!w || v.mean_px > w->mean_px) w = &v;
+  if (!w || w->mean_px != s.worst_view_mean_px) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, " (%.1f)", w->alpha_deg);
+  return buf;
+}
+
 void print_rows(const std::vector<Row>& rows) {
-  std::printf("| method | views | mean px | worst view mean px | max px | s |\n");
+  std::printf("| method | views | mean px | worst view mean px (its alpha) | max px | s |\n");
   std::printf("| --- | --- | ---: | ---: | ---: | ---: |\n");
   for (const Row& r : rows) {
     if (r.ok)
-      std::printf("| %s | %zu %s | %.3f | %.3f | %.3f | %.1f |\n", r.method.c_str(),
+      std::printf("| %s | %zu %s | %.3f | %.3f%s | %.3f | %.1f |\n", r.method.c_str(),
                   r.s.views.size(), r.where.c_str(), r.s.mean_px, r.s.worst_view_mean_px,
-                  r.s.max_px, r.seconds);
+                  worst_alpha(r.s).c_str(), r.s.max_px, r.seconds);
     else
       std::printf("| %s | %s | - | - | - | %.1f |\n", r.method.c_str(), r.failure.c_str(),
                   r.seconds);
