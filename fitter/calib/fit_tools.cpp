@@ -179,10 +179,16 @@ std::vector<Eigen::Vector2d> residuals(const solve::BlockProblem& p) {
 
 double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in,
                          std::vector<bool>* fixed, std::vector<HeldParam>* held,
-                         const std::string& design) {
+                         const std::string& design, double threshold, bool flex_first) {
   const std::vector<std::string> names = p.names();
   const int ng = p.global_dim();
   std::vector<int> pref;
+  if (flex_first) {  // translations (a planar board confuses them with rotations) first
+    for (int pass = 0; pass < 2; ++pass)
+      for (int i = ng - 1; i >= 0; --i)
+        if (names[i].rfind("flex.", 0) == 0 && (names[i].rfind("flex.t.", 0) == 0) == (pass == 0))
+          pref.push_back(i);
+  }
   for (const char* n : {"r", "Eac.rot.x", "Eac.rot.y", "Eac.rot.z", "a.d1", "a.d2", "p.x",
                         "p.z", "delta", "k"}) {
     const auto it = std::find(names.begin(), names.end(), n);
@@ -225,11 +231,11 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in
       const Eigen::VectorXd ev = es.eigenvalues();
       rel = ev(0) / ev(nf - 1);
       min_rel = rel;
-      if (rel >= kIdentifiabilityThreshold) return rel;
+      if (rel >= threshold) return rel;
       // Weight of each free parameter in the undetermined subspace.
       Eigen::VectorXd w = Eigen::VectorXd::Zero(nf);
       for (int e = 0; e < nf; ++e)
-        if (ev(e) / ev(nf - 1) < kIdentifiabilityThreshold)
+        if (ev(e) / ev(nf - 1) < threshold)
           w += es.eigenvectors().col(e).cwiseAbs2();
       for (int i : pref) {
         const auto it = std::find(freei.begin(), freei.end(), i);
@@ -252,7 +258,7 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in
     h.why = design + (zero_col >= 0 ? "the residuals do not depend on " + names[pick]
                                     : "the column-scaled normal matrix has relative "
                                       "eigenvalue " + fmt_e(rel) + " < " +
-                                      fmt_e(kIdentifiabilityThreshold) +
+                                      fmt_e(threshold) +
                                       " along a direction that involves " + names[pick]);
     held->push_back(h);
   }

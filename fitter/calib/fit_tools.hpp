@@ -69,9 +69,12 @@ constexpr double kIdentifiabilityThreshold = 1e-10;
 // terms, others; appends them to `held` and sets them in `fixed`. `design` explains the
 // reason in words (e.g. "beta never changes"). Returns the smallest relative eigenvalue
 // of the free block after holding.
+// threshold: the relative eigenvalue below which a direction counts as undetermined;
+// flex_first: hold flex terms (translations first, highest order first) before any other.
 double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so,
                          std::vector<bool>* fixed, std::vector<HeldParam>* held,
-                         const std::string& design);
+                         const std::string& design,
+                         double threshold = kIdentifiabilityThreshold, bool flex_first = false);
 
 class FitContext {
  public:

@@ -28,13 +28,19 @@ constexpr double kMinExcitation = 0.05;
 // A flex candidate must beat the base by this factor at held-out views to be chosen.
 constexpr double kFlexGain = 0.99;
 
+// Relative eigenvalue of the column-scaled normal matrix (prior off) below which flex
+// directions are held. Measured: a planar board on the paper's grid leaves flex directions
+// at 1e-12..3e-10 (translation against rotation, linear translation against r), while the
+// weakest determined ones, with a 3-D lattice or the board, are at 2e-7..7e-7.
+constexpr double kFlexIdentifiability = 1e-8;
+
 constexpr int kFlexFolds = 5;
 // Cross-validation fits use this many points of each view (evenly spread): the held-out
 // error of a smooth model is measured as well on a sixth of a 27 x 27 board, at a fraction
 // of the cost; the chosen candidate is then fitted on every point.
 constexpr int kCvPointsPerView = 60;
 constexpr int kCvIterations = 30;
-constexpr int kMaxPolyOrder = 4;
+constexpr int kMaxPolyOrder = 6;
 
 struct Candidate {
   std::string name;
@@ -203,6 +209,21 @@ bool FitContext::fit_flex(const Fit& base, const std::string& base_name, Fit* ou
                                             "(Eac, E0, a, p, r)"
                                           : "a constant focal change is the focal law's")
                          : "the term is not excited by the calibrated orientations";
+        f.held.push_back(h);
+      }
+    }
+    // Directions the phantom cannot see: with a planar board, e.g. a translation across
+    // the beam against a rotation, each smooth in the angles. Found with the prior off, so
+    // that the prior's pull does not hide them; flex terms are held before chain ones.
+    {
+      ChainConfig bare = f.cfg;
+      bare.flex_prior_scale.fill(0.0);
+      const ChainProblem bp(&f.data, bare, f.state);
+      solve::SolveOptions so = solve_options(f);
+      std::vector<HeldParam> weak;
+      hold_undetermined(bp, so, &fixed, &weak, "", kFlexIdentifiability, true);
+      for (HeldParam& h : weak) {
+        h.why = "not determined by this phantom and these orientations (" + h.why + ")";
         f.held.push_back(h);
       }
     }

@@ -69,6 +69,8 @@ std::vector<ParamReport> parameter_table(const ChainProblem& p, const solve::Cov
   push_block("delta", &s.delta);
   push_block("u0", s.cu.data());
   push_block("v0", s.cv.data());
+  for (int c = 0; c < kFlexChannels; ++c)
+    push_block((std::string("flex.") + flex_channel_name(c)).c_str(), s.flex[c].data());
   if (p.local_dim() == 2)
     for (std::size_t j = 0; j < s.pp.size(); ++j) {
       const double su = cov.ok ? std::sqrt(std::max(0.0, cov.local[j](0, 0))) : 0;
