@@ -5,6 +5,8 @@
 // where it predicts held-out views worse than the rigid chain.
 #include "calib/fit_tools.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -79,7 +81,26 @@ std::vector<bool> excited_terms(const FlexBasis& b, const ChainData& d) {
   return kept;
 }
 
-std::vector<Candidate> candidates(const ChainData& d, const Kinematics& kin) {
+// All control points within kPlanarMm of one plane (rms): a board. Measured on the real
+// Artis run (docs/realdata.md, P3): with the board, smooth pose, focal or aspect/skew terms
+// reproduce the board's points to the noise yet miss the 3-D camera by 2-17 px at held-out
+// views (8 of each view's 11 camera DOF are seen), and cross-validation on the board's own
+// points cannot tell; constant aspect and skew alone gain (1.03 -> 0.90 px, 1.26 -> 0.58 px).
+constexpr double kPlanarMm = 1.0;
+
+bool planar_phantom(const ChainData& d) {
+  if (d.X.size() < 4) return true;
+  Vec3 mean = Vec3::Zero();
+  for (const Vec3& x : d.X) mean += x;
+  mean /= static_cast<double>(d.X.size());
+  Mat3 C = Mat3::Zero();
+  for (const Vec3& x : d.X) C += (x - mean) * (x - mean).transpose();
+  C /= static_cast<double>(d.X.size());
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+  return std::sqrt(std::max(0.0, es.eigenvalues()(0))) < kPlanarMm;
+}
+
+std::vector<Candidate> candidates(const ChainData& d, const Kinematics& kin, bool planar) {
   std::vector<ViewKey> keys;
   for (const ChainView& v : d.views) keys.push_back({v.alpha_deg, v.beta_deg, v.sid_mm});
   const AnglePoly frame = poly_frame(keys, 0);
@@ -90,6 +111,7 @@ std::vector<Candidate> candidates(const ChainData& d, const Kinematics& kin) {
   k.basis.order = 0;
   k.terms[kFlexAspect] = k.terms[kFlexSkew] = 1;
   out.push_back(k);
+  if (planar) return out;
   for (const FlexBasisKind kind : {FlexBasisKind::Gravity, FlexBasisKind::Poly})
     for (int order = 1; order <= (kind == FlexBasisKind::Poly ? kMaxPolyOrder : 2); ++order) {
       Candidate c;
@@ -176,7 +198,12 @@ bool FitContext::fit_flex(const Fit& base, const std::string& base_name, Fit* ou
   // Each basis climbs its orders while every step gains kFlexGain at held-out views.
   std::map<FlexBasisKind, double> ladder_err;
   std::map<FlexBasisKind, bool> ladder_stopped;
-  for (const Candidate& c : candidates(base.data, base.state.kin)) {
+  const bool planar = planar_phantom(base.data);
+  if (planar)
+    note("flex: the phantom is planar, which shows 8 of each view's 11 camera DOF: smooth "
+         "pose, focal and aspect/skew terms would follow what it cannot see, so only a "
+         "constant aspect and skew are tried (docs/model.md, \"Flex\")");
+  for (const Candidate& c : candidates(base.data, base.state.kin, planar)) {
     const bool ladder = c.basis.order >= 1;
     if (ladder && ladder_stopped[c.basis.kind]) continue;
     if (ladder && !ladder_err.count(c.basis.kind)) ladder_err[c.basis.kind] = base_row.heldout_mean_px;

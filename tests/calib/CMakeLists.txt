@@ -17,3 +17,7 @@ gtest_discover_tests(test_input_checks PROPERTIES TIMEOUT 120)
 add_executable(test_uncertainty test_uncertainty.cpp)
 target_link_libraries(test_uncertainty PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
 gtest_discover_tests(test_uncertainty PROPERTIES TIMEOUT 300)
+
+add_executable(test_flex test_flex.cpp)
+target_link_libraries(test_flex PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
+gtest_discover_tests(test_flex PROPERTIES TIMEOUT 300)

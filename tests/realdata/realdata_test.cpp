@@ -221,6 +221,53 @@ TEST(RealData, ModelsReproduceTheRealMatrices) {
   EXPECT_GT(du.mean_px, 2.5 * m2.mean_px) << "the non-ideal model must beat the ideal one";
 }
 
+// Flex on the real gantry (docs/realdata.md, P1): the bending the rigid chain cannot follow.
+// Measured (stride 8, 0.1 px noise, seed 1): flex 0.590 px mean at the 432 held-out views
+// (worst view 2.02, max 4.9) against M2's 1.255; a table of the true matrices interpolated
+// linearly gives 0.544 px, their jitter 0.414 (bench_realdata_flex).
+TEST(RealData, FlexHalvesTheRigidModelsErrorAtHeldOutViews) {
+  SKIP_WITHOUT_DATA();
+  const Fitted& f = fitted();
+  FitOptions fo;
+  fo.kind = ModelKind::Flex;
+  const FitResult flex = calibrate(f.imp.data, fo);
+  ASSERT_EQ(flex.model.kind, ModelKind::Flex) << "the 3-D lattice must let flex beat M2";
+  const TruthSummary fh =
+      model_truth_error(flex.model, keys(f.imp.holdout), real_camera(f.imp), f.lattice);
+  const TruthSummary m2 =
+      model_truth_error(f.m2.model, keys(f.imp.holdout), real_camera(f.imp), f.lattice);
+  std::printf("  flex held out (432): mean %.3f px, worst view %.3f, max %.3f; M2 %.3f px\n",
+              fh.mean_px, fh.worst_view_mean_px, fh.max_px, m2.mean_px);
+  EXPECT_LT(fh.mean_px, 0.7);
+  EXPECT_LT(fh.mean_px, 0.6 * m2.mean_px);
+  EXPECT_LT(fh.max_px, 8.0);
+}
+
+// The paper's planar board over a 60 deg part: only constant aspect and skew are tried
+// (docs/model.md, "Flex"); never worse than M2. Measured (-90 .. -30 deg, every 5th view,
+// constant secondary): flex 0.899 px, M2 1.028 px at the 120 held-out views.
+TEST(RealData, FlexWithThePlanarBoardIsNeverWorseThanM2) {
+  SKIP_WITHOUT_DATA();
+  ImportOptions io;
+  io.stride = 5;
+  io.noise_px = 0.1;
+  io.phantom = "board";
+  io.primary_lo_deg = -90;
+  io.primary_hi_deg = -30;
+  const Imported imp = import_projtable(table(), io);
+  const std::vector<Vec3> lattice = lattice_around(imp.isocentre, 100.0, 5);
+  auto fit = [&](ModelKind k) {
+    FitOptions fo;
+    fo.kind = k;
+    return model_truth_error(calibrate(imp.data, fo).model, keys(imp.holdout), real_camera(imp),
+                             lattice);
+  };
+  const TruthSummary flex = fit(ModelKind::Flex), m2 = fit(ModelKind::M2);
+  std::printf("  board, -90 .. -30 deg: flex %.3f px, M2 %.3f px at %zu held-out views\n",
+              flex.mean_px, m2.mean_px, imp.holdout.size());
+  EXPECT_LE(flex.mean_px, m2.mean_px);
+}
+
 // The file's own secondary (it drifts over 0.9 deg): no two views of one primary are a
 // degree apart in beta, so r cannot be estimated and must be reported held (left free, it
 // went to -621 mm); the model must still reproduce the held-out views.
