@@ -21,6 +21,7 @@ struct FitOptions {
   // without a plate series) with flex terms, or that base when no flex candidate beats it.
   std::optional<ModelKind> kind;
   bool flex_auto = true;          // with kind empty, try flex over M2 / M3
+  std::optional<FlexBasisKind> flex_basis;  // empty: both bases compete in cross-validation
   int deg_u = -1, deg_v = -1;     // M2/M3 polynomial degrees; -1: chosen by cross-validation
   int max_degree = 4;             // cross-validation tries 0..max_degree
   int cv_folds = 7;               // folds of whole orientations

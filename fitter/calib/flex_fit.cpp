@@ -205,6 +205,7 @@ bool FitContext::fit_flex(const Fit& base, const std::string& base_name, Fit* ou
          "constant aspect and skew are tried (docs/model.md, \"Flex\")");
   for (const Candidate& c : candidates(base.data, base.state.kin, planar)) {
     const bool ladder = c.basis.order >= 1;
+    if (ladder && opt_.flex_basis && c.basis.kind != *opt_.flex_basis) continue;
     if (ladder && ladder_stopped[c.basis.kind]) continue;
     if (ladder && !ladder_err.count(c.basis.kind)) ladder_err[c.basis.kind] = base_row.heldout_mean_px;
     Fit f = cv_base;
