@@ -91,6 +91,11 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       o.baselines = false;
     } else if (a == "--no-flex") {
       o.flex_auto = false;
+    } else if (a == "--flex-basis") {
+      const std::string v = value(a);
+      if (v == "gravity") o.flex_basis = FlexBasisKind::Gravity;
+      else if (v == "poly") o.flex_basis = FlexBasisKind::Poly;
+      else throw UsageError("--flex-basis expects gravity or poly; got \"" + v + "\"");
     } else if (a == "--accept-poor-fit") {
       o.accept_poor_fit = true;
     } else if (a.size() > 1 && a[0] == '-') {
@@ -136,6 +141,8 @@ Options:
                            the gantry's bending (docs/model.md), or that rigid model when
                            flex does not beat it at held-out orientations
   --no-flex                with no --model: do not try flex
+  --flex-basis B           gravity | poly: the flex cross-validation tries only this
+                           basis (default: both compete)
   --report R.json          the fit report (default: MODEL.report.json beside the blob)
   --deg U,V                degrees 0..6 of the u0, v0 polynomials (M2, M3; 6 is the
                            blob's limit); default: chosen by cross-validation over whole

@@ -26,6 +26,7 @@ struct CliOptions {
   bool quiet = false;
   bool baselines = true;              // also fit Dumay and per-view for comparison
   bool flex_auto = true;              // with no --model, try flex over M2 / M3
+  std::optional<FlexBasisKind> flex_basis;  // --flex-basis; empty: both bases
   bool accept_poor_fit = false;       // write a fit the quality gate refuses (FitOptions)
   bool help = false;
 };

@@ -199,6 +199,7 @@ int run(const CliOptions& cli, OutputSet& out) {
   opt.seed = cli.seed;
   opt.accept_poor_fit = cli.accept_poor_fit;
   opt.flex_auto = cli.flex_auto;
+  opt.flex_basis = cli.flex_basis;
   try {
     opt.validate();
   } catch (const std::invalid_argument& e) {
