@@ -27,3 +27,12 @@ add_custom_target(bench_realdata_flex
   DEPENDS carm-bench-realdata-flex
   USES_TERMINAL
   COMMENT "bench/fit/realdata_flex.cpp: every method on the real gantry (docs/realdata.md)")
+# Flex on the simulator's bending gantry against the rigid models (issue 8's synthetic
+# targets). Not a test: `cmake --build build --target bench_flex_sim`.
+add_executable(carm-bench-flex-sim flex_sim.cpp)
+target_link_libraries(carm-bench-flex-sim PRIVATE carm_calib carm_sim carm_truth carm_model)
+add_custom_target(bench_flex_sim
+  COMMAND carm-bench-flex-sim
+  DEPENDS carm-bench-flex-sim
+  USES_TERMINAL
+  COMMENT "bench/fit/flex_sim.cpp: flex on the bending gantry (bench/RESULTS.md)")
