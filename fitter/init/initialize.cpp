@@ -351,12 +351,27 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   Kinematics& kin = res.kin;
   if (pairs.empty()) {
     res.r_held = true;
-    kin.r = opt.r_hold_mm > 0 ? opt.r_hold_mm : 0.75 * sid;
+    // A real C-arm's beta axis passes near the isocentre, where the central rays meet: hold
+    // r at the source's distance to it, so that a secondary that drifts by a fraction of a
+    // degree (a console's rounding, CONRAD's derived angles) turns the camera about the right
+    // point. 0.75 SID when the rays do not meet in front of the sources (one view).
+    std::vector<Ray> rays;
+    for (std::size_t j = 0; j < used.size(); ++j)
+      rays.push_back({-z.R[j].transpose() * z.t[j], z.R[j].transpose().col(2)});
+    const Vec3 iso = rays_centre(rays);
+    double dist = 0;
+    for (const Ray& r : rays) dist += (iso - r.origin).dot(r.direction) / double(rays.size());
+    const bool meet = rays.size() >= 2 && dist > 0.2 * sid && dist < sid;
+    kin.r = opt.r_hold_mm > 0 ? opt.r_hold_mm : meet ? dist : 0.75 * sid;
     kin.Eac = Mat3::Identity();
     res.notes.push_back(
         "beta never changes between views of one alpha: r and Eac cannot be estimated (the "
         "split of the fixed rotation between E0 and Eac is free); held r = " +
-        fmt("%.1f mm", kin.r) + " and Eac = identity; the fit must hold them too");
+        fmt("%.1f mm", kin.r) +
+        (opt.r_hold_mm > 0 ? std::string(" (given)")
+                           : meet ? std::string(" (the sources' distance to where the central rays meet)")
+                                  : std::string(" (0.75 SID)")) +
+        " and Eac = identity; the fit must hold them too");
   } else {
     estimate_r_eac(pairs, &kin.r, &kin.Eac, &res.notes);
     if (!(kin.r > 0) || !std::isfinite(kin.r))

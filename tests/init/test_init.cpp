@@ -173,7 +173,19 @@ TEST(Initialize, BetaNeverChangesHoldsRAndEac) {
   const InitResult res = initialize(d, kSid);
   EXPECT_TRUE(res.r_held);
   EXPECT_FALSE(res.axis_held);
-  EXPECT_DOUBLE_EQ(res.kin.r, 0.75 * kSid);
+  // r is held at the sources' distance to where the central rays meet: computed here from
+  // the true chain (its cameras' z axes are the central rays).
+  std::vector<Ray> rays;
+  for (const auto& o : g) {
+    const Mat4 T = T_w_cam(c.kin, o.first, o.second);
+    rays.push_back({T.topRightCorner<3, 1>(), T.block<3, 1>(0, 2)});
+  }
+  const Vec3 iso = rays_centre(rays);
+  double dist = 0;
+  for (const Ray& r : rays) dist += (iso - r.origin).dot(r.direction) / double(rays.size());
+  std::printf("  held r %.1f mm, true source-isocentre distance %.1f mm, 0.75 SID %.1f mm\n", res.kin.r,
+              dist, 0.75 * kSid);
+  EXPECT_NEAR(res.kin.r, dist, 5.0) << "the true sources are " << dist << " mm from the isocentre";
   EXPECT_TRUE(res.kin.Eac.isIdentity(1e-12));
   ASSERT_FALSE(res.notes.empty());
   // What IS determined: the alpha axis direction in the world, and the chain reproduces
