@@ -1,4 +1,5 @@
 #include "plot/fit_report_svg.hpp"
+#include "plot/flex_section.hpp"
 #include "plot/svg_page.hpp"
 
 #include <algorithm>
@@ -702,6 +703,7 @@ std::string fit_report_svg(const FitResult& fit, const std::string& title) {
   axis_check(pg, fit);
   cross_validation(pg, fit);
   uncertainty(pg, fit);
+  flex_section(pg, fit);
   notes(pg, fit);
   return page_document(pg, title);
 }

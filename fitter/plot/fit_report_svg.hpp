@@ -1,6 +1,7 @@
 // The fit report as pictures: one self-contained SVG page that mirrors the paper's Table 1
 // (residuals over the orientation grid), Fig. 8 (the LM iterations) and Fig. 9 (the axis
-// check), plus the cross-validation curve and the projection uncertainty over (alpha, beta).
+// check), plus the cross-validation curve, the projection uncertainty over (alpha, beta)
+// and, for results that tried flex, the flex cross-validation and the fitted flex terms.
 // How to read it: docs/report.md.
 #pragma once
 

@@ -7,6 +7,9 @@ target_link_libraries(carm_plot_samples PUBLIC carm_plot)
 add_executable(test_fit_report_svg test_fit_report_svg.cpp)
 target_link_libraries(test_fit_report_svg PRIVATE carm_plot_samples GTest::gtest_main)
 gtest_discover_tests(test_fit_report_svg)
+add_executable(test_flex_section_svg test_flex_section_svg.cpp)
+target_link_libraries(test_flex_section_svg PRIVATE carm_plot_samples GTest::gtest_main)
+gtest_discover_tests(test_flex_section_svg)
 
 add_executable(write_plot_samples write_plot_samples.cpp)
 target_link_libraries(write_plot_samples PRIVATE carm_plot_samples)
@@ -18,7 +21,8 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_FOUND)
   add_test(NAME plot_svg_well_formed
            COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_svg.py
-                   ${_plot_dir}/full.svg ${_plot_dir}/m1.svg ${_plot_dir}/empty.svg)
+                   ${_plot_dir}/full.svg ${_plot_dir}/m1.svg ${_plot_dir}/empty.svg
+                   ${_plot_dir}/flex.svg ${_plot_dir}/flex_kept.svg)
   set_tests_properties(plot_svg_well_formed PROPERTIES FIXTURES_REQUIRED plot_svg_files)
 else()
   message(STATUS "python3 not found: plot_svg_well_formed is not registered")

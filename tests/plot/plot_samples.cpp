@@ -1,8 +1,16 @@
 #include "plot_samples.hpp"
 
 #include <cmath>
+#include <string>
+#include <vector>
 
 namespace carm::fit::test {
+
+int count(const std::string& s, const std::string& what) {
+  int n = 0;
+  for (std::size_t p = s.find(what); p != std::string::npos; p = s.find(what, p + what.size())) ++n;
+  return n;
+}
 
 const double kAlphas[7] = {-30, -20, -10, 0, 10, 20, 30};
 const double kBetas[8] = {-45, -30, -20, -10, 0, 10, 20, 30};
@@ -122,6 +130,62 @@ FitResult sample_fit_m1() {
   FitResult f = sample_fit();
   f.model.kind = ModelKind::M1;
   f.cv.clear();
+  return f;
+}
+
+namespace {
+std::vector<FlexCvRow> flex_cv_rows(int chosen) {
+  const struct {
+    const char* name;
+    int n;
+    double mean;
+  } rows[] = {{"m2", 0, 0.50}, {"aspect+skew", 2, 0.49}, {"gravity order 1", 6, 0.12},
+              {"gravity order 2", 14, 0.13}};
+  std::vector<FlexCvRow> out;
+  for (int i = 0; i < 4; ++i) {
+    FlexCvRow r;
+    r.candidate = rows[i].name;
+    r.n_params = rows[i].n;
+    r.heldout_mean_px = rows[i].mean;
+    r.heldout_rms_px = 1.25 * rows[i].mean;
+    r.chosen = i == chosen;
+    out.push_back(r);
+  }
+  return out;
+}
+}  // namespace
+
+FitResult sample_fit_flex() {
+  FitResult f = sample_fit();
+  f.model.kind = ModelKind::Flex;
+  f.flex_cv = flex_cv_rows(2);
+  f.model.domain.alpha_min_deg = -30;
+  f.model.domain.alpha_max_deg = 30;
+  f.model.domain.beta_min_deg = -45;
+  f.model.domain.beta_max_deg = 30;
+  FlexTerms& fx = f.model.flex;
+  fx.basis.kind = FlexBasisKind::Gravity;
+  fx.basis.order = 1;
+  fx.coef[kFlexRotX] = {0.0, 2.5e-4, 1.0e-3, -7.0e-3};
+  fx.coef[kFlexTY] = {0.0, 0.19, -0.26, -3.7};
+  fx.coef[kFlexFocal] = {0.0, 0.0, 0.0, 0.0};
+  const char* terms[4] = {"1", "gx", "gy", "gz"};
+  for (int ch : {static_cast<int>(kFlexRotX), static_cast<int>(kFlexTY)})
+    for (int j = 0; j < 4; ++j) {
+      ParamReport p;
+      p.name = std::string("flex.") + flex_channel_name(ch) + "[" + terms[j] + "]";
+      p.value = fx.coef[ch][j];
+      p.sigma = j == 0 ? 0 : 0.01 * std::fabs(p.value);
+      p.held = j == 0;
+      if (p.held) p.why = "a constant pose correction is the rigid chain's";
+      f.params.push_back(p);
+    }
+  return f;
+}
+
+FitResult sample_fit_flex_rejected() {
+  FitResult f = sample_fit();
+  f.flex_cv = flex_cv_rows(0);
   return f;
 }
 

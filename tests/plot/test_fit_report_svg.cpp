@@ -15,11 +15,7 @@
 namespace carm::fit {
 namespace {
 
-int count(const std::string& s, const std::string& what) {
-  int n = 0;
-  for (std::size_t p = s.find(what); p != std::string::npos; p = s.find(what, p + what.size())) ++n;
-  return n;
-}
+using test::count;
 
 // The text between each `open` and the next `close`.
 std::vector<std::string> chunks(const std::string& s, const std::string& open,

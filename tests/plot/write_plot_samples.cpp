@@ -1,5 +1,6 @@
 // Writes sample reports for the XML well-formedness test (check_svg.py) and for looking at
-// them: full.svg (M2, every section), m1.svg (no cross-validation), empty.svg (nothing).
+// them: full.svg (M2, every section), m1.svg (no cross-validation), empty.svg (nothing),
+// flex.svg (the flex section) and flex_kept.svg (flex tried, the rigid model kept).
 #include "plot/fit_report_svg.hpp"
 #include "plot_samples.hpp"
 
@@ -21,6 +22,8 @@ int main(int argc, char** argv) {
       {"full.svg", test::sample_fit(), "Table 1 grid <M2> & \"friends\" \xff"},
       {"m1.svg", test::sample_fit_m1(), "M1, no cross-validation"},
       {"empty.svg", FitResult{}, "an empty fit result"},
+      {"flex.svg", test::sample_fit_flex(), "flex, gravity order 1 chosen"},
+      {"flex_kept.svg", test::sample_fit_flex_rejected(), "flex tried, m2 kept"},
   };
   for (const auto& s : samples) {
     const std::string path = dir + "/" + s.name;
