@@ -8,6 +8,9 @@ if(TARGET carm_fit_cli AND TARGET carm_sim)
   target_link_libraries(carm_fit_unit_test PRIVATE carm_fit_cli carm_truth carm_sim cjson
                         GTest::gtest_main)
   gtest_discover_tests(carm_fit_unit_test PROPERTIES LABELS cli)
+  # carm-sim --flex with a 3-D lattice for the flex end-to-end test (carm-sim has no phantom option).
+  add_executable(flex_phantom_sim flex_phantom_sim.cpp)
+  target_link_libraries(flex_phantom_sim PRIVATE carm_sim)
 endif()
 
 if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET carm-query)
@@ -19,6 +22,12 @@ if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET 
                      --work ${CMAKE_CURRENT_BINARY_DIR}/work)
     set_tests_properties(cli_e2e_${case} PROPERTIES LABELS cli TIMEOUT 60)
   endforeach()
+  if(TARGET flex_phantom_sim)  # the flex model on a bending C-arm seen through a 3-D lattice
+    add_test(NAME cli_e2e_flex_phantom
+             COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/cli_e2e.py flex_phantom
+                     --bin $<TARGET_FILE_DIR:carm-fit> --work ${CMAKE_CURRENT_BINARY_DIR}/work)
+    set_tests_properties(cli_e2e_flex_phantom PROPERTIES LABELS cli TIMEOUT 120)
+  endif()
   if(TARGET carm-xray-sim)  # image input: render (PNG, DICOM), detect, fit
     foreach(case images_m1 images_bad dicom_m1 dicom_monochrome1 dicom_missing_angle)
       add_test(NAME cli_e2e_${case}

@@ -511,5 +511,61 @@ TEST(Report, HoldsEveryFieldOfTheFit) {
   EXPECT_NE(s.find("38.9x"), std::string::npos) << s;  // 3.5 / 0.09
 }
 
+TEST(Report, FlexTermsAsAStructuredBlock) {
+  FitResult r;
+  r.model.kind = ModelKind::Flex;
+  FlexTerms& fx = r.model.flex;
+  fx.basis.kind = FlexBasisKind::Poly;
+  fx.basis.order = 1;
+  fx.basis.beta_c = -7.5;
+  fx.coef[kFlexTX] = {0.0, 1.25, -0.5};  // 1, x, y
+  fx.coef[kFlexSkew] = {0.1};
+  r.params = {{"flex.t.x[1]", 0.0, 0.0, true, "a constant pose correction"},
+              {"flex.t.x[x]", 1.25, 0.03, false, ""}};  // t.x[y], skew[1]: no rows
+  r.flex_cv = {{"m3", 0, 0.5, 0.6, false}, {"poly degree 1", 4, 0.2, 0.25, true}};
+  auto get = [](const cJSON* o, const char* k) { return cJSON_GetObjectItemCaseSensitive(o, k); };
+  const std::string text = report_json(r, ReportContext{});
+  cJSON* j = cJSON_Parse(text.c_str());
+  ASSERT_NE(j, nullptr) << text;
+  const cJSON* f = get(j, "flex");
+  ASSERT_NE(f, nullptr) << text;
+  EXPECT_STREQ(get(f, "basis")->valuestring, "poly");
+  EXPECT_EQ(get(f, "order")->valueint, 1);
+  EXPECT_DOUBLE_EQ(get(f, "beta_c")->valuedouble, -7.5);
+  EXPECT_EQ(get(f, "gravity_ref"), nullptr);  // gravity only
+  const cJSON* ch = get(f, "channels");
+  ASSERT_EQ(cJSON_GetArraySize(ch), 2);  // only the channels the model has
+  const cJSON* tx = cJSON_GetArrayItem(ch, 0);
+  EXPECT_STREQ(get(tx, "channel")->valuestring, "t.x");
+  EXPECT_STREQ(get(tx, "unit")->valuestring, "mm");
+  const cJSON* terms = get(tx, "terms");
+  ASSERT_EQ(cJSON_GetArraySize(terms), 3);
+  const cJSON* t0 = cJSON_GetArrayItem(terms, 0);
+  const cJSON* t1 = cJSON_GetArrayItem(terms, 1);
+  const cJSON* t2 = cJSON_GetArrayItem(terms, 2);
+  EXPECT_STREQ(get(t0, "term")->valuestring, "1");
+  EXPECT_TRUE(cJSON_IsTrue(get(t0, "held")));
+  EXPECT_STREQ(get(t0, "why")->valuestring, "a constant pose correction");
+  EXPECT_STREQ(get(t1, "name")->valuestring, "flex.t.x[x]");
+  EXPECT_DOUBLE_EQ(get(t1, "value")->valuedouble, 1.25);
+  EXPECT_DOUBLE_EQ(get(t1, "sigma")->valuedouble, 0.03);
+  EXPECT_TRUE(cJSON_IsFalse(get(t1, "held")));
+  EXPECT_DOUBLE_EQ(get(t2, "value")->valuedouble, -0.5);
+  EXPECT_TRUE(cJSON_IsNull(get(t2, "sigma")));  // no row in the parameter table
+  EXPECT_TRUE(cJSON_IsNull(get(t2, "held")));
+  EXPECT_STREQ(get(cJSON_GetArrayItem(ch, 1), "channel")->valuestring, "skew");
+  const cJSON* cv = get(j, "flex_cross_validation");
+  ASSERT_EQ(cJSON_GetArraySize(cv), 2);
+  EXPECT_TRUE(cJSON_IsTrue(get(cJSON_GetArrayItem(cv, 1), "chosen")));
+  cJSON_Delete(j);
+  EXPECT_NE(summary_text(r, ReportContext{}).find("flex cv    m3 0.500, poly degree 1 0.200*"),
+            std::string::npos);
+
+  r.model.kind = ModelKind::M3;  // flex tried, the rigid model kept: no block
+  cJSON* k = cJSON_Parse(report_json(r, ReportContext{}).c_str());
+  EXPECT_EQ(get(k, "flex"), nullptr);
+  cJSON_Delete(k);
+}
+
 }  // namespace
 }  // namespace carm::fit

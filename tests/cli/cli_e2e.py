@@ -503,6 +503,68 @@ def case_dicom_missing_angle(env):
                                               for v in det["views"]])
 
 
+def heldout_truth_error(env, blob, truth):
+    """Mean over the held-out views of this script's truth metric, P through carm-query."""
+    held = truth_views(truth.get("holdout", {}))
+    check(held, "the truth file has no held-out views")
+    pts = lattice(rays_centre([central_ray(as34(v["P"])) for v in truth_views(truth)]))
+    errs = [mean_error(as34(v["P"]), env.query(blob, v["alpha_deg"], v["beta_deg"], v["sid_mm"]), pts)
+            for v in held]
+    return sum(errs) / len(errs)
+
+
+def case_flex_phantom(env):
+    # carm-sim --flex --holdout with a 3-D lattice (flex_phantom_sim; carm-sim has no phantom
+    # option): the flex model must predict the bent C-arm at held-out orientations far
+    # better than the rigid M2 fitted to the same points.
+    d = env.fresh("flex_phantom")
+    run([env.exe("flex_phantom_sim"), d], expect=0)
+    ds, truth_path = os.path.join(d, "dataset.json"), os.path.join(d, "truth.json")
+    truth = load(truth_path)
+    check(truth["carm"].get("flex"), "the simulated C-arm does not bend (truth.carm.flex missing)")
+    flex, m2 = os.path.join(d, "flex.carm"), os.path.join(d, "m2.carm")
+    p = run([env.exe("carm-fit"), ds, "-o", flex, "--model", "flex", "--truth", truth_path,
+             "--no-baselines"], expect=0)
+    check("flex cv" in p.stdout, "the summary lacks the flex cv line:\n" + p.stdout)
+    run([env.exe("carm-fit"), ds, "-o", m2, "--model", "m2", "--truth", truth_path,
+         "--no-baselines", "--accept-poor-fit"], expect=0)
+    rep = load(os.path.join(d, "flex.report.json"))
+    check_report(rep)
+    check(rep["model"] == "flex", "model %r, expected flex" % rep["model"])
+    cv = rep["flex_cross_validation"]
+    chosen = [r for r in cv if r["chosen"]]
+    check(len(chosen) == 1, "flex_cross_validation has %d chosen rows: %s" % (len(chosen), cv))
+    base = cv[0]
+    check(base["candidate"] == "m2" and base["n_params"] == 0, "the first row is not the m2 base: %s" % base)
+    check(chosen[0] is not base and chosen[0]["heldout_mean_px"] < base["heldout_mean_px"],
+          "the chosen candidate %s does not beat the base %s" % (chosen[0], base))
+    # The structured flex block carries the blob's coefficients exactly.
+    twin = load(os.path.join(d, "flex.json"))["FLEX"]
+    block = rep.get("flex")
+    check(block and block["basis"] == twin["basis_kind_name"].lower() and
+          block["order"] == twin["order"], "report flex block %s vs the twin's basis" % block)
+    for ch in block["channels"]:
+        check([t["value"] for t in ch["terms"]] == twin["coef"][ch["channel"]],
+              "flex.%s: report and blob coefficients differ" % ch["channel"])
+    check(len(block["channels"]) == sum(1 for n in twin["n_coef"].values() if n > 0),
+          "the report's flex block has %d channels" % len(block["channels"]))
+    # The truth error at the held-out orientations, recomputed here through the C runtime.
+    e_flex, e_m2 = heldout_truth_error(env, flex, truth), heldout_truth_error(env, m2, truth)
+    print("held-out truth error: flex %.4f px, m2 %.4f px (ratio %.3f)" % (e_flex, e_m2, e_flex / e_m2))
+    # Measured 0.015 px against 0.53 px (ratio 0.03); the margins leave 3x room.
+    check(e_flex < 0.05, "flex at held-out views %.4f px >= 0.05 px" % e_flex)
+    check(e_flex < 0.1 * e_m2, "flex %.4f px is not below a tenth of m2's %.4f px" % (e_flex, e_m2))
+    check(abs(e_flex - rep["truth"]["heldout"]["mean_px"]) < 1e-6,
+          "carm-fit's held-out truth figure %.6f disagrees with this script's %.6f" %
+          (rep["truth"]["heldout"]["mean_px"], e_flex))
+    with open(os.path.join(d, "flex.report.svg")) as f:
+        svg = f.read()
+    check("6. Flex" in svg and svg.count('class="flex-cv-chosen"') == 1 and
+          svg.count('class="flex-cv-point"') == len(cv), "the report SVG lacks the flex section")
+    with open(os.path.join(d, "m2.report.svg")) as f:
+        check("flex-" not in f.read(), "an m2 fit's SVG has a flex section")
+
+
 CASES = {n[5:]: f for n, f in globals().items() if n.startswith("case_")}
 
 

@@ -3,7 +3,7 @@
 add_library(carm_fit_cli STATIC args.cpp report.cpp dataset_input.cpp)
 target_include_directories(carm_fit_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # report.hpp uses the calibrate.hpp types (no call): carm_calib is linked for that header.
-target_link_libraries(carm_fit_cli PUBLIC carm_calib carm_truth carm_model carm_dataset carm_util cjson
+target_link_libraries(carm_fit_cli PUBLIC carm_calib carm_truth carm_model carm_dataset carm_util carm_plot cjson
                       carm_detect_options)
 
 add_executable(carm-fit main.cpp image_input.cpp)

@@ -1,5 +1,6 @@
 #include "report.hpp"
 
+#include "plot/flex_terms.hpp"
 #include "util/json_write.hpp"
 
 #include <cjson/cJSON.h>
@@ -42,6 +43,53 @@ void axis_error(cJSON* o, const char* key, double err_deg) {
     num(o, key, err_deg);
   else
     cJSON_AddNullToObject(o, key);
+}
+
+// The flex terms as a structured block (docs/usage.md, "The report's flex fields"): the
+// basis, then per channel its coefficients by term name with the parameter table's sigma
+// and hold (null when the table has no row for the term). Values exact (%.17g).
+void flex_json(cJSON* parent, const FitResult& fit) {
+  if (fit.model.kind != ModelKind::Flex) return;
+  const FlexBasis& b = fit.model.flex.basis;
+  cJSON* o = cJSON_AddObjectToObject(parent, "flex");
+  cJSON_AddStringToObject(o, "basis", plot::flex_basis_name(b.kind));
+  cJSON_AddNumberToObject(o, "order", b.order);
+  if (b.kind == FlexBasisKind::Poly) {
+    num(o, "alpha_c", b.alpha_c);
+    num(o, "alpha_s", b.alpha_s);
+    num(o, "beta_c", b.beta_c);
+    num(o, "beta_s", b.beta_s);
+  } else {
+    cJSON_AddItemToObject(o, "gravity_ref", json::exact_array(b.gravity_ref.data(), 3));
+    cJSON_AddItemToObject(o, "gravity_axis", json::exact_array(b.gravity_axis.data(), 3));
+  }
+  cJSON* chans = cJSON_AddArrayToObject(o, "channels");
+  const std::vector<plot::FlexTermRow> rows = plot::flex_term_rows(fit);
+  cJSON* terms = nullptr;
+  int channel = -1;
+  for (const plot::FlexTermRow& r : rows) {
+    if (r.channel != channel) {
+      channel = r.channel;
+      cJSON* c = cJSON_CreateObject();
+      cJSON_AddItemToArray(chans, c);
+      cJSON_AddStringToObject(c, "channel", flex_channel_name(channel));
+      cJSON_AddStringToObject(c, "unit", plot::flex_channel_unit(channel));
+      terms = cJSON_AddArrayToObject(c, "terms");
+    }
+    cJSON* t = cJSON_CreateObject();
+    cJSON_AddItemToArray(terms, t);
+    cJSON_AddStringToObject(t, "term", r.term_name.c_str());
+    cJSON_AddStringToObject(t, "name", r.name.c_str());
+    json::add_exact(t, "value", r.value);  // as the blob's twin has it
+    if (r.in_table) {
+      num(t, "sigma", r.sigma);
+      cJSON_AddBoolToObject(t, "held", r.held);
+      if (r.held) cJSON_AddStringToObject(t, "why", r.why.c_str());
+    } else {
+      cJSON_AddNullToObject(t, "sigma");
+      cJSON_AddNullToObject(t, "held");
+    }
+  }
 }
 
 std::string fmt(const char* f, double v) {
@@ -131,6 +179,8 @@ std::string report_json(const FitResult& fit, const ReportContext& ctx) {
     num(r, "heldout_rms_px", c.heldout_rms_px);
     cJSON_AddBoolToObject(r, "chosen", c.chosen);
   });
+
+  flex_json(o, fit);
 
   json::add_object_array(o, "uncertainty", fit.uncertainty, [](cJSON* r, const UncertaintyRow& u) {
     num(r, "alpha_deg", u.alpha_deg);
