@@ -22,7 +22,8 @@ if(Python3_Interpreter_FOUND AND TARGET carm-fit AND TARGET carm-sim AND TARGET 
                      --work ${CMAKE_CURRENT_BINARY_DIR}/work)
     set_tests_properties(cli_e2e_${case} PROPERTIES LABELS cli TIMEOUT 60)
   endforeach()
-  if(TARGET flex_phantom_sim)  # the flex model on a bending C-arm seen through a 3-D lattice
+  # The flex model on a bending C-arm seen through a 3-D lattice, then the users' tools on it.
+  if(TARGET flex_phantom_sim AND TARGET carm-check AND TARGET carm-diff AND TARGET carm-export)
     add_test(NAME cli_e2e_flex_phantom
              COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/cli_e2e.py flex_phantom
                      --bin $<TARGET_FILE_DIR:carm-fit> --work ${CMAKE_CURRENT_BINARY_DIR}/work)

@@ -563,6 +563,41 @@ def case_flex_phantom(env):
           svg.count('class="flex-cv-point"') == len(cv), "the report SVG lacks the flex section")
     with open(os.path.join(d, "m2.report.svg")) as f:
         check("flex-" not in f.read(), "an m2 fit's SVG has a flex section")
+    flex_users_tools(env, d, flex, m2)
+
+
+def flex_users_tools(env, d, flex, m2):
+    """carm-check, carm-diff and carm-export on the fitted flex blob (through the runtime)."""
+    check_json = os.path.join(d, "check.json")
+    run([env.exe("carm-check"), flex, os.path.join(d, "holdout.json"), "--report", check_json,
+         "--quiet"], expect=0)
+    rep = load(check_json)
+    check(rep["model_kind"] == "flex" and rep["verdict"] == "pass",
+          "carm-check: kind %r, verdict %r" % (rep["model_kind"], rep["verdict"]))
+    # The held-out views' residuals are the noise (0.1 px): measured 0.143 px rms.
+    check(rep["overall"]["rms_px"] < 0.2, "carm-check rms %.3f px" % rep["overall"]["rms_px"])
+    diff_json = os.path.join(d, "diff.json")
+    run([env.exe("carm-diff"), flex, m2, "--report", diff_json, "--quiet"], expect=0)
+    rep = load(diff_json)
+    check((rep["a_kind"], rep["b_kind"]) == ("flex", "m2"), "carm-diff kinds %r, %r" %
+          (rep["a_kind"], rep["b_kind"]))
+    # csv keeps the full matrix: equal to carm-query's, skew and aspect included.
+    csv = os.path.join(d, "sweep.csv")
+    run([env.exe("carm-export"), flex, "--format", "csv", "--grid", "alpha=-20:20:20,beta=10,sid=1000",
+         "-o", csv], expect=0)
+    with open(csv) as f:
+        rows = [line.rstrip("\n").split(",") for line in f][1:]
+    check(len(rows) == 3, "carm-export csv: %d rows" % len(rows))
+    for r in rows:
+        P = env.query(flex, r[0], r[1], r[2])
+        got = [float(x) for x in r[3:15]]
+        check(max(abs(g - w) for g, w in zip(got, sum(P, []))) < 1e-9 * max(abs(w) for w in sum(P, [])),
+              "carm-export csv P differs from carm-query's at %s" % r[:3])
+    # RTK's nine numbers hold no skew or aspect: the fitted flex camera is refused, by view.
+    p = run([env.exe("carm-export"), flex, "--format", "rtk", "--grid", "alpha=0,beta=0,sid=1000",
+             "-o", os.path.join(d, "sweep.xml")], expect=1)
+    check("skew" in p.stderr and "csv" in p.stderr, "carm-export rtk refusal:\n" + p.stderr)
+    check(not os.path.exists(os.path.join(d, "sweep.xml")), "a refused rtk export left a file")
 
 
 CASES = {n[5:]: f for n, f in globals().items() if n.startswith("case_")}

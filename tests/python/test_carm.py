@@ -32,7 +32,32 @@ needs_query = pytest.mark.skipif(not QUERY or not os.path.exists(QUERY),
                                  reason="CARM_QUERY (the carm-query executable) not set")
 
 
+FLEX_BLOBS = sorted((GOLDEN.parent / "v1.1").glob("flex_*.carm"))
+
+
+@needs_query
+@pytest.mark.parametrize("blob", FLEX_BLOBS, ids=lambda p: p.stem)
+def test_flex_blobs_kind_and_full_intrinsics_match_carm_query(blob):
+    # Blob 1.1's flex kind: K carries the aspect and skew terms, as the C runtime returns them.
+    try:
+        model = carm.Model(blob)
+    except carm.LoadError as e:  # an extension built before blob 1.1
+        pytest.fail(f"{e}: the installed carm package predates blob 1.1; rerun tools/setup")
+    assert model.info()["kind_name"] == "flex"
+    rows = readouts(model)
+    expected = run_query(blob, rows)
+    non_square = 0
+    for want, (a, b, s) in zip(expected, rows):
+        if want["status"] != "ok":
+            continue
+        pose = model.eval(a, b, s)
+        assert close(pose.K, want["K"]) and close(pose.P, want["P"]), (a, b, s)
+        non_square += abs(pose.K[1, 1] / pose.K[0, 0] - 1) > 1e-9 or abs(pose.K[0, 1]) > 1e-9
+    assert non_square > 0, "no read-out shows the flex model's aspect or skew"
+
+
 def test_golden_blobs_present():
+    assert FLEX_BLOBS, f"flex golden blobs missing in {GOLDEN.parent / 'v1.1'}"
     assert len(BLOBS) == 5, f"golden blobs missing in {GOLDEN}"
 
 

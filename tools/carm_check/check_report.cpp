@@ -102,6 +102,7 @@ std::string check_report_json(const CheckResult& r, const CheckContext& ctx) {
   cJSON_AddNumberToObject(o, "version", 1);
   cJSON_AddStringToObject(o, "tool", ctx.tool_version.c_str());
   cJSON_AddStringToObject(o, "model", ctx.model_path.c_str());
+  cJSON_AddStringToObject(o, "model_kind", ctx.model_kind.c_str());
   cJSON_AddStringToObject(o, "input", ctx.input_path.c_str());
   cJSON_AddStringToObject(o, "verdict", verdict_name(r.verdict));
   cJSON_AddStringToObject(o, "verdict_reason", r.verdict_reason.c_str());

@@ -10,6 +10,7 @@ namespace carm::fit {
 
 struct CheckContext {
   std::string model_path, input_path, tool_version;
+  std::string model_kind;  // ModelFile::kind_name()
   CheckThresholds limits;
   double pixel_pitch_mm = 0;  // the model's
 };

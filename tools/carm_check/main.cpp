@@ -159,6 +159,7 @@ int run(const Options& o, OutputSet& out) {
   const CheckResult r = run_check(model, data, o.limits, static_cast<std::size_t>(o.min_points));
   CheckContext ctx;
   ctx.model_path = o.model;
+  ctx.model_kind = model.kind_name();
   ctx.input_path = o.input;
   ctx.tool_version = kVersion;
   ctx.limits = o.limits;

@@ -36,6 +36,8 @@ class ModelFile {
 
   const std::string& path() const { return path_; }
   const carm_info& info() const { return info_; }
+  // The model kind as the fitter names it: "m1" .. "per-view", "flex".
+  const char* kind_name() const { return model_kind_name(static_cast<ModelKind>(info_.kind)); }
 
   // The view at a console read-out. Returns the runtime's status; `out` is written on
   // CARM_OK only (e.g. CARM_ERR_SID_NOT_CALIBRATED for a fixed-focal model at another SID).

@@ -78,6 +78,8 @@ std::string diff_report_json(const ModelDiff& d, const std::string& a_path,
   cJSON_AddStringToObject(o, "tool", tool_version.c_str());
   cJSON_AddStringToObject(o, "a", a_path.c_str());
   cJSON_AddStringToObject(o, "b", b_path.c_str());
+  cJSON_AddStringToObject(o, "a_kind", d.a_kind.c_str());
+  cJSON_AddStringToObject(o, "b_kind", d.b_kind.c_str());
   cJSON_AddStringToObject(o, "metric", kMetric);
   cJSON* dom = cJSON_AddObjectToObject(o, "common_domain");
   num(dom, "alpha_min_deg", d.alpha_min_deg);

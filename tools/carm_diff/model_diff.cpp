@@ -48,6 +48,8 @@ ModelDiff diff_models(const ModelFile& a, const ModelFile& b, const DiffOptions&
                       " px, " + b.path() + " is " + std::to_string(ib.image_width) + " x " +
                       std::to_string(ib.image_height) + " px; pixel differences need one detector");
   ModelDiff d;
+  d.a_kind = a.kind_name();
+  d.b_kind = b.kind_name();
   common_range("alpha", "deg", ia.alpha_min_deg, ia.alpha_max_deg, ib.alpha_min_deg,
                ib.alpha_max_deg, a, b, &d.alpha_min_deg, &d.alpha_max_deg);
   common_range("beta", "deg", ia.beta_min_deg, ia.beta_max_deg, ib.beta_min_deg,

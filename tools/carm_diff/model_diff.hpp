@@ -44,6 +44,7 @@ struct DiffSheet {
 struct ModelDiff {
   double alpha_min_deg = 0, alpha_max_deg = 0, beta_min_deg = 0, beta_max_deg = 0;
   double sid_min_mm = 0, sid_max_mm = 0;  // the common domain
+  std::string a_kind, b_kind;             // ModelFile::kind_name()
   Vec3 isocentre = Vec3::Zero();          // A's, A's world
   bool aligned = false;
   RigidPose a_to_b;          // A's world -> B's world (identity when not aligned)

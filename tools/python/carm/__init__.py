@@ -98,7 +98,7 @@ class Pose:
         self.width = width
         self.height = height
 
-    K = property(lambda self: self._raw.K, doc="3x3 intrinsics [[f, 0, u0], [0, f, v0], [0, 0, 1]], px")
+    K = property(lambda self: self._raw.K, doc="3x3 intrinsics [[fx, s, u0], [0, fy, v0], [0, 0, 1]], px; fx = fy, s = 0 but for flex models")
     R = property(lambda self: self._raw.R, doc="3x3 world -> camera rotation")
     t = property(lambda self: self._raw.t, doc="world -> camera translation, mm")
     P = property(lambda self: self._raw.P, doc="3x4 K [R | t], world mm -> homogeneous px")
