@@ -5,6 +5,7 @@
 #pragma once
 
 #include "calib/calibrate.hpp"
+#include "model/model.hpp"  // FlexTerms, flex_channel_name
 
 #include <string>
 #include <vector>
