@@ -488,14 +488,24 @@ std::vector<PerViewCamera> FitContext::per_view_fits(const Fit& base, std::vecto
     f.data.views.push_back(one);
     f.cfg.focal = FocalKind::Fixed;
     f.cfg.pp_per_view = true;
-    const Mat4 T = T_w_cam(base.state.kin, v.alpha_deg, v.beta_deg);
+    // The model's camera at the view, flex correction included; a flex model's aspect and
+    // skew are held at the model's values as its focal length is (constant flex terms).
+    const FlexValues fv = bp.flex_values(static_cast<int>(j));
+    const Mat4 T = T_w_cam(base.state.kin, v.alpha_deg, v.beta_deg) * rigid(exp_so3(fv.rot), fv.t);
     f.state.kin.E0_R = T.topLeftCorner<3, 3>();
     f.state.kin.E0_t = T.topRightCorner<3, 1>();
     f.state.kin.Eac = Mat3::Identity();
-    f.state.f = bp.focal(v);
+    f.state.f = bp.focal(v) * (1.0 + fv.focal);
     f.state.pp = {bp.principal_point(static_cast<int>(j))};
+    if (base.cfg.has_flex()) {
+      f.cfg.flex_basis.kind = FlexBasisKind::Poly;
+      f.cfg.flex_basis.order = 0;
+      f.cfg.flex_terms[kFlexAspect] = f.cfg.flex_terms[kFlexSkew] = 1;
+      f.state.flex[kFlexAspect] = {fv.aspect};
+      f.state.flex[kFlexSkew] = {fv.skew};
+    }
     f.active.assign(base.active.begin() + v.begin, base.active.begin() + v.end);
-    robust_fit(&f, {{}}, {"r", "a", "p", "Eac", "f"}, "per-view", false);
+    robust_fit(&f, {{}}, {"r", "a", "p", "Eac", "f", "flex"}, "per-view", false);
     for (int i = 0; i < one.end; ++i) (*active)[v.begin + i] = f.active[i];
     PerViewCamera c;
     c.f = f.state.f;
@@ -503,6 +513,8 @@ std::vector<PerViewCamera> FitContext::per_view_fits(const Fit& base, std::vecto
     c.v0 = f.state.pp[0].y();
     c.R = f.state.kin.E0_R.transpose();
     c.t = -c.R * f.state.kin.E0_t;
+    c.aspect = fv.aspect;
+    c.skew = fv.skew;
     cams.push_back(c);
   }
   return cams;

@@ -21,7 +21,7 @@ ViewRange view_range(const ChainData& d) {
 
 Mat34 camera_matrix(const PerViewCamera& c) {
   Mat3 K;
-  K << c.f, 0, c.u0, 0, c.f, c.v0, 0, 0, 1;
+  K << c.f, c.skew, c.u0, 0, c.f * (1.0 + c.aspect), c.v0, 0, 0, 1;
   Mat34 P;
   P.leftCols<3>() = K * c.R;
   P.col(3) = K * c.t;

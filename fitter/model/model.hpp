@@ -105,6 +105,9 @@ struct Domain {
 // One row of a PER_VIEW model: the view's own K and E.
 struct PerViewCamera {
   double f = 0.0, u0 = 0.0, v0 = 0.0;
+  // K = [[f, skew, u0], [0, f (1 + aspect), v0], [0, 0, 1]]: a flex model's K at the view,
+  // held in the fitter's per-view baseline; 0 otherwise (a PER_VIEW blob has neither).
+  double aspect = 0.0, skew = 0.0;
   Mat3 R = Mat3::Identity();  // world -> camera
   Vec3 t = Vec3::Zero();
 };
