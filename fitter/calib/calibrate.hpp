@@ -8,6 +8,8 @@
 #include "dataset/tolerances.hpp"
 #include "model/model.hpp"
 
+#include <array>
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -36,6 +38,9 @@ struct FitOptions {
   // the detection noise), and the physics checks' findings, as notes instead of throwing
   // QualityGateError / FitError (carm-fit --accept-poor-fit).
   bool accept_poor_fit = false;
+  // Provenance the blob's META records (the fitter cannot compute it from the Dataset): the
+  // SHA-256 of the input the dataset came from (all zero: unknown).
+  std::array<std::uint8_t, 32> dataset_sha256{};
   // Progress: a stage name and a fraction in [0, 1]; may be empty.
   std::function<void(const std::string& stage, double fraction)> progress;
 

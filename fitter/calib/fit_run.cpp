@@ -297,6 +297,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   meta.n_points = static_cast<std::uint32_t>(res->n_points);
   meta.n_rejected = static_cast<std::uint32_t>(res->rejected.size());
   meta.seed = opt_.seed;
+  meta.dataset_sha256 = opt_.dataset_sha256;
 
   refuse_implausible(kind, *res);
   if (!res->rejected.empty())

@@ -14,7 +14,7 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
   const ChainState& s = p.state();
   Model m;
   m.kind = kind;
-  m.flags = 0;
+  m.flags = data.dewarped ? 1u : 0u;  // MODL bit 0: the points were dewarped before the fit
   if (data.width > 0) m.image_width = static_cast<std::uint32_t>(data.width);
   if (data.height > 0) m.image_height = static_cast<std::uint32_t>(data.height);
   m.kin = s.kin;
@@ -74,8 +74,8 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
     m.focal_kind = FocalKind::Fixed;
   }
   m.meta.created_unix_s = static_cast<std::int64_t>(std::time(nullptr));
-  m.meta.device = data.device;
-  m.meta.phantom = data.phantom_name;
+  m.meta.device = data.device.substr(0, 255);  // META's string limit (docs/blob-format.md)
+  m.meta.phantom = data.phantom_name.substr(0, 255);
   m.meta.fitter_version = "carm-fit " CARM_FITTER_VERSION;
   return m;
 }

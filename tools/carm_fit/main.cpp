@@ -199,6 +199,7 @@ int run(const CliOptions& cli, OutputSet& out) {
   opt.seed = cli.seed;
   opt.accept_poor_fit = cli.accept_poor_fit;
   opt.flex_auto = cli.flex_auto;
+  opt.dataset_sha256 = digest;
   opt.flex_basis = cli.flex_basis;
   try {
     opt.validate();
@@ -246,15 +247,8 @@ int run(const CliOptions& cli, OutputSet& out) {
                                   resolve_jobs(cli.detect.jobs));
   }
 
-  // Provenance the engine does not know.
-  Model& m = fit.model;
-  m.meta.created_unix_s = static_cast<std::int64_t>(std::time(nullptr));
-  m.meta.dataset_sha256 = digest;
-  m.meta.seed = cli.seed;
-  m.meta.fitter_version = kFitterVersion;
-  if (m.meta.device.empty()) m.meta.device = data.device.substr(0, 255);
-  if (m.meta.phantom.empty()) m.meta.phantom = data.phantom_name.substr(0, 255);
-  if (data.dewarped) m.flags |= 1u;  // MODL bit 0: the points were dewarped before the fit
+  // calibrate() wrote the flags and the provenance (FitOptions::dataset_sha256 included).
+  const Model& m = fit.model;
 
   ctx.total_seconds = seconds_since(t0);
   const std::string report = report_json(fit, ctx);
