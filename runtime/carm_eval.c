@@ -162,23 +162,31 @@ static void flex_basis(const carm_model *m, carm_real alpha_deg, carm_real beta_
   }
 }
 
-/* FLEX: the channels at (alpha, beta), then T_w_cam <- T_w_cam [Exp(rot) | t] applied to the
- * chain's camera -> world rotation Rwc and source c_w; *focal, *aspect, *skew out. */
-static void flex_correct(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
-                         carm_real sa, carm_real ca, carm_real sb, carm_real cb, carm_real Rwc[9],
-                         carm_real c_w[3], carm_real *focal, carm_real *aspect, carm_real *skew) {
-  carm_real b[CARM_MAX_FLEX_TERMS], v[CARM_FLEX_CHANNELS], Rf[9], R0[9];
-  carm_real th2, A, B;
+/* FLEX: the lanes at (alpha, beta): the nine channels, then u0, v0 when fused_pp. One pass
+ * over the terms updates all twelve lanes (term-major coefficients; a fixed-width body the
+ * compiler vectorises), in the same order of summation as one dot product per channel. */
+static void flex_lanes(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                       carm_real sa, carm_real ca, carm_real sb, carm_real cb,
+                       carm_real v[CARM__FLEX_LANES]) {
+  carm_real b[CARM_MAX_FLEX_TERMS];
   const uint32_t n = m->table.flex.n_terms;
   uint32_t j;
-  int ch, i;
+  int c;
   flex_basis(m, alpha_deg, beta_deg, sa, ca, sb, cb, b);
-  for (ch = 0; ch < CARM_FLEX_CHANNELS; ++ch) {
-    const carm_real *cf = m->table.flex.coef[ch];
-    carm_real acc = 0;
-    for (j = 0; j < n; ++j) acc += cf[j] * b[j];
-    v[ch] = acc;
+  for (c = 0; c < CARM__FLEX_LANES; ++c) v[c] = 0;
+  for (j = 0; j < n; ++j) {
+    const carm_real *cf = m->table.flex.coef[j], bj = b[j];
+    for (c = 0; c < CARM__FLEX_LANES; ++c) v[c] += cf[c] * bj;
   }
+}
+
+/* FLEX: T_w_cam <- T_w_cam [Exp(rot) | t] applied to the chain's camera -> world rotation
+ * Rwc and source c_w, from the channels v (flex_lanes). */
+static void flex_correct(const carm_real v[CARM__FLEX_LANES], carm_real Rwc[9],
+                         carm_real c_w[3]) {
+  carm_real Rf[9], R0[9];
+  carm_real th2, A, B;
+  int i;
   /* Exp(w) = I + A [w]x + B [w]x^2, A = sin(th) / th, B = (1 - cos(th)) / th^2: a series at
    * small angles; above, from the half angle (1 - cos th = 2 sin^2(th / 2)) */
   th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
@@ -213,9 +221,6 @@ static void flex_correct(const carm_model *m, carm_real alpha_deg, carm_real bet
     Rwc[3 * i + 1] = r[0] * Rf[1] + r[1] * Rf[4] + r[2] * Rf[7];
     Rwc[3 * i + 2] = r[0] * Rf[2] + r[1] * Rf[5] + r[2] * Rf[8];
   }
-  *focal = v[6];
-  *aspect = v[7];
-  *skew = v[8];
 }
 
 /* 1 when every value the pose can get from the model is finite (the slow, exact check). */
@@ -312,7 +317,7 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
                               carm_real cb, carm_pose *out) {
   carm_real Rwc[9], c_w[3], t[3]; /* Rwc = R^T: camera -> world */
   carm_real f, u0, v0, z;
-  carm_real focal = 0, aspect = 0, skew = 0; /* FLEX only */
+  carm_real focal = 0, aspect = 0, skew = 0, lanes[CARM__FLEX_LANES]; /* FLEX only */
   carm_real centre[3];
   uint32_t flags = 0;
   int i;
@@ -351,13 +356,23 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
       v0 = m->table.m1.pp[j][1];
       if (dist > m->angle_tol) flags |= CARM_FLAG_NOT_CALIBRATED_VIEW;
     } else {
-      const carm_real x = (alpha_deg - m->alpha_c) * m->inv_alpha_s;
-      const carm_real y = (beta_deg - m->beta_c) * m->inv_beta_s;
-      eval_pp(m, x, y, &u0, &v0);
+      if (m->kind == CARM_KIND_FLEX) flex_lanes(m, alpha_deg, beta_deg, sa, ca, sb, cb, lanes);
+      if (m->kind == CARM_KIND_FLEX && m->table.flex.fused_pp) {
+        u0 = lanes[CARM_FLEX_CHANNELS];
+        v0 = lanes[CARM_FLEX_CHANNELS + 1];
+      } else {
+        const carm_real x = (alpha_deg - m->alpha_c) * m->inv_alpha_s;
+        const carm_real y = (beta_deg - m->beta_c) * m->inv_beta_s;
+        eval_pp(m, x, y, &u0, &v0);
+      }
     }
     chain(m, sa, ca, sb, cb, Rwc, c_w);
-    if (m->kind == CARM_KIND_FLEX)
-      flex_correct(m, alpha_deg, beta_deg, sa, ca, sb, cb, Rwc, c_w, &focal, &aspect, &skew);
+    if (m->kind == CARM_KIND_FLEX) {
+      flex_correct(lanes, Rwc, c_w);
+      focal = lanes[6];
+      aspect = lanes[7];
+      skew = lanes[8];
+    }
     /* t = -R c_w with R = Rwc^T: column j of Rwc dotted with c_w */
     t[0] = -(Rwc[0] * c_w[0] + Rwc[3] * c_w[1] + Rwc[6] * c_w[2]);
     t[1] = -(Rwc[1] * c_w[0] + Rwc[4] * c_w[1] + Rwc[7] * c_w[2]);

@@ -451,6 +451,30 @@ static carm_status load_ppol(const loader *l, carm_model *m) {
   return CARM_OK;
 }
 
+/* When FLEX's POLY basis holds PPOL's monomials (the same normalisation, deg_pp <= order),
+ * u0 and v0 become lanes 9 and 10 of the flex sums, so that eval computes the monomials
+ * once and skips PPOL's Horner pass. PPOL (loaded before FLEX) is read back from cuv: the
+ * coefficient of x^k y^i sits in the row of y^i, (deg_pp - i)(deg_pp - i + 1) / 2 entries
+ * in, at deg_pp - i - k (load_poly's layout). */
+static void fuse_ppol_into_flex(carm_model *m) {
+  const int deg = (int)m->deg_pp;
+  const uint32_t n_pp = (m->deg_pp + 1) * (m->deg_pp + 2) / 2;
+  int n, i;
+  if (m->table.flex.basis != 1 || m->table.flex.order < m->deg_pp ||
+      m->table.flex.alpha_c != m->alpha_c || m->table.flex.inv_alpha_s != m->inv_alpha_s ||
+      m->table.flex.beta_c != m->beta_c || m->table.flex.inv_beta_s != m->inv_beta_s)
+    return;
+  for (n = 0; n <= deg; ++n)
+    for (i = 0; i <= n; ++i) {
+      const int k = n - i, row = (deg - i) * (deg - i + 1) / 2;
+      const carm_real *uv = m->cuv[row + deg - i - k];
+      m->table.flex.coef[n * (n + 1) / 2 + i][CARM_FLEX_CHANNELS] = uv[0];
+      m->table.flex.coef[n * (n + 1) / 2 + i][CARM_FLEX_CHANNELS + 1] = uv[1];
+    }
+  if (m->table.flex.n_terms < n_pp) m->table.flex.n_terms = n_pp;
+  m->table.flex.fused_pp = 1;
+}
+
 /* FLEX (1.1), in the order of docs/blob-format.md 3.8: sizes and counts, then the values.
  * The coefficients go to m->table.flex zero-padded to the largest count, and the gravity
  * vectors are split for the alpha rotation, so that eval has no per-channel loop bounds. */
@@ -494,7 +518,7 @@ static carm_status load_flex(const loader *l, carm_model *m) {
     for (j = 0; j < CARM_MAX_FLEX_TERMS; ++j) {
       double v = 0.0;
       if (j < n_coef[ch]) TRY(read_f64(l, &c, ANY, &v));
-      m->table.flex.coef[ch][j] = (carm_real)v;
+      m->table.flex.coef[j][ch] = (carm_real)v;
     }
   m->table.flex.basis = basis;
   m->table.flex.order = order;
@@ -503,6 +527,7 @@ static carm_status load_flex(const loader *l, carm_model *m) {
   m->table.flex.inv_alpha_s = (carm_real)(1.0 / norm[1]);
   m->table.flex.beta_c = (carm_real)norm[2];
   m->table.flex.inv_beta_s = (carm_real)(1.0 / norm[3]);
+  fuse_ppol_into_flex(m);
   /* Rot(a, alpha)^T g = (a.g) a + cos(alpha) (g - (a.g) a) + sin(alpha) (g x a) */
   ag = a[0] * g[0] + a[1] * g[1] + a[2] * g[2];
   for (i = 0; i < 3; ++i) {

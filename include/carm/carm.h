@@ -95,6 +95,7 @@ typedef double carm_real;
 #define CARM_MAX_POLY_TERMS 28    /* (6 + 1)(6 + 2) / 2 */
 #define CARM_FLEX_CHANNELS 9      /* rot.x .. rot.z, t.x .. t.z, focal, aspect, skew */
 #define CARM_MAX_FLEX_TERMS 28    /* POLY of order 6 (GRAVITY has at most 9) */
+#define CARM__FLEX_LANES 12       /* private: the 9 channels, u0, v0, a zero pad */
 
 /* Attributes; they vanish on compilers that lack them. Define CARM_NO_ATTRIBUTES to drop
  * them all (tests that pass NULL on purpose do so). */
@@ -213,10 +214,12 @@ typedef struct carm_model {
     } pv;
     struct {
       uint32_t basis, order; /* 1 POLY, 2 GRAVITY; the basis order */
-      uint32_t n_terms;      /* basis terms evaluated: the largest channel count */
-      uint32_t reserved;
-      /* channel c's coefficients of basis terms 0 .. n_terms - 1, zero past its own count */
-      carm_real coef[CARM_FLEX_CHANNELS][CARM_MAX_FLEX_TERMS];
+      uint32_t n_terms;      /* basis terms evaluated: the largest count of a lane */
+      uint32_t fused_pp;     /* 1: lanes 9, 10 are PPOL's u0, v0 (the same monomials) */
+      /* term-major, so that one pass over the terms updates every lane: coef[j][c] is
+       * channel c's coefficient of basis term j, zero past its own count; lanes 9, 10 the
+       * u0, v0 coefficients when fused_pp, else zero; lane 11 zero (pads to 12) */
+      carm_real coef[CARM_MAX_FLEX_TERMS][CARM__FLEX_LANES];
       carm_real alpha_c, inv_alpha_s, beta_c, inv_beta_s; /* POLY */
       /* GRAVITY: Rot(axis, alpha)^T g_ref = ga + cos(alpha) gb + sin(alpha) gc */
       carm_real ga[3], gb[3], gc[3];
