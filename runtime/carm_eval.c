@@ -123,60 +123,73 @@ static void chain(const carm_model *m, carm_real sa, carm_real ca, carm_real sb,
   chain_row(E + 6, G, B1, B2, m->p[0], d1, d2, m->q[2], Rwc + 6, c_w + 2);
 }
 
-/* FLEX: the basis terms 0 .. n_terms - 1 at (alpha, beta) into b (docs/blob-format.md
- * 3.8). POLY: the monomials x^(n-k) y^k in PPOL's order, from tables of powers. GRAVITY: the
+/* FLEX POLY: the monomials x^(n-k) y^k of docs/blob-format.md 3.8 (PPOL's order), terms
+ * 0 .. n_terms - 1 at (alpha, beta) into b, from tables of powers; b[0] = 1. */
+static void flex_poly_basis(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+                            carm_real b[CARM_MAX_FLEX_TERMS]) {
+  const uint32_t n = m->table.flex.n_terms, order = m->table.flex.order;
+  const carm_real x = (alpha_deg - m->table.flex.alpha_c) * m->table.flex.inv_alpha_s;
+  const carm_real y = (beta_deg - m->table.flex.beta_c) * m->table.flex.inv_beta_s;
+  carm_real xp[CARM_MAX_POLY_DEGREE + 1], yp[CARM_MAX_POLY_DEGREE + 1];
+  uint32_t deg, k, j = 0;
+  xp[0] = yp[0] = 1;
+  for (deg = 1; deg <= order; ++deg) {
+    xp[deg] = xp[deg - 1] * x;
+    yp[deg] = yp[deg - 1] * y;
+  }
+  for (deg = 0; j < n; ++deg)
+    for (k = 0; k <= deg && j < n; ++k, ++j) b[j] = xp[deg - k] * yp[k];
+}
+
+/* v[0 .. width - 1] += bj cf[0 .. width - 1]. Inline and called with a constant width, so
+ * that it becomes a few vector multiply-adds. width 10: the nine channels and a pad lane
+ * (five SSE2 pairs, not six: the sums are bound by the multiply-add throughput). */
+static inline void lanes_add(carm_real v[CARM__FLEX_LANES], const carm_real cf[CARM__FLEX_LANES],
+                             carm_real bj, int width) {
+  int c;
+  for (c = 0; c < width; ++c) v[c] += cf[c] * bj;
+}
+
+/* FLEX: the lanes at (alpha, beta): the nine channels, then u0, v0 when fused_pp (lanes
+ * 9 .. 11 not summed otherwise). One pass over the terms updates every lane (term-major
+ * coefficients), summed in term order as one dot product per channel would be. The lanes
+ * start from term 0's coefficients (its basis value is 1 in both bases): zeroing them
+ * first compiles to a memset (rep stos on x86-64, tens of cycles to start). GRAVITY: the
  * unit gravity direction in the source-motion frame, g = Rx(beta)^T Rot(axis, alpha)^T g_ref,
- * from the sines and cosines carm_eval already has. */
-static void flex_basis(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
+ * from the sines and cosines carm_eval already has, its terms kept in registers (they wait
+ * for the sines, so they are on the critical path; POLY's basis depends only on the angles
+ * and is ready early). */
+static void flex_lanes(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
                        carm_real sa, carm_real ca, carm_real sb, carm_real cb,
-                       carm_real b[CARM_MAX_FLEX_TERMS]) {
+                       carm_real v[CARM__FLEX_LANES]) {
+  const carm_real(*coef)[CARM__FLEX_LANES] = m->table.flex.coef;
   const uint32_t n = m->table.flex.n_terms;
+  int c;
+  for (c = 0; c < CARM__FLEX_LANES; ++c) v[c] = coef[0][c];
   if (m->table.flex.basis == 1) {
-    const carm_real x = (alpha_deg - m->table.flex.alpha_c) * m->table.flex.inv_alpha_s;
-    const carm_real y = (beta_deg - m->table.flex.beta_c) * m->table.flex.inv_beta_s;
-    carm_real xp[CARM_MAX_POLY_DEGREE + 1], yp[CARM_MAX_POLY_DEGREE + 1];
-    uint32_t deg, k, j = 0;
-    const uint32_t order = m->table.flex.order;
-    xp[0] = yp[0] = 1;
-    for (deg = 1; deg <= order; ++deg) {
-      xp[deg] = xp[deg - 1] * x;
-      yp[deg] = yp[deg - 1] * y;
-    }
-    for (deg = 0; j < n; ++deg)
-      for (k = 0; k <= deg && j < n; ++k, ++j) b[j] = xp[deg - k] * yp[k];
-  } else {
+    carm_real b[CARM_MAX_FLEX_TERMS];
+    uint32_t j;
+    flex_poly_basis(m, alpha_deg, beta_deg, b);
+    if (m->table.flex.fused_pp)
+      for (j = 1; j < n; ++j) lanes_add(v, coef[j], b[j], CARM__FLEX_LANES);
+    else
+      for (j = 1; j < n; ++j) lanes_add(v, coef[j], b[j], 10);
+  } else if (n > 1) { /* GRAVITY of order 1 or 2: 4 or 9 terms (zero past the counts) */
     const carm_real *ga = m->table.flex.ga, *gb = m->table.flex.gb, *gc = m->table.flex.gc;
     const carm_real g0 = ga[0] + ca * gb[0] + sa * gc[0];
     const carm_real g1 = ga[1] + ca * gb[1] + sa * gc[1];
     const carm_real g2 = ga[2] + ca * gb[2] + sa * gc[2];
     const carm_real gx = g0, gy = cb * g1 + sb * g2, gz = cb * g2 - sb * g1;
-    b[0] = 1;
-    b[1] = gx;
-    b[2] = gy;
-    b[3] = gz;
-    b[4] = gx * gx;
-    b[5] = gy * gy;
-    b[6] = gx * gy;
-    b[7] = gx * gz;
-    b[8] = gy * gz;
-  }
-}
-
-/* FLEX: the lanes at (alpha, beta): the nine channels, then u0, v0 when fused_pp. One pass
- * over the terms updates all twelve lanes (term-major coefficients; a fixed-width body the
- * compiler vectorises), in the same order of summation as one dot product per channel. */
-static void flex_lanes(const carm_model *m, carm_real alpha_deg, carm_real beta_deg,
-                       carm_real sa, carm_real ca, carm_real sb, carm_real cb,
-                       carm_real v[CARM__FLEX_LANES]) {
-  carm_real b[CARM_MAX_FLEX_TERMS];
-  const uint32_t n = m->table.flex.n_terms;
-  uint32_t j;
-  int c;
-  flex_basis(m, alpha_deg, beta_deg, sa, ca, sb, cb, b);
-  for (c = 0; c < CARM__FLEX_LANES; ++c) v[c] = 0;
-  for (j = 0; j < n; ++j) {
-    const carm_real *cf = m->table.flex.coef[j], bj = b[j];
-    for (c = 0; c < CARM__FLEX_LANES; ++c) v[c] += cf[c] * bj;
+    lanes_add(v, coef[1], gx, 10);
+    lanes_add(v, coef[2], gy, 10);
+    lanes_add(v, coef[3], gz, 10);
+    if (n > 4) {
+      lanes_add(v, coef[4], gx * gx, 10);
+      lanes_add(v, coef[5], gy * gy, 10);
+      lanes_add(v, coef[6], gx * gy, 10);
+      lanes_add(v, coef[7], gx * gz, 10);
+      lanes_add(v, coef[8], gy * gz, 10);
+    }
   }
 }
 
@@ -184,17 +197,29 @@ static void flex_lanes(const carm_model *m, carm_real alpha_deg, carm_real beta_
  * Rwc and source c_w, from the channels v (flex_lanes). */
 static void flex_correct(const carm_real v[CARM__FLEX_LANES], carm_real Rwc[9],
                          carm_real c_w[3]) {
-  carm_real Rf[9], R0[9];
-  carm_real th2, A, B;
+  carm_real th2, A, B, s;
   int i;
-  /* Exp(w) = I + A [w]x + B [w]x^2, A = sin(th) / th, B = (1 - cos(th)) / th^2: a series at
-   * small angles; above, from the half angle (1 - cos th = 2 sin^2(th / 2)) */
+  /* Exp(w) = I + A [w]x + B [w]x^2, A = sin(th) / th, B = (1 - cos(th)) / th^2: series at
+   * small angles, in th2 with the reciprocal factorials as constants (multiplications
+   * only: a chain of divisions by 6, 20, ... was the longest latency of the evaluation);
+   * above, from the half angle (1 - cos th = 2 sin^2(th / 2)) */
   th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-  if (th2 <= (carm_real)0.01) {
-    /* |th| <= 0.1 rad (flex rotations are ~1e-3): the series through th^8, whose first
-     * omitted terms (th^10 / 11!, th^10 / 12!) are below 3e-18, under a double's rounding */
-    A = 1 - th2 / 6 * (1 - th2 / 20 * (1 - th2 / 42 * (1 - th2 / 72)));
-    B = (carm_real)0.5 * (1 - th2 / 12 * (1 - th2 / 30 * (1 - th2 / 56 * (1 - th2 / 90))));
+  if (th2 <= (carm_real)1e-4) {
+    /* |th| <= 0.01 rad (flex rotations are ~1e-3): through th^4; the first omitted terms,
+     * th^6 / 7! and th^6 / 8!, are below 2e-16 and 2.5e-17, under A's and B's rounding */
+    const carm_real th4 = th2 * th2;
+    A = (1 - th2 * (carm_real)(1.0 / 6)) + th4 * (carm_real)(1.0 / 120);
+    B = ((carm_real)0.5 - th2 * (carm_real)(1.0 / 24)) + th4 * (carm_real)(1.0 / 720);
+  } else if (th2 <= (carm_real)0.01) {
+    /* |th| <= 0.1 rad: through th^8; the first omitted terms (th^10 / 11!, th^10 / 12!)
+     * are below 3e-18 */
+    A = 1 + th2 * ((carm_real)(-1.0 / 6) +
+                   th2 * ((carm_real)(1.0 / 120) +
+                          th2 * ((carm_real)(-1.0 / 5040) + th2 * (carm_real)(1.0 / 362880))));
+    B = (carm_real)0.5 +
+        th2 * ((carm_real)(-1.0 / 24) +
+               th2 * ((carm_real)(1.0 / 720) +
+                      th2 * ((carm_real)(-1.0 / 40320) + th2 * (carm_real)(1.0 / 3628800))));
   } else {
     const carm_real th = CARM__SQRT(th2);
     carm_real sh, chh;
@@ -202,24 +227,18 @@ static void flex_correct(const carm_real v[CARM__FLEX_LANES], carm_real Rwc[9],
     A = 2 * sh * chh / th;
     B = 2 * (sh / th) * (sh / th);
   }
-  /* B [w]x^2 = B (w w^T - th2 I) */
-  for (i = 0; i < 9; ++i) Rf[i] = B * v[i / 3] * v[i % 3];
-  Rf[0] += 1 - B * th2;
-  Rf[4] += 1 - B * th2;
-  Rf[8] += 1 - B * th2;
-  Rf[1] -= A * v[2];
-  Rf[2] += A * v[1];
-  Rf[3] += A * v[2];
-  Rf[5] -= A * v[0];
-  Rf[6] -= A * v[1];
-  Rf[7] += A * v[0];
-  memcpy(R0, Rwc, sizeof R0);
+  /* row r of Rwc Exp(w) = r (1 - B th2) + A (r x w) + B (r . w) w, since r^T [w]x = (r x w)^T
+   * and [w]x^2 = w w^T - th2 I: r x w and r . w need no A, B, so they overlap the series */
+  s = 1 - B * th2;
   for (i = 0; i < 3; ++i) {
-    const carm_real *r = R0 + 3 * i;
+    carm_real *r = Rwc + 3 * i;
+    const carm_real x0 = r[1] * v[2] - r[2] * v[1], x1 = r[2] * v[0] - r[0] * v[2],
+                    x2 = r[0] * v[1] - r[1] * v[0];
+    const carm_real bd = B * (r[0] * v[0] + r[1] * v[1] + r[2] * v[2]);
     c_w[i] += r[0] * v[3] + r[1] * v[4] + r[2] * v[5];
-    Rwc[3 * i] = r[0] * Rf[0] + r[1] * Rf[3] + r[2] * Rf[6];
-    Rwc[3 * i + 1] = r[0] * Rf[1] + r[1] * Rf[4] + r[2] * Rf[7];
-    Rwc[3 * i + 2] = r[0] * Rf[2] + r[1] * Rf[5] + r[2] * Rf[8];
+    r[0] = r[0] * s + A * x0 + bd * v[0];
+    r[1] = r[1] * s + A * x1 + bd * v[1];
+    r[2] = r[2] * s + A * x2 + bd * v[2];
   }
 }
 
