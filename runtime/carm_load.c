@@ -476,8 +476,9 @@ static void fuse_ppol_into_flex(carm_model *m) {
 }
 
 /* FLEX (1.1), in the order of docs/blob-format.md 3.8: sizes and counts, then the values.
- * The coefficients go to m->table.flex zero-padded to the largest count, and the gravity
- * vectors are split for the alpha rotation, so that eval has no per-channel loop bounds. */
+ * The coefficients go to m->table.flex term-major (coef[term][channel]) zero-padded to the
+ * largest count, and the gravity vectors are split for the alpha rotation, so that eval
+ * has no per-channel loop bounds. */
 static carm_status load_flex(const loader *l, carm_model *m) {
   cursor c = section_cursor(l, S_FLEX);
   uint32_t basis, order, n_coef[CARM_FLEX_CHANNELS], n_terms, n_max = 0;

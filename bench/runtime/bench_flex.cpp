@@ -2,8 +2,8 @@
 // the golden M3 model, in the same run over the same sweep of read-outs, interleaved
 // repetition by repetition, so that the ratio cancels the machine (bench/RESULTS.md).
 //
-//   carm_bench_flex [--reps N] [--golden-dir DIR]
-// DIR holds v1.0/m3_deg4.carm and v1.1/flex_poly.carm, v1.1/flex_gravity.carm. Exits 1
+//   carm_bench_flex [--reps N] [--golden-dir DIR] [--only m3_deg4|flex_poly|flex_gravity]
+// --only times that model alone (for callgrind: count_instructions.sh --flex). DIR holds v1.0/m3_deg4.carm and v1.1/flex_poly.carm, v1.1/flex_gravity.carm. Exits 1
 // when a blob does not load or a query fails (the sweep stays inside every model's domain).
 #include <algorithm>
 #include <chrono>
@@ -39,14 +39,21 @@ struct Bench {
 int main(int argc, char** argv) {
   int reps = 101;
   std::string dir = CARM_BENCH_GOLDEN_DIR;
+  std::string only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--reps" && i + 1 < argc) {
       reps = std::atoi(argv[++i]);
     } else if (a == "--golden-dir" && i + 1 < argc) {
       dir = argv[++i];
+    } else if (a == "--only" && i + 1 < argc &&
+               (std::string(argv[i + 1]) == "m3_deg4" || std::string(argv[i + 1]) == "flex_poly" ||
+                std::string(argv[i + 1]) == "flex_gravity")) {
+      only = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: carm_bench_flex [--reps N] [--golden-dir DIR]\n");
+      std::fprintf(stderr,
+                   "usage: carm_bench_flex [--reps N] [--golden-dir DIR] "
+                   "[--only m3_deg4|flex_poly|flex_gravity]\n");
       return 2;
     }
   }
@@ -85,6 +92,8 @@ int main(int argc, char** argv) {
   double sink = 0;
   for (int r = 0; r < reps; ++r)
     for (Bench& b : benches) {
+      if (!only.empty() && std::string(b.name).compare(0, only.size() + 1, only + " ") != 0)
+        continue;
       const auto t0 = std::chrono::steady_clock::now();
       for (int i = 0; i < n; ++i) {
         carm_pose p;
@@ -100,6 +109,7 @@ int main(int argc, char** argv) {
     }
   std::printf("carm_bench_flex: %d queries x %d interleaved repetitions (checksum %.6g)\n", n,
               reps, sink);
+  if (!only.empty()) return 0;  // one model: no ratio
   const double m3 = median(benches[0].ns_per_eval);
   for (Bench& b : benches)
     std::printf("  %-40s median %7.1f ns per carm_eval   ratio to M3 %.2f\n", b.name,

@@ -5,8 +5,19 @@
 # reference_eval. Not a CTest test: run it by hand (bench/RESULTS.md).
 #
 #   bench/runtime/count_instructions.sh [path/to/carm_bench_runtime] [extra bench args]
+#
+# With --flex: instructions per carm_eval (its own sines included) of the golden M3 and
+# FLEX models instead, each run alone by carm_bench_flex --only:
+#
+#   bench/runtime/count_instructions.sh --flex [path/to/carm_bench_flex]
 set -euo pipefail
-bench=${1:-build/bin/carm_bench_runtime}
+flex=0
+if [ "${1:-}" = "--flex" ]; then
+  flex=1
+  shift
+fi
+if [ "$flex" = 1 ]; then default=build/bin/carm_bench_flex; else default=build/bin/carm_bench_runtime; fi
+bench=${1:-$default}
 shift || true
 extra=("$@")
 if ! command -v valgrind >/dev/null 2>&1; then
@@ -14,7 +25,7 @@ if ! command -v valgrind >/dev/null 2>&1; then
   exit 1
 fi
 if [ ! -x "$bench" ]; then
-  echo "count_instructions: $bench not found; build it: cmake --build build --target carm_bench_runtime" >&2
+  echo "count_instructions: $bench not found; build it: cmake --build build --target $(basename "$default")" >&2
   exit 1
 fi
 tmp=$(mktemp -d)
@@ -38,6 +49,28 @@ count() { # name function-pattern
     'BEGIN { printf "  %-10s %10.0f instructions per eval (%d evals)\n", name, t / n, n }'
   echo "$total" >"$tmp/total.$1"
 }
+
+if [ "$flex" = 1 ]; then
+  reps=2                        # repetitions of carm_bench_flex's sweep of 4096 queries
+  echo "callgrind instruction counts per carm_eval, $bench:"
+  for name in m3_deg4 flex_poly flex_gravity; do
+    valgrind --tool=callgrind --callgrind-out-file="$tmp/cg.$name" --toggle-collect=carm_eval \
+      "$bench" --only "$name" --reps "$reps" >/dev/null 2>"$tmp/log.$name" || {
+      cat "$tmp/log.$name" >&2
+      exit 1
+    }
+    total=$(awk '/^totals:/ {print $2}' "$tmp/cg.$name")
+    if [ -z "$total" ]; then total=$(awk '/^summary:/ {print $2}' "$tmp/cg.$name"); fi
+    echo "$total" >"$tmp/total.$name"
+    awk -v t="$total" -v n="$((reps * 4096))" -v name="$name" \
+      'BEGIN { printf "  %-13s %6.0f instructions per eval (%d evals)\n", name, t / n, n }'
+  done
+  for name in flex_poly flex_gravity; do
+    awk -v a="$(cat "$tmp/total.$name")" -v b="$(cat "$tmp/total.m3_deg4")" -v n="$name" \
+      'BEGIN { printf "  ratio %s / m3_deg4 = %.3f\n", n, a / b }'
+  done
+  exit 0
+fi
 
 echo "callgrind instruction counts, $bench:"
 count runtime_o2 'carm_bench_eval_o2'
