@@ -3,6 +3,7 @@
 #   carm_runtime_golden[_f32]  golden/golden_v1.c vs the runtime, sweeps over golden blobs;
 #                              registered only if(EXISTS golden/golden_v1.c)
 #   carm_runtime_flex_exp[_f32] FLEX's Exp(rot) at every branch vs Rodrigues (golden blobs)
+#   carm_runtime_flex_fused[_f32] FLEX with u0, v0 in the flex sums vs PPOL by definition
 #   carm_runtime_dual          both libraries in one program, each half using its own
 #   carm_runtime_fuzz_replay   the committed corpus/ through the fuzz target
 #   carm_runtime_no_imports    nm -u: no heap / stdio / exit in the libraries (+ a must-fail)
@@ -97,6 +98,10 @@ if(EXISTS ${CARM_RT_DIR}/golden/golden_v1.c AND EXISTS ${CARM_RT_DIR}/golden/gol
     carm_rt_strict(carm_runtime_flex_exp${sfx})
     target_link_libraries(carm_runtime_flex_exp${sfx} PRIVATE carm_rt_testlib${sfx} carm_golden_v1)
     carm_rt_add_harness_test(carm_runtime_flex_exp${sfx} carm_runtime_flex_exp${sfx})
+    add_executable(carm_runtime_flex_fused${sfx} test_flex_fused.c)
+    carm_rt_strict(carm_runtime_flex_fused${sfx})
+    target_link_libraries(carm_runtime_flex_fused${sfx} PRIVATE carm_rt_testlib${sfx} carm_golden_v1)
+    carm_rt_add_harness_test(carm_runtime_flex_fused${sfx} carm_runtime_flex_fused${sfx})
   endforeach()
 else()
   message(STATUS "carm: ${CARM_GOLDEN_C} missing: golden runtime tests not registered")

@@ -271,3 +271,16 @@ size_t tb_write(const tb_model *m, uint8_t *buf, size_t cap, tb_layout *layout) 
 void tb_recrc(uint8_t *buf, size_t size) {
   if (size >= 4) tb_put_u32(buf + size - 4, carm_crc32(buf, size - 4));
 }
+
+uint32_t tb_get_u32(const uint8_t *p) {
+  return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+size_t tb_find_section(const uint8_t *blob, size_t size, const char *tag) {
+  size_t pos = 24;
+  while (size >= 4 && pos + 16 <= size - 4) {
+    if (memcmp(blob + pos, tag, 4) == 0) return pos;
+    pos += 16 + (size_t)tb_get_u32(blob + pos + 8);
+  }
+  return 0;
+}

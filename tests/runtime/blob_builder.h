@@ -57,5 +57,10 @@ void tb_recrc(uint8_t *buf, size_t size);
 void tb_put_u32(uint8_t *p, uint32_t v);
 void tb_put_f64(uint8_t *p, double v);
 double tb_get_f64(const uint8_t *p);
+uint32_t tb_get_u32(const uint8_t *p);
+
+/* Offset of the header of the first section with this tag in a framed blob (walking the
+ * headers from byte 24), 0 if none. */
+size_t tb_find_section(const uint8_t *blob, size_t size, const char *tag);
 
 #endif

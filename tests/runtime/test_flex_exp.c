@@ -7,6 +7,7 @@
  * T_w_cam = T_rigid [Exp(w) | t], so R(w) = Exp(w)^T R(0), with Exp(w) computed here by
  * Rodrigues' formula from libm's sin and cos (not the runtime's series or degree sines);
  * the source and K do not depend on w. */
+#include "blob_builder.h"
 #include "carm/carm.h"
 #include "check.h"
 #include "golden.h"
@@ -29,51 +30,25 @@
 
 #define MAX_BLOB 4096
 
-static uint32_t le32(const unsigned char *p) {
-  return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
-static void put_le32(unsigned char *p, uint32_t v) {
-  int i;
-  for (i = 0; i < 4; ++i) p[i] = (unsigned char)(v >> (8 * i));
-}
-
-static void put_f64(unsigned char *p, double v) {
-  uint64_t bits;
-  int i;
-  memcpy(&bits, &v, sizeof bits);
-  for (i = 0; i < 8; ++i) p[i] = (unsigned char)(bits >> (8 * i));
-}
-
-/* Offset of the FLEX payload (section headers from byte 24, 16 bytes each), 0 if none. */
-static size_t flex_payload(const unsigned char *blob, size_t size) {
-  size_t pos = 24;
-  while (pos + 16 <= size - 4) {
-    const size_t payload = le32(blob + pos + 8);
-    if (memcmp(blob + pos, "FLEX", 4) == 0) return pos + 16;
-    pos += 16 + payload;
-  }
-  return 0;
-}
-
 /* blob with rot.x, rot.y, rot.z = w at every (alpha, beta); 0 when it cannot. */
 static int load_with_rotation(const golden_model *g, const double w[3], carm_model *m) {
-  unsigned char buf[MAX_BLOB];
+  uint8_t buf[MAX_BLOB];
   size_t flex, coef;
   int ch;
   uint32_t j;
   if (g->blob_size > sizeof buf) return 0;
   memcpy(buf, g->blob, g->blob_size);
-  flex = flex_payload(buf, g->blob_size);
+  flex = tb_find_section(buf, g->blob_size, "FLEX");
   if (flex == 0) return 0;
+  flex += 16; /* the payload */
   coef = flex + 128;
   for (ch = 0; ch < 3; ++ch) {
-    const uint32_t n = le32(buf + flex + 88 + 4 * ch);
+    const uint32_t n = tb_get_u32(buf + flex + 88 + 4 * ch);
     if (n == 0) return 0; /* the channel must be present to carry w */
-    for (j = 0; j < n; ++j) put_f64(buf + coef + 8 * j, j == 0 ? w[ch] : 0.0);
+    for (j = 0; j < n; ++j) tb_put_f64(buf + coef + 8 * j, j == 0 ? w[ch] : 0.0);
     coef += 8 * n;
   }
-  put_le32(buf + g->blob_size - 4, carm_crc32(buf, g->blob_size - 4));
+  tb_recrc(buf, g->blob_size);
   return carm_load(m, buf, g->blob_size, NULL) == CARM_OK;
 }
 
