@@ -243,8 +243,9 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   ChainProblem prob(&fit.data, fit.cfg, fit.state);
   recheck_identifiability(kind, &fit, &prob);
   int flex_held = 0;
+  const auto [flex_off, flex_n] = prob.block("flex");
   for (const HeldParam& h : fit.held) {
-    if (h.name.rfind("flex.", 0) == 0) {
+    if (h.index >= flex_off && h.index < flex_off + flex_n) {
       ++flex_held;  // one line for all of them below; each is in the parameter table
       continue;
     }

@@ -185,9 +185,11 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in
   std::vector<int> pref;
   if (flex_first) {  // translations (a planar board confuses them with rotations) first
     for (int pass = 0; pass < 2; ++pass)
-      for (int i = ng - 1; i >= 0; --i)
-        if (names[i].rfind("flex.", 0) == 0 && (names[i].rfind("flex.t.", 0) == 0) == (pass == 0))
-          pref.push_back(i);
+      for (int c = kFlexChannels - 1; c >= 0; --c) {
+        if ((c >= kFlexTX && c <= kFlexTZ) != (pass == 0)) continue;
+        const auto [off, n] = p.block(std::string("flex.") + flex_channel_name(c));
+        for (int t = n - 1; t >= 0; --t) pref.push_back(off + t);  // highest order first
+      }
   }
   for (const char* n : {"r", "Eac.rot.x", "Eac.rot.y", "Eac.rot.z", "a.d1", "a.d2", "p.x",
                         "p.z", "delta", "k"}) {
