@@ -465,6 +465,14 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        void (*progress)(const std::string&, void*), void* user,
                        std::vector<ViewDetection>* detections) {
   opt.validate();
+  {
+    // Every file's geometry judged from its header first: one message for the run.
+    std::vector<GeometryOverride> ov(geometry.size());
+    for (size_t i = 0; i < geometry.size(); ++i)
+      ov[i].alpha_deg = geometry[i].alpha_deg, ov[i].beta_deg = geometry[i].beta_deg,
+      ov[i].sid_mm = geometry[i].sid_mm;
+    require_geometry_all(images, ov);
+  }
   Dataset d;
   d.dewarped = opt.dewarp;
   d.phantom = board.points;
@@ -482,6 +490,8 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
     pool.emplace(images, board, opt, geometry, jobs);
   }
   std::string spacing_from;  // the file the dataset's pixel spacing came from
+  std::vector<std::string> empty_spacing;  // files whose pitch tag is present but empty
+  std::string empty_spacing_tag;
   for (size_t i = 0; i < images.size(); ++i) {
     const std::string& path = images[i];
     FileDetections file =
@@ -500,9 +510,10 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        "; one dataset needs one detector size");
     }
     // An empty pitch tag means "unknown": the file is read, and the dataset says so.
-    if (meta.spacing_tag.status == TagStatus::empty)
-      d.warnings.push_back(path + ": " + meta.spacing_tag.tag +
-                           ": present but empty; no pixel pitch taken from this file");
+    if (meta.spacing_tag.status == TagStatus::empty) {
+      empty_spacing.push_back(path);
+      empty_spacing_tag = meta.spacing_tag.tag;
+    }
     if (meta.has_spacing) {
       if (d.pixel_spacing_mm == 0) {
         d.pixel_spacing_mm = meta.pixel_spacing_mm;
@@ -555,6 +566,8 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
       say(line);
     }
   }
+  if (!empty_spacing.empty())  // once for the run, with a count
+    d.warnings.push_back(empty_spacing_warning(empty_spacing, empty_spacing_tag, images.size()));
   return d;
 }
 

@@ -331,68 +331,6 @@ std::vector<cv::Mat> read_image_frames(const std::string& path, ImageMeta* meta)
   return {img};
 }
 
-GeometryOverride::GeometryOverride()
-    : alpha_deg(std::numeric_limits<double>::quiet_NaN()),
-      beta_deg(std::numeric_limits<double>::quiet_NaN()),
-      sid_mm(std::numeric_limits<double>::quiet_NaN()) {}
-
-void require_geometry(ImageMeta* m, const std::string& path, const GeometryOverride& ov) {
-  struct Need {
-    double supplied;
-    bool* has;
-    double* value;
-    const TagReading& tag;
-    DcmTagKey key;
-    const char* flag;  // carm-detect's option
-    const char* field;  // the dataset view's key
-  };
-  const Need needs[3] = {
-      {ov.alpha_deg, &m->has_alpha, &m->alpha_deg, m->alpha_tag, DCM_PositionerPrimaryAngle,
-       "--alpha DEG", "\"alpha_deg\""},
-      {ov.beta_deg, &m->has_beta, &m->beta_deg, m->beta_tag, DCM_PositionerSecondaryAngle,
-       "--beta DEG", "\"beta_deg\""},
-      {ov.sid_mm, &m->has_sid, &m->sid_mm, m->sid_tag, DCM_DistanceSourceToDetector,
-       "--sid MM", "\"sid_mm\""}};
-  std::vector<std::string> problems;
-  std::string flags, fields;  // of the values still needed, ", "-separated
-  int needed = 0;
-  for (const Need& n : needs) {
-    if (!std::isnan(n.supplied)) {  // a supplied value replaces the tag, whatever it held
-      *n.value = n.supplied;
-      *n.has = true;
-    }
-    if (*n.has) continue;
-    const std::string label = n.tag.tag.empty() ? tag_label(n.key) : n.tag.tag;
-    switch (n.tag.status) {
-      case TagStatus::empty: problems.push_back(label + ": present but empty"); break;
-      case TagStatus::invalid: problems.push_back(label + ": present but invalid: " + n.tag.detail); break;
-      default: problems.push_back(label + ": missing"); break;
-    }
-    flags += (needed ? ", " : "") + std::string(n.flag);
-    fields += (needed ? ", " : "") + std::string(n.field);
-    ++needed;
-  }
-  // A pitch tag that holds nonsense is named too: the dataset would carry it silently.
-  const bool bad_spacing = m->spacing_tag.status == TagStatus::invalid;
-  if (bad_spacing)
-    problems.push_back(m->spacing_tag.tag + ": present but invalid: " + m->spacing_tag.detail);
-  if (problems.empty()) return;
-  std::string msg = path + ": ";
-  if (!m->is_dicom)
-    msg += std::string(m->format.empty() ? "this" : "a " + m->format) +
-           " file carries no acquisition geometry (no DICOM tags): ";
-  for (size_t i = 0; i < problems.size(); ++i) msg += (i ? "; " : "") + problems[i];
-  if (needed)
-    msg += "; supply the value" + std::string(needed > 1 ? "s" : "") +
-           " (carm-detect " + flags + " or --angles-from DATASET.json; or " + fields +
-           " in a dataset view naming this image)";
-  if (bad_spacing)
-    msg += std::string(needed ? "; and " : "; ") +
-           "correct the console's pixel spacing export (carm takes the pitch only from the "
-           "tag)";
-  throw ImageError(msg);
-}
-
 void write_png_atomic(const std::string& path, const cv::Mat& image) {
   if (image.empty() || image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
     throw ImageError(path + ": internal: PNG writer needs a non-empty 8 or 16-bit grey image");

@@ -104,8 +104,30 @@ struct GeometryOverride {
 //    DistanceSourceToDetector: missing; supply ..."
 // A pixel spacing tag that is present but invalid is named in the same message (an empty
 // or missing one is not an error: the dataset then has no pixel pitch; detect_dataset
-// warns about an empty one).
+// warns about an empty one). A file without tags (PNG, TIFF, PNM) is never asked for a
+// DICOM tag: "PATH: a PNG file carries no acquisition geometry (it has no DICOM tags):
+// alpha, beta, SID unknown; supply ...".
 void require_geometry(ImageMeta* meta, const std::string& path, const GeometryOverride& ov);
+
+// require_geometry for a whole run, from the headers only (no pixel decoding), before any
+// detection: every unusable tag named once, by its state, with how many files have it and
+// the first three of them, so a folder of 40 console exports with empty angle tags gives
+// one line, not 40 and not the first file only:
+//   "40 of 40 images lack a usable acquisition geometry: (0018,1510)
+//    PositionerPrimaryAngle: present but empty in 40 files (a/1.IMA, a/2.IMA, a/3.IMA and
+//    37 more); ...; supply the values (...)"
+// With exactly one such file the message is require_geometry's for it. `ov[i]` (NaN =
+// from the file) belongs to paths[i]; `ov` may be shorter. Throws ImageError (also for a
+// file whose header cannot be read).
+void require_geometry_all(const std::vector<std::string>& paths,
+                          const std::vector<GeometryOverride>& ov);
+
+// The one warning of a run for pitch tags that are present but empty (not an error: the
+// dataset then has no pixel pitch):
+//   "(0018,1164) ImagerPixelSpacing: present but empty in 2 files (a.IMA, b.IMA) of 12
+//    images; no pixel pitch taken from them"
+std::string empty_spacing_warning(const std::vector<std::string>& paths, const std::string& tag,
+                                  std::size_t n_images);
 
 // Writes a CV_8U or CV_16U single-channel image as PNG through a temporary file and a
 // rename. Throws ImageError.

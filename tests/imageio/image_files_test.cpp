@@ -3,6 +3,7 @@
 // written by carm's writer, then edited with DCMTK here; the PNG and TIFF headers are built
 // byte by byte, so no test shares the code under test.
 #include "imageio/imageio.hpp"
+#include "dicom_test_files.hpp"
 #include "test_files.hpp"
 
 #include <dcmtk/config/osconfig.h>
@@ -25,63 +26,13 @@
 #include <vector>
 
 using namespace carm::fit;
+using namespace carm::fit::test;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string fresh_dir(const std::string& name) {
-  const std::string d = testing::TempDir() + "carm_imgfiles_" + name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
 void write_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
-}
-
-ImageMeta xa_meta() {
-  ImageMeta m;
-  m.bits_stored = 12;
-  m.has_alpha = m.has_beta = m.has_sid = m.has_spacing = true;
-  m.alpha_deg = 20;
-  m.beta_deg = -10;
-  m.sid_mm = 1000;
-  m.pixel_spacing_mm = 0.4;
-  return m;
-}
-
-cv::Mat ramp(int rows, int cols) {
-  cv::Mat f(rows, cols, CV_16U);
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) f.at<std::uint16_t>(r, c) = std::uint16_t((r * 31 + c * 7) % 4096);
-  return f;
-}
-
-// A small XA file from carm's writer.
-std::string write_xa(const std::string& path, const ImageMeta& m = xa_meta()) {
-  write_dicom_atomic(path, {ramp(24, 32)}, m);
-  return path;
-}
-
-// Edits a DICOM file with DCMTK: each (tag, value) is put as a string, or deleted when
-// the value is nullptr.
-struct TagEdit {
-  DcmTagKey key;
-  const char* value;
-};
-void edit_dicom(const std::string& path, const std::vector<TagEdit>& edits) {
-  DcmFileFormat ff;
-  ASSERT_TRUE(ff.loadFile(path.c_str()).good());
-  ff.loadAllDataIntoMemory();
-  DcmDataset* ds = ff.getDataset();
-  for (const TagEdit& e : edits) {
-    if (e.value)
-      ASSERT_TRUE(ds->putAndInsertString(e.key, e.value).good());
-    else
-      ds->findAndDeleteElement(e.key);
-  }
-  ASSERT_TRUE(ff.saveFile(path.c_str(), EXS_LittleEndianExplicit).good());
 }
 
 // The data set of `src` alone, without the preamble and the meta header, as some PACS and

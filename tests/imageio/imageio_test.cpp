@@ -113,6 +113,7 @@ TEST(Dicom, NotDicomIsRefusedWithTheFileName) {
 
 TEST(Geometry, MissingTagsNameTheTagAndTheFile) {
   ImageMeta m;
+  m.is_dicom = true;  // a DICOM header without the tags (a PNG is never asked for tags)
   m.has_alpha = true;
   m.alpha_deg = 5;
   try {
