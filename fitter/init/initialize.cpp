@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "init/input_checks.hpp"
+#include "init/readout_checks.hpp"
 #include "init/zhang.hpp"
 
 namespace carm::fit {
@@ -278,6 +279,11 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
                         fmt("%.1f px", sid / data.pixel_spacing_mm));
   }
 
+  // A mirrored read-out first: a 3-D phantom's Zhang start would fail on it obscurely (a
+  // planar board cannot tell; the note says so).
+  if (opt.physics_checks)
+    res.notes.push_back(check_readout_orientation(data, used, opt.physics_as_notes, &res.notes));
+
   // 1. Zhang's method, constant intrinsics.
   const auto t_zhang = Clock::now();
   const double f_guess = data.pixel_spacing_mm > 0 ? sid / data.pixel_spacing_mm : 0.0;
@@ -307,7 +313,8 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     const PoseSet ps{used, z.R, z.t, z.f};
     std::string figures;
     for (const std::string& f :
-         {check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes, opt.tolerances),
+         {check_same_readout_views(data, used, z.f, opt.physics_as_notes, &res.notes, opt.tolerances),
+          check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes, opt.tolerances),
           check_magnification(data, ps, opt.physics_as_notes, &res.notes),
           check_focal_against_sid(data, ps, {}, opt.physics_as_notes, &res.notes)})
       if (!f.empty()) figures += (figures.empty() ? "" : "; ") + f;

@@ -108,12 +108,12 @@ Mismatch mismatch(const Dataset& data, const PoseSet& ps, const std::vector<std:
   return best;
 }
 
+}  // namespace
+
 void refuse_or_note(const std::string& msg, bool as_notes, std::vector<std::string>* notes) {
   if (!as_notes) throw ImplausibleInputError(msg);
   notes->push_back("accepted by --accept-poor-fit: " + msg);
 }
-
-}  // namespace
 
 std::string describe_view(const Dataset& data, int view) {
   const DatasetView& v = data.views[view];
@@ -151,15 +151,22 @@ std::string degenerate_phantom_reason(const Dataset& data) {
   return "";
 }
 
-std::string degenerate_view_reason(const Dataset& data, int view) {
-  std::vector<Eigen::Vector2d> uv;
-  std::vector<Vec3> X;
+void view_correspondences(const Dataset& data, int view, std::vector<Eigen::Vector2d>* uv,
+                          std::vector<Vec3>* X) {
+  uv->clear();
+  X->clear();
   for (const ImagePoint& p : data.views[view].points) {
     const auto it = data.phantom.find(p.id);
     if (it == data.phantom.end()) continue;
-    uv.emplace_back(p.u, p.v);
-    X.push_back(it->second);
+    uv->emplace_back(p.u, p.v);
+    X->push_back(it->second);
   }
+}
+
+std::string degenerate_view_reason(const Dataset& data, int view) {
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<Vec3> X;
+  view_correspondences(data, view, &uv, &X);
   if (uv.size() < 2) return "";  // the point count check names it
   for (const Eigen::Vector2d& x : uv)
     if (!x.allFinite()) return "an image point is not finite";

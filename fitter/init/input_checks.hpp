@@ -22,6 +22,10 @@ struct ImplausibleInputError : InitError {
   using InitError::InitError;
 };
 
+// Throws ImplausibleInputError(msg); with `as_notes` (FitOptions::accept_poor_fit) appends
+// "accepted by --accept-poor-fit: msg" to `notes` instead.
+void refuse_or_note(const std::string& msg, bool as_notes, std::vector<std::string>* notes);
+
 // "views[3] (alpha 10.00 deg, beta -20.00 deg, SID 1000.0 mm, image v03.png)": how every
 // message names a view, by its JSON path in the dataset file (the image only when the
 // dataset gives one).
@@ -33,6 +37,11 @@ std::string describe_view_in_file(const Dataset& data, int view);
 // Empty when the phantom can calibrate; otherwise why not (fewer than 4 points, a
 // non-finite or absurd coordinate, all points coincident or on one line).
 std::string degenerate_phantom_reason(const Dataset& data);
+
+// The image points of view `view` whose id the phantom defines, with their phantom points
+// (uv[i] images X[i]), in the view's order.
+void view_correspondences(const Dataset& data, int view, std::vector<Eigen::Vector2d>* uv,
+                          std::vector<Vec3>* X);
 
 // Empty when view `view` can give a pose; otherwise why not: its image points coincide
 // (all on one pixel) or lie on one line, or the phantom points it sees lie on one line.

@@ -2,7 +2,8 @@
 # (synth.cpp) always, the simulator (tools/sim, carm_sim) when it is part of the build.
 find_package(GTest REQUIRED)
 include(GoogleTest)
-set(init_test_sources test_init.cpp test_init_degenerate.cpp test_focal_law.cpp synth.cpp)
+set(init_test_sources test_init.cpp test_init_degenerate.cpp test_focal_law.cpp test_readout_checks.cpp
+                      synth.cpp)
 if(TARGET carm_sim)
   list(APPEND init_test_sources test_init_sim.cpp)
 endif()

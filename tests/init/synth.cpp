@@ -53,15 +53,24 @@ Grid paper_grid() {
   return g;
 }
 
+std::map<int, Vec3> bead_volume() {
+  std::map<int, Vec3> b;
+  for (int k = 0; k < 4; ++k)
+    for (int row = 0; row < 6; ++row)
+      for (int col = 0; col < 6; ++col)
+        b[36 * k + 6 * row + col] = Vec3(25.0 * (col - 2.5), 25.0 * (row - 2.5), 25.0 * (k - 1.5));
+  return b;
+}
+
 Dataset synth_dataset(const SynthCarm& c, const Grid& grid, double sid_mm, double noise_px,
-                      std::uint64_t seed) {
+                      std::uint64_t seed, const std::map<int, Vec3>& phantom) {
   std::mt19937_64 gen(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   Dataset d;
   d.width = c.width;
   d.height = c.height;
   d.pixel_spacing_mm = c.pixel_spacing_mm;
-  d.phantom = board();
+  d.phantom = phantom.empty() ? board() : phantom;
   for (const auto& [alpha, beta] : grid) {
     const Mat4 T = T_w_cam(c.kin, alpha, beta);
     const Mat3 R = T.topLeftCorner<3, 3>().transpose();

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <utility>
 #include <vector>
 
@@ -28,10 +29,15 @@ SynthCarm make_carm(std::uint64_t seed, bool roll90 = false, bool negative_alpha
 using Grid = std::vector<std::pair<double, double>>;  // (alpha, beta) in degrees
 Grid paper_grid();  // alpha {-30..30 step 10} x beta {-45,-30,-20,-10,0,10,20,30}
 
-// Projects the board for every grid orientation at `sid_mm`; points outside the image or
-// behind the source are left out. Gaussian noise of sigma noise_px, seeded.
+// A 3-D bead phantom: 6 x 6 x 4 beads at 25 mm (125 x 125 x 75 mm), centred on the board's
+// place, so its views need no other set-up.
+std::map<int, Vec3> bead_volume();
+
+// Projects the phantom (default: the board) for every grid orientation at `sid_mm`; points
+// outside the image or behind the source are left out. Gaussian noise of sigma noise_px,
+// seeded.
 Dataset synth_dataset(const SynthCarm& c, const Grid& grid, double sid_mm, double noise_px,
-                      std::uint64_t seed);
+                      std::uint64_t seed, const std::map<int, Vec3>& phantom = {});
 
 // Plate-on-detector views: the board parallel to the detector, gap_mm in front of it:
 // f = k (sid + delta), plate depth d = sid + delta - gap (so eps = delta - gap).
