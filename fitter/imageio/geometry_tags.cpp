@@ -144,6 +144,9 @@ void require_geometry_all(const std::vector<std::string>& paths,
   bool needed[3] = {false, false, false}, bad_spacing = false;
   std::vector<std::size_t> bad;
   for (std::size_t i = 0; i < paths.size(); ++i) {
+    // A file that is not read (JPEG, not an image, not there) is left to the reader, which
+    // names why; it is never asked for its geometry.
+    if (!unsupported_reason(sniff_image_format(paths[i])).empty()) continue;
     ImageMeta m = header_of(paths[i]);
     Need needs[3];
     const Gaps g = find_gaps(&m, override_of(i), needs);

@@ -117,8 +117,9 @@ void require_geometry(ImageMeta* meta, const std::string& path, const GeometryOv
 //    PositionerPrimaryAngle: present but empty in 40 files (a/1.IMA, a/2.IMA, a/3.IMA and
 //    37 more); ...; supply the values (...)"
 // With exactly one such file the message is require_geometry's for it. `ov[i]` (NaN =
-// from the file) belongs to paths[i]; `ov` may be shorter. Throws ImageError (also for a
-// file whose header cannot be read).
+// from the file) belongs to paths[i]; `ov` may be shorter. A file that is not read (JPEG,
+// not an image) is passed over: the reader refuses it with the reason. Throws ImageError
+// (also for a DICOM file whose header cannot be read).
 void require_geometry_all(const std::vector<std::string>& paths,
                           const std::vector<GeometryOverride>& ov);
 

@@ -311,14 +311,16 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   if (opt.physics_checks) {
     // Before (12)-(21): wrong units or axes would surface there as a misleading failure.
     const PoseSet ps{used, z.R, z.t, z.f};
+    // Same read-out first (its finding is the more specific), its figures last.
+    const std::string same =
+        check_same_readout_views(data, used, z.f, opt.physics_as_notes, &res.notes, opt.tolerances);
     std::string figures;
     for (const std::string& f :
-         {check_same_readout_views(data, used, z.f, opt.physics_as_notes, &res.notes, opt.tolerances),
-          check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes, opt.tolerances),
+         {check_angles_against_poses(data, ps, opt.physics_as_notes, &res.notes, opt.tolerances),
           check_magnification(data, ps, opt.physics_as_notes, &res.notes),
           check_focal_against_sid(data, ps, {}, opt.physics_as_notes, &res.notes)})
       if (!f.empty()) figures += (figures.empty() ? "" : "; ") + f;
-    res.notes.push_back("physics checks: " + figures);
+    res.notes.push_back("physics checks: " + figures + "; " + same);
   }
 
   std::vector<UsedView> vs;

@@ -140,6 +140,7 @@ std::string check_same_readout_views(const Dataset& data, const std::vector<int>
                                      const Tolerances& tol) {
   constexpr int kMinSharedPoints = 4;
   int pairs = 0, bad = 0, worst_i = -1, worst_j = -1;
+  std::vector<int> in_bad_pair;
   double worst_excess = 0, worst_median = 0, worst_limit = 0;
   for (std::size_t a = 0; a < views.size(); ++a)
     for (std::size_t b = a + 1; b < views.size(); ++b) {
@@ -161,6 +162,8 @@ std::string check_same_readout_views(const Dataset& data, const std::vector<int>
       const double limit = kSameReadoutSlackPx + f_px * d_angle * kDegToRad;
       if (median <= limit) continue;
       ++bad;
+      in_bad_pair.push_back(views[a]);
+      in_bad_pair.push_back(views[b]);
       if (median - limit > worst_excess) {
         worst_excess = median - limit;
         worst_median = median;
@@ -172,6 +175,12 @@ std::string check_same_readout_views(const Dataset& data, const std::vector<int>
   const std::string summary = "same read-out: " + std::to_string(pairs) + " view pairs, " +
                               std::to_string(bad) + " disagree";
   if (bad == 0) return summary;
+  // Most views in such pairs: the angles are wrong as a whole (not recorded, radians), which
+  // check_angles_against_poses names better from the images.
+  std::sort(in_bad_pair.begin(), in_bad_pair.end());
+  const std::size_t n_bad_views =
+      std::size_t(std::unique(in_bad_pair.begin(), in_bad_pair.end()) - in_bad_pair.begin());
+  if (2 * n_bad_views > views.size()) return summary + " (most views: judged by the angle check)";
   refuse_or_note(std::to_string(bad) + " of " + std::to_string(pairs) +
                      " pairs of views with the same read-out (alpha, beta, SID) image the "
                      "standing phantom differently: e.g. " + describe_view(data, worst_i) +

@@ -47,8 +47,10 @@ std::string check_readout_orientation(const Dataset& data, const std::vector<int
 // Views of `views` with the same read-out (the same setup; alpha, beta within
 // tol.same_angle_deg; SID within tol.same_sid_mm) whose shared points differ by a median
 // above kSameReadoutSlackPx + f_px * (their angle difference, rad) are refused (or noted)
-// naming the worst pair and the likely cause. `f_px` is the focal length in pixels (0 =
-// unknown: only kSameReadoutSlackPx). Returns a one-line summary.
+// naming the worst pair and the likely cause, unless those pairs hold most of the views
+// (then the angles are wrong as a whole, which check_angles_against_poses names). `f_px`
+// is the focal length in pixels (0 = unknown: only kSameReadoutSlackPx). Returns a
+// one-line summary.
 std::string check_same_readout_views(const Dataset& data, const std::vector<int>& views,
                                      double f_px, bool as_notes, std::vector<std::string>* notes,
                                      const Tolerances& tol = {});

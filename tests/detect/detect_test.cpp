@@ -256,7 +256,9 @@ TEST(Detect, PngWithoutGeometryIsRefusedByName) {
     FAIL() << "expected a refusal";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find(p), std::string::npos);
-    EXPECT_NE(std::string(e.what()).find("(0018,1510)"), std::string::npos);
+    // A PNG has no tags: it is never asked for one (issue 12).
+    EXPECT_NE(std::string(e.what()).find("carries no acquisition geometry"), std::string::npos);
+    EXPECT_EQ(std::string(e.what()).find("(0018,"), std::string::npos);
   }
   std::remove(p.c_str());
 }

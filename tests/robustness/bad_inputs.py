@@ -1448,7 +1448,7 @@ def check_tool():
          prep=preps(std, files(dcm="dcm"),
                     text("dcm/view_001.dcm", dicom_mut("dcm/view_001.dcm", {(0x18, 0x1510): None}))))
     case(g, "png_folder_without_angles", a, c("m.carm", "png", "--report", "r.json"), 1,
-         msg=["view_000.png", "(0018,1510)"], prep=preps(std, files(png="png")))
+         msg=["view_000.png", "no acquisition geometry"], prep=preps(std, files(png="png")))
 
 
 def images_only(base):
