@@ -16,10 +16,7 @@ namespace {
 
 std::map<int, Vec3> lattice_phantom() {  // 7 x 7 x 7 at 25 mm: sees all 11 camera DOF
   std::map<int, Vec3> p;
-  int id = 0;
-  for (int i = -3; i <= 3; ++i)
-    for (int j = -3; j <= 3; ++j)
-      for (int k = -3; k <= 3; ++k) p[id++] = Vec3(25.0 * i, 25.0 * j, 25.0 * k);
+  for (const Vec3& x : lattice_around(Vec3::Zero(), 75.0, 7)) p[static_cast<int>(p.size())] = x;
   return p;
 }
 

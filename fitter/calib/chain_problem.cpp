@@ -74,19 +74,7 @@ Eigen::Vector2d ChainProblem::principal_point(int j) const {
 }
 
 FlexValues ChainProblem::flex_values(int j) const {
-  FlexValues out;
-  if (n_flex_ == 0) return out;
-  double v[kFlexChannels];
-  for (int c = 0; c < kFlexChannels; ++c) {
-    v[c] = 0;
-    for (int t = 0; t < cfg_.flex_terms[c]; ++t) v[c] += state_.flex[c][t] * flex_basis_[j][t];
-  }
-  out.rot = Vec3(v[kFlexRotX], v[kFlexRotY], v[kFlexRotZ]);
-  out.t = Vec3(v[kFlexTX], v[kFlexTY], v[kFlexTZ]);
-  out.focal = v[kFlexFocal];
-  out.aspect = v[kFlexAspect];
-  out.skew = v[kFlexSkew];
-  return out;
+  return n_flex_ == 0 ? FlexValues{} : carm::fit::flex_values(state_.flex, flex_basis_[j]);
 }
 
 Mat3 ChainProblem::intrinsics(int j) const {

@@ -54,7 +54,7 @@ struct ChainState {
   double f = 1000, k = 5, delta = 0;
   std::vector<double> cu, cv;       // polynomial coefficients
   std::vector<Eigen::Vector2d> pp;  // per view, when pp_per_view
-  std::array<std::vector<double>, kFlexChannels> flex;  // coefficients per channel
+  FlexCoefficients flex;  // coefficients per channel
 };
 
 // Orthonormal basis (3 x 2) of the plane orthogonal to the unit vector a; a deterministic

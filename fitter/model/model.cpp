@@ -131,8 +131,7 @@ std::string FlexBasis::term_name(int j) const {
   return x.empty() ? y : y.empty() ? x : x + " " + y;
 }
 
-FlexValues FlexTerms::eval(double alpha_deg, double beta_deg) const {
-  const std::vector<double> b = basis.eval(alpha_deg, beta_deg);
+FlexValues flex_values(const FlexCoefficients& coef, const std::vector<double>& b) {
   double v[kFlexChannels];
   for (int c = 0; c < kFlexChannels; ++c) {
     v[c] = 0.0;

@@ -82,11 +82,18 @@ struct FlexValues {
   double focal = 0.0, aspect = 0.0, skew = 0.0;
 };
 
+using FlexCoefficients = std::array<std::vector<double>, kFlexChannels>;
+
+// The channels' values for basis values `b`: channel c sums coef[c][j] b[j] over its terms.
+FlexValues flex_values(const FlexCoefficients& coef, const std::vector<double>& b);
+
 struct FlexTerms {
   FlexBasis basis;
   // Channel c uses the first coef[c].size() basis terms (0: the channel is absent).
-  std::array<std::vector<double>, kFlexChannels> coef;
-  FlexValues eval(double alpha_deg, double beta_deg) const;
+  FlexCoefficients coef;
+  FlexValues eval(double alpha_deg, double beta_deg) const {
+    return flex_values(coef, basis.eval(alpha_deg, beta_deg));
+  }
 };
 
 struct ViewKey {
