@@ -253,8 +253,9 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   }
   if (flex_held > 0)
     note("held " + std::to_string(flex_held) + " flex terms at 0 (constant pose and focal "
-         "terms, which the rigid chain and the focal law already express, and terms the "
-         "calibrated orientations do not excite; see the parameter table)");
+         "terms, which the rigid chain and the focal law already express, terms the "
+         "calibrated orientations do not excite, and directions the phantom cannot see; each "
+         "with its reason in the parameter table)");
 
   // Per-view cameras: the model for PerView, the quality gate's baseline and the axis
   // check's input for all.
