@@ -50,6 +50,15 @@ std::vector<AxisCheckRow> axis_check(const ChainData& d, const Kinematics& kin,
 std::vector<UncertaintyRow> projection_uncertainty(const ChainProblem& p,
                                                    const solve::Covariance& cov, double sid);
 
+// rejection_pattern.cpp. A note when the rejected points (`active` false) cluster towards
+// the image edge: at least kEdgeMinRejections of them, and a rejection rate beyond
+// kEdgeRadiusFraction of the half-diagonal at least kEdgeRateRatio times the rate inside.
+// Empty otherwise. width, height <= 0: the points' extent stands for the image.
+constexpr double kEdgeRadiusFraction = 0.7, kEdgeRateRatio = 3.0;
+constexpr int kEdgeMinRejections = 10;
+std::string edge_rejection_note(const ChainData& d, const std::vector<bool>& active, int width,
+                                int height);
+
 // model_build.cpp. The Model the blob records, its view tolerances tol.view_match_*.
 // `notes` gets what was assumed (e.g. a pixel pitch from sid / f when the dataset gives none).
 Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, double sid_main,

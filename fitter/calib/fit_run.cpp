@@ -305,6 +305,10 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   if (!res->rejected.empty())
     note(std::to_string(res->rejected.size()) + " points rejected beyond " +
          fmt(opt_.reject_sigmas, 1) + " robust sigmas (1.4826 MAD)");
+  if (kind != ModelKind::PerView) {
+    const std::string edge = edge_rejection_note(fit.data, fit.active, data_.width, data_.height);
+    if (!edge.empty()) note(edge);
+  }
   quality_gate(kind, res);
   res->log = log_;
   res->cv = cv_rows_;

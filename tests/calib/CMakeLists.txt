@@ -21,3 +21,7 @@ gtest_discover_tests(test_uncertainty PROPERTIES TIMEOUT 300)
 add_executable(test_flex test_flex.cpp)
 target_link_libraries(test_flex PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
 gtest_discover_tests(test_flex PROPERTIES TIMEOUT 300)
+
+add_executable(test_rejection_pattern test_rejection_pattern.cpp)
+target_link_libraries(test_rejection_pattern PRIVATE carm_calib GTest::gtest_main)
+gtest_discover_tests(test_rejection_pattern)
