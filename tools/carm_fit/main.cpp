@@ -221,6 +221,7 @@ int run(const CliOptions& cli, OutputSet& out) {
       std::cout << "carm-fit: no --model given; fitted " << model_kind_name(fit.model.kind)
                 << ", the most general model this dataset supports\n";
     for (const std::string& n : fit.notes) std::cout << "carm-fit: note: " << n << "\n";
+    std::cout.flush();  // before the baselines' lines on stderr, which is not buffered
   }
 
   ReportContext ctx;
