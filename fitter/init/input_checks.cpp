@@ -5,17 +5,14 @@
 #include <cmath>
 #include <cstdio>
 
+#include "util/decimals.hpp"
+
 namespace carm::fit {
 
 namespace {
 
 constexpr double kMaxPhantomMm = 1e5;  // 100 m: beyond any phantom, before overflow
 
-std::string num(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
 std::string num_g(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.3g", v);
@@ -117,8 +114,9 @@ void refuse_or_note(const std::string& msg, bool as_notes, std::vector<std::stri
 
 std::string describe_view(const Dataset& data, int view) {
   const DatasetView& v = data.views[view];
-  std::string s = "views[" + std::to_string(view) + "] (alpha " + num(v.alpha_deg, 2) +
-                  " deg, beta " + num(v.beta_deg, 2) + " deg, SID " + num(v.sid_mm, 1) + " mm";
+  std::string s = "views[" + std::to_string(view) + "] (alpha " + decimals(v.alpha_deg, 2) +
+                  " deg, beta " + decimals(v.beta_deg, 2) + " deg, SID " + decimals(v.sid_mm, 1) +
+                  " mm";
   if (!v.image.empty()) s += ", image " + v.image;
   return s + ")";
 }
@@ -172,11 +170,11 @@ std::string degenerate_view_reason(const Dataset& data, int view) {
     if (!x.allFinite()) return "an image point is not finite";
   const Eigen::Vector2d s = spreads<2>(uv);
   if (s(0) < kMinSpreadPx)
-    return "all " + std::to_string(uv.size()) + " image points lie within " +
-           num(s(0), 2) + " px of one pixel (coincident): no pose can be computed";
+    return "all " + std::to_string(uv.size()) + " image points lie within " + decimals(s(0), 2) +
+           " px of one pixel (coincident): no pose can be computed";
   if (s(1) < kMinSpreadPx)
     return "its " + std::to_string(uv.size()) + " image points lie on one line (spread " +
-           num(s(0), 1) + " px along it, " + num(s(1), 2) +
+           decimals(s(0), 1) + " px along it, " + decimals(s(1), 2) +
            " px across): the board is seen edge-on or only one row was detected";
   const Vec3 sx = spreads<3>(X);
   if (!(sx(1) > 1e-6 * sx(0)))
@@ -215,24 +213,24 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
       // needs a wider spread): named when reading the angles as radians matches the images.
       const Mismatch mr = mismatch(data, ps, pairs, as_radians);
       const bool radians = (amax > amin || bmax > bmin) && mr.rms_deg <= kMaxAngleMismatchDeg;
-      refuse_or_note("every view records about the same angles (alpha " + num(amin, 2) + " .. " +
-                         num(amax, 2) + ", beta " + num(bmin, 2) + " .. " + num(bmax, 2) +
-                         " deg) while the images show the C-arm rotating by up to " +
-                         num(img_max, 1) + " deg between views (e.g. " +
-                         describe_view(data, ps.views[0]) + "): " +
-                         (radians ? "read as radians they match (" + num(mr.rms_deg, 2) +
-                                        " deg rms): the angles look like radians; give degrees"
-                                  : std::string("the angles were not recorded; give each view "
-                                                "its console angles")),
-                     as_notes, notes);
+      refuse_or_note(
+          "every view records about the same angles (alpha " + decimals(amin, 2) + " .. " +
+              decimals(amax, 2) + ", beta " + decimals(bmin, 2) + " .. " + decimals(bmax, 2) +
+              " deg) while the images show the C-arm rotating by up to " + decimals(img_max, 1) +
+              " deg between views (e.g. " + describe_view(data, ps.views[0]) + "): " +
+              (radians ? "read as radians they match (" + decimals(mr.rms_deg, 2) +
+                             " deg rms): the angles look like radians; give degrees"
+                       : std::string("the angles were not recorded; give each view "
+                                     "its console angles")),
+          as_notes, notes);
     }
     return "angles: all views at one orientation";
   }
   const Mismatch m0 = mismatch(data, ps, pairs, as_given);
   const std::string summary = "angles: recorded vs imaged rotation between views " +
-                              num(m0.rms_deg, 3) + " deg rms over " +
+                              decimals(m0.rms_deg, 3) + " deg rms over " +
                               std::to_string(pairs.size()) + " pairs (limit " +
-                              num(kMaxAngleMismatchDeg, 1) + ")";
+                              decimals(kMaxAngleMismatchDeg, 1) + ")";
   if (m0.rms_deg <= kMaxAngleMismatchDeg) return summary;
   const Reading* alt = nullptr;
   Mismatch ma;
@@ -243,20 +241,21 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
       alt = &rd;
     }
   }
-  std::string msg = "the rotations between views that the images show differ from what the "
-                    "recorded alpha, beta imply by " + num(m0.rms_deg, 1) + " deg rms over " +
-                    std::to_string(pairs.size()) + " view pairs (limit " +
-                    num(kMaxAngleMismatchDeg, 1) + "; worst " +
-                    describe_view(data, ps.views[m0.worst_i]) + " and " +
-                    describe_view(data, ps.views[m0.worst_j]) + ": recorded " +
-                    num(m0.worst_rec_deg, 1) + " deg apart, imaged " + num(m0.worst_img_deg, 1) +
-                    " deg, the two rotations " + num(m0.worst_err_deg, 1) + " deg apart)";
+  std::string msg =
+      "the rotations between views that the images show differ from what the "
+      "recorded alpha, beta imply by " +
+      decimals(m0.rms_deg, 1) + " deg rms over " + std::to_string(pairs.size()) +
+      " view pairs (limit " + decimals(kMaxAngleMismatchDeg, 1) + "; worst " +
+      describe_view(data, ps.views[m0.worst_i]) + " and " +
+      describe_view(data, ps.views[m0.worst_j]) + ": recorded " + decimals(m0.worst_rec_deg, 1) +
+      " deg apart, imaged " + decimals(m0.worst_img_deg, 1) + " deg, the two rotations " +
+      decimals(m0.worst_err_deg, 1) + " deg apart)";
   if (alt && ma.rms_deg <= kMaxAngleMismatchDeg && ma.rms_deg < m0.rms_deg / 3) {
     if (alt->scale != 1.0)
-      msg += "; read as radians they match (" + num(ma.rms_deg, 2) +
+      msg += "; read as radians they match (" + decimals(ma.rms_deg, 2) +
              " deg rms): the angles look like radians; give degrees";
     else
-      msg += "; with alpha and beta exchanged they match (" + num(ma.rms_deg, 2) +
+      msg += "; with alpha and beta exchanged they match (" + decimals(ma.rms_deg, 2) +
              " deg rms): the angles look swapped; alpha is the primary (LAO/RAO) angle, beta "
              "the secondary (CRA/CAU)";
   } else {
@@ -289,8 +288,9 @@ std::string check_magnification(const Dataset& data, const PoseSet& ps, bool as_
   std::sort(all.begin(), all.end());
   const double med = all[all.size() / 2];
   const std::string summary = "magnification SID / source-to-phantom distance " +
-                              num(all.front(), 3) + " .. " + num(all.back(), 3) + " (limits " +
-                              num(kMinMagnification, 1) + " .. " + num(kMaxMagnification, 1) + ")";
+                              decimals(all.front(), 3) + " .. " + decimals(all.back(), 3) +
+                              " (limits " + decimals(kMinMagnification, 1) + " .. " +
+                              decimals(kMaxMagnification, 1) + ")";
   if (bad.empty()) return summary;
   std::string cause;
   if (2 * bad.size() > all.size()) {
@@ -303,11 +303,13 @@ std::string check_magnification(const Dataset& data, const PoseSet& ps, bool as_
   } else {
     cause = "; check the SID of these views and the phantom";
   }
-  std::string msg = "the magnification SID / (source-to-phantom distance) that the images imply "
-                    "is outside " + num(kMinMagnification, 1) + " .. " +
-                    num(kMaxMagnification, 1) + " in " + std::to_string(bad.size()) + " of " +
-                    std::to_string(all.size()) + " views (median " + num_g(med) + "; first " +
-                    describe_view(data, bad[0].first) + ": " + num_g(bad[0].second) + ")" + cause;
+  std::string msg =
+      "the magnification SID / (source-to-phantom distance) that the images imply "
+      "is outside " +
+      decimals(kMinMagnification, 1) + " .. " + decimals(kMaxMagnification, 1) + " in " +
+      std::to_string(bad.size()) + " of " + std::to_string(all.size()) + " views (median " +
+      num_g(med) + "; first " + describe_view(data, bad[0].first) + ": " + num_g(bad[0].second) +
+      ")" + cause;
   refuse_or_note(msg, as_notes, notes);
   return summary;
 }
@@ -330,15 +332,17 @@ std::string check_focal_against_sid(const Dataset& data, const PoseSet& ps,
     judged = true;
     if (std::fabs(ratio - 1.0) <= kMaxFocalSidMismatch) return;
     if (n_bad++ == 0) {
-      msg = describe_view(data, view) + ": the images give a focal length of " + num(f_px, 1) +
+      msg = describe_view(data, view) + ": the images give a focal length of " + decimals(f_px, 1) +
             " px, which " +
-            (pitch > 0 ? "at the pixel spacing " + num_g(pitch) + " mm is a source-to-detector "
-                         "distance of " + num(f_px * pitch, 1) + " mm"
-                       : "scaled from the views at SID " + num(sid_main, 1) + " mm (f " +
-                             num(ps.f_px, 1) + " px) means an SID of " +
-                             num(sid_main * f_px / ps.f_px, 1) + " mm") +
-            ", not the " + num(v.sid_mm, 1) + " mm given (a factor " + num_g(ratio) +
-            "; the model allows " + num(100 * kMaxFocalSidMismatch, 0) + " %)";
+            (pitch > 0 ? "at the pixel spacing " + num_g(pitch) +
+                             " mm is a source-to-detector "
+                             "distance of " +
+                             decimals(f_px * pitch, 1) + " mm"
+                       : "scaled from the views at SID " + decimals(sid_main, 1) + " mm (f " +
+                             decimals(ps.f_px, 1) + " px) means an SID of " +
+                             decimals(sid_main * f_px / ps.f_px, 1) + " mm") +
+            ", not the " + decimals(v.sid_mm, 1) + " mm given (a factor " + num_g(ratio) +
+            "; the model allows " + decimals(100 * kMaxFocalSidMismatch, 0) + " %)";
       const double q = ratio;  // imaged / given
       if (q > 8 && q < 12) msg += "; the SID looks like cm: give mm";
       else if (q > 0.08 && q < 0.12) msg += "; the SID looks ten times too large";
@@ -348,9 +352,10 @@ std::string check_focal_against_sid(const Dataset& data, const PoseSet& ps,
   const int main_bad = n_bad;
   for (const ViewFocal& e : extra) judge(e.view, e.f_px);
   const std::string summary =
-      !judged ? "" : std::string("focal: f ") + (pitch > 0 ? "pitch / SID" : "/ f_main over SID / SID_main") +
-                            " worst " + num(worst, 4) + " (limit 1 +- " +
-                            num(kMaxFocalSidMismatch, 2) + ")";
+      !judged ? ""
+              : std::string("focal: f ") +
+                    (pitch > 0 ? "pitch / SID" : "/ f_main over SID / SID_main") + " worst " +
+                    decimals(worst, 4) + " (limit 1 +- " + decimals(kMaxFocalSidMismatch, 2) + ")";
   if (n_bad == 0) return summary;
   if (main_bad > 0)
     msg += " (all " + std::to_string(ps.views.size()) + " views at this SID share the focal "

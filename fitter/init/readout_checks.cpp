@@ -7,16 +7,11 @@
 #include <cstdio>
 
 #include "init/input_checks.hpp"
+#include "util/decimals.hpp"
 
 namespace carm::fit {
 
 namespace {
-
-std::string fixed(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
 
 // A similarity that moves the points' centroid to 0 and their mean distance to sqrt(D)
 // (Hartley's normalisation, which keeps the DLT well conditioned); scale > 0, so it never
@@ -183,10 +178,11 @@ std::string check_same_readout_views(const Dataset& data, const std::vector<int>
   if (2 * n_bad_views > views.size()) return summary + " (most views: judged by the angle check)";
   refuse_or_note(std::to_string(bad) + " of " + std::to_string(pairs) +
                      " pairs of views with the same read-out (alpha, beta, SID) image the "
-                     "standing phantom differently: e.g. " + describe_view(data, worst_i) +
-                     " and " + describe_view(data, worst_j) + " differ by " +
-                     fixed(worst_median, 1) + " px (median over their shared points; limit " +
-                     fixed(worst_limit, 1) + " px): the angles are likely missing (empty "
+                     "standing phantom differently: e.g. " +
+                     describe_view(data, worst_i) + " and " + describe_view(data, worst_j) +
+                     " differ by " + decimals(worst_median, 1) +
+                     " px (median over their shared points; limit " + decimals(worst_limit, 1) +
+                     " px): the angles are likely missing (empty "
                      "angle tags recorded as 0) or wrong for some views, or the phantom moved; "
                      "give each view its console angles",
                  as_notes, notes);

@@ -5,21 +5,19 @@
 #include <cstdio>
 #include <vector>
 
+#include "util/decimals.hpp"
+
 namespace carm::fit {
 
 namespace {
-std::string num(double v, int prec) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
 // Angles compared modulo 360: a reader that unwraps alpha does not change the view.
 double angle_diff_deg(double a, double b) {
   const double d = std::fmod(a - b, 360.0);
   return std::fabs(d > 180 ? d - 360 : (d < -180 ? d + 360 : d));
 }
 std::string key(double a, double b, double s) {
-  return "alpha " + num(a, 2) + " deg, beta " + num(b, 2) + " deg, SID " + num(s, 1) + " mm";
+  return "alpha " + decimals(a, 2) + " deg, beta " + decimals(b, 2) + " deg, SID " +
+         decimals(s, 1) + " mm";
 }
 }  // namespace
 
@@ -63,13 +61,14 @@ void check_truth_matches(const Dataset& data, const Truth& truth, const std::str
   }
   if (n_bad == 0) return;
   const DatasetView& v = data.views[first];
-  throw TruthFileError(
-      truth_path + ": views[" + std::to_string(first) + "].P: projects the dataset's phantom " +
-      num(first_med, 1) + " px (median) from the points of view " + std::to_string(first) + " (" +
-      key(v.alpha_deg, v.beta_deg, v.sid_mm) + "), more than " + num(kTruthMismatchPx, 0) +
-      " px; " + std::to_string(n_bad) + " of " + std::to_string(n_views) +
-      " views disagree (mean of the view medians " + num(sum / std::max(1, n_views), 1) +
-      " px): this truth file is of another C-arm or run" + hint);
+  throw TruthFileError(truth_path + ": views[" + std::to_string(first) +
+                       "].P: projects the dataset's phantom " + decimals(first_med, 1) +
+                       " px (median) from the points of view " + std::to_string(first) + " (" +
+                       key(v.alpha_deg, v.beta_deg, v.sid_mm) + "), more than " +
+                       decimals(kTruthMismatchPx, 0) + " px; " + std::to_string(n_bad) + " of " +
+                       std::to_string(n_views) + " views disagree (mean of the view medians " +
+                       decimals(sum / std::max(1, n_views), 1) +
+                       " px): this truth file is of another C-arm or run" + hint);
 }
 
 }  // namespace carm::fit
