@@ -14,12 +14,6 @@ using namespace carm::fit;
 
 namespace {
 
-std::map<int, Vec3> lattice_phantom() {  // 7 x 7 x 7 at 25 mm: sees all 11 camera DOF
-  std::map<int, Vec3> p;
-  for (const Vec3& x : lattice_around(Vec3::Zero(), 75.0, 7)) p[static_cast<int>(p.size())] = x;
-  return p;
-}
-
 struct Case {
   std::string name;
   bool flex_carm = true, lattice = true, two_sids = false;
@@ -35,7 +29,7 @@ void run(const Case& c) {
     so.sids = {1000, 1150};
     so.plate_series = true;
   }
-  if (c.lattice) so.phantom = lattice_phantom();
+  if (c.lattice) so.phantom = lattice_phantom(Vec3::Zero(), 7, 25.0);  // sees all 11 camera DOF
   SimTruth truth;
   const Dataset d = simulate(carm, so, &truth);
   std::vector<Ray> rays;

@@ -11,12 +11,6 @@
 namespace carm::fit {
 namespace {
 
-std::map<int, Vec3> lattice_phantom() {  // 7 x 7 x 7 at 25 mm: sees all 11 camera DOF
-  std::map<int, Vec3> p;
-  for (const Vec3& x : lattice_around(Vec3::Zero(), 75.0, 7)) p[static_cast<int>(p.size())] = x;
-  return p;
-}
-
 struct SimRun {
   Dataset data;
   SimTruth truth;
@@ -27,7 +21,7 @@ SimRun simulate_run(const SimCarm& carm, bool lattice) {
   so.seed = 2026;
   so.noise_px = 0.1;
   if (lattice) {
-    so.phantom = lattice_phantom();
+    so.phantom = lattice_phantom(Vec3::Zero(), 7, 25.0);  // sees all 11 camera DOF
     so.phantom_name = "lattice-7x7x7-25mm";
   }
   SimRun r;

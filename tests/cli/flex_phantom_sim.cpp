@@ -35,12 +35,7 @@ int main(int argc, char** argv) {
   for (const auto& [id, X] : board) centre += X;
   centre /= static_cast<double>(board.size());
   SimOptions opt;
-  opt.phantom.clear();
-  int id = 0;
-  for (int i = 0; i < 6; ++i)
-    for (int j = 0; j < 6; ++j)
-      for (int k = 0; k < 6; ++k)
-        opt.phantom[id++] = centre + Vec3(32.0 * i - 80, 32.0 * j - 80, 32.0 * k - 80);
+  opt.phantom = lattice_phantom(centre, 6, 32.0);
   opt.phantom_name = "lattice-6x6x6-32mm";
   const SimCarm carm = default_flex_carm(1.0);
   SimTruth truth, htruth;

@@ -210,16 +210,6 @@ Decomposed decompose(const Mat34& P_in) {
   return d;
 }
 
-std::map<int, Vec3> lattice_phantom(const Vec3& centre, int n, double pitch_mm) {
-  std::map<int, Vec3> pts;
-  const double h = 0.5 * (n - 1);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j)
-      for (int k = 0; k < n; ++k)
-        pts[n * n * i + n * j + k] = centre + pitch_mm * Vec3(i - h, j - h, k - h);
-  return pts;
-}
-
 void ImportOptions::validate() const {
   auto bad = [](const std::string& m) { throw std::invalid_argument(m); };
   if (phantom != "lattice" && phantom != "board")
@@ -303,6 +293,8 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
   d.pixel_spacing_mm = opt.pixel_spacing_mm;
   d.device = "CONRAD projTable (Siemens Artis-class C-arm), " + table.date;
   if (opt.phantom == "lattice") {
+    // The 3-D lattice (tools/sim) over the paper's board: a rotational run of ~200 degrees
+    // sees any plane edge-on somewhere.
     d.phantom = lattice_phantom(imp.isocentre, opt.lattice_n, opt.lattice_pitch_mm);
     std::ostringstream name;
     name << "lattice-" << opt.lattice_n << "^3-" << opt.lattice_pitch_mm << "mm";

@@ -54,11 +54,6 @@ struct Decomposed {
 // Throws ProjTableError when P is mirrored or singular.
 Decomposed decompose(const Mat34& P);
 
-// The 3-D lattice phantom: n x n x n points at `pitch_mm`, centred at `centre`, ids
-// n^2 i + n j + k. Chosen over the paper's board because a rotational run of ~200 degrees
-// sees any plane edge-on somewhere.
-std::map<int, Vec3> lattice_phantom(const Vec3& centre, int n, double pitch_mm);
-
 struct ImportOptions {
   // "lattice" (3-D, default, in the table's world) or "board" (the paper's, in Z = 0 of its
   // own frame, which becomes the world: dataset, truth and isocentre are then in the

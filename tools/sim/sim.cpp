@@ -88,6 +88,16 @@ std::vector<Orientation> paper_holdout_grid() {
   return g;
 }
 
+std::map<int, Vec3> lattice_phantom(const Vec3& centre, int n, double pitch_mm) {
+  std::map<int, Vec3> pts;
+  const double h = 0.5 * (n - 1);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        pts[n * n * i + n * j + k] = centre + pitch_mm * Vec3(i - h, j - h, k - h);
+  return pts;
+}
+
 std::map<int, Vec3> paper_board() {
   std::map<int, Vec3> pts;
   constexpr int n = 27;

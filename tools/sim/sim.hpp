@@ -53,6 +53,10 @@ std::vector<Orientation> paper_holdout_grid();
 // The paper's board: 27 x 27 crossings at 10 mm, ids row-major (id = 27 row + col), centre
 // at the origin, X along columns, Y along rows, Z = 0. Units mm.
 std::map<int, Vec3> paper_board();
+// A 3-D lattice phantom: n x n x n points at `pitch_mm`, centred at `centre`, ids
+// n^2 i + n j + k along the world x, y, z. A 3-D phantom shows all 11 DOF of a camera (a
+// plane shows 8); tools/import_projtable's default phantom.
+std::map<int, Vec3> lattice_phantom(const Vec3& centre, int n, double pitch_mm);
 
 // Principal point in px as a function of the orientation: a constant plus gravity-like
 // sag terms (the detector's in-plane component of gravity and its droop), a few px.
