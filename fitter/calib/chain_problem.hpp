@@ -98,7 +98,7 @@ class ChainProblem final : public solve::BlockProblem {
   // flex basis values at view j.
   FlexValues flex_values(int j) const;
   const std::vector<double>& flex_basis(int j) const { return flex_basis_[j]; }
-  // K = [[fx, s, u0], [0, fy, v0], [0, 0, 1]] and the world -> camera pose of view j.
+  // K = [[fx, s, u0], [0, fy, v0], [0, 0, 1]] of view j (flex terms included).
   Mat3 intrinsics(int j) const;
 
  private:

@@ -468,12 +468,7 @@ void FitContext::cross_validate(const Fit& m1, int* du_out, int* dv_out,
 
 std::vector<PerViewCamera> FitContext::per_view_fits(const Fit& base, std::vector<bool>* active) {
   std::vector<PerViewCamera> cams;
-  // No iteration log for the per-view fits, restored also when one throws.
-  struct Quiet {
-    bool& flag;
-    explicit Quiet(bool& f) : flag(f) { flag = true; }
-    ~Quiet() { flag = false; }
-  } quiet(quiet_);
+  const QuietScope quiet(quiet_);  // no iteration log for the per-view fits
   ChainProblem bp(&base.data, base.cfg, base.state);
   active->assign(base.data.X.size(), true);
   for (std::size_t j = 0; j < base.data.views.size(); ++j) {

@@ -130,7 +130,19 @@ class FitContext {
   std::vector<CvRow> cv_rows_;
   std::vector<FlexCvRow> flex_cv_rows_;
   std::string stage_;
-  bool quiet_ = false;  // per-view fits: no iteration log
+  bool quiet_ = false;  // per-view fits, cross-validation folds: no iteration log
+  // Sets quiet_ for a scope; restores it also when the work throws.
+  class QuietScope {
+   public:
+    explicit QuietScope(bool& flag) : flag_(flag), was_(flag) { flag_ = true; }
+    ~QuietScope() { flag_ = was_; }
+    QuietScope(const QuietScope&) = delete;
+    QuietScope& operator=(const QuietScope&) = delete;
+
+   private:
+    bool& flag_;
+    bool was_;
+  };
 };
 
 }  // namespace carm::fit

@@ -141,11 +141,7 @@ void FitContext::fold_errors(const Fit& start, const std::vector<int>& fold, dou
   const int folds = *std::max_element(fold.begin(), fold.end()) + 1;
   double sum = 0, sum2 = 0;
   long n = 0;
-  struct Quiet {
-    bool& flag;
-    explicit Quiet(bool& f) : flag(f) { flag = true; }
-    ~Quiet() { flag = false; }
-  } quiet(quiet_);
+  const QuietScope quiet(quiet_);  // no iteration log for the fold fits
   for (int f = 0; f < folds; ++f) {
     std::vector<int> train, test;
     for (int j = 0; j < static_cast<int>(fold.size()); ++j) (fold[j] == f ? test : train).push_back(j);
@@ -299,8 +295,7 @@ bool FitContext::fit_flex(const Fit& base, const std::string& base_name, Fit* ou
   Fit f = fits[best];
   f.data = base.data;
   f.active = base.active;
-  f.state = base.state;
-  f.state.flex = fits[best].state.flex;
+  f.state = base.state;  // the flex coefficients start at 0 (ChainProblem sizes them)
   robust_fit(&f, {{}}, {}, "flex(" + flex_cv_rows_[best + 1].candidate + ")", false);
   *out = f;
   return true;

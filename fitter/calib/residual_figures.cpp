@@ -34,8 +34,9 @@ Mat34 camera_of(const ChainProblem& p, int j) {
   const Mat4 T = T_w_cam(p.state().kin, v.alpha_deg, v.beta_deg) * rigid(exp_so3(fv.rot), fv.t);
   const Mat3 R = T.topLeftCorner<3, 3>().transpose();
   Mat34 P;
-  P.leftCols<3>() = p.intrinsics(j) * R;
-  P.col(3) = p.intrinsics(j) * (-R * T.topRightCorner<3, 1>());
+  const Mat3 K = p.intrinsics(j);
+  P.leftCols<3>() = K * R;
+  P.col(3) = K * (-R * T.topRightCorner<3, 1>());
   return P;
 }
 

@@ -245,7 +245,7 @@ TEST(RealData, FlexHalvesTheRigidModelsErrorAtHeldOutViews) {
 
 // The paper's planar board over a 60 deg part: only constant aspect and skew are tried
 // (docs/model.md, "Flex"); never worse than M2. Measured (-90 .. -30 deg, every 5th view,
-// constant secondary): flex 0.899 px, M2 1.028 px at the 120 held-out views.
+// constant secondary): flex 0.901 px, M2 1.029 px at the 120 held-out views.
 TEST(RealData, FlexWithThePlanarBoardIsNeverWorseThanM2) {
   SKIP_WITHOUT_DATA();
   ImportOptions io;
