@@ -84,6 +84,10 @@ const char* flex_channel_name(int channel) {
   return channel >= 0 && channel < kFlexChannels ? names[channel] : "unknown";
 }
 
+const char* flex_basis_name(FlexBasisKind kind) {
+  return kind == FlexBasisKind::Gravity ? "gravity" : "poly";
+}
+
 int FlexBasis::term_count(FlexBasisKind kind, int order) {
   if (order < 0) return 0;
   if (kind == FlexBasisKind::Poly) return AnglePoly::term_count(order);
@@ -131,12 +135,16 @@ std::string FlexBasis::term_name(int j) const {
   return x.empty() ? y : y.empty() ? x : x + " " + y;
 }
 
-FlexValues flex_values(const FlexCoefficients& coef, const std::vector<double>& b) {
-  double v[kFlexChannels];
-  for (int c = 0; c < kFlexChannels; ++c) {
-    v[c] = 0.0;
+std::array<double, kFlexChannels> flex_channel_sums(const FlexCoefficients& coef,
+                                                    const std::vector<double>& b) {
+  std::array<double, kFlexChannels> v{};
+  for (int c = 0; c < kFlexChannels; ++c)
     for (std::size_t j = 0; j < coef[c].size() && j < b.size(); ++j) v[c] += coef[c][j] * b[j];
-  }
+  return v;
+}
+
+FlexValues flex_values(const FlexCoefficients& coef, const std::vector<double>& b) {
+  const std::array<double, kFlexChannels> v = flex_channel_sums(coef, b);
   FlexValues out;
   out.rot = Vec3(v[kFlexRotX], v[kFlexRotY], v[kFlexRotZ]);
   out.t = Vec3(v[kFlexTX], v[kFlexTY], v[kFlexTZ]);

@@ -58,6 +58,7 @@ enum FlexChannel : int {
   kFlexSkew, kFlexChannels
 };
 const char* flex_channel_name(int channel);  // "rot.x" .. "t.z", "focal", "aspect", "skew"
+const char* flex_basis_name(FlexBasisKind kind);  // "poly", "gravity" (carm-fit --flex-basis)
 
 struct FlexBasis {
   FlexBasisKind kind = FlexBasisKind::Poly;
@@ -84,7 +85,10 @@ struct FlexValues {
 
 using FlexCoefficients = std::array<std::vector<double>, kFlexChannels>;
 
-// The channels' values for basis values `b`: channel c sums coef[c][j] b[j] over its terms.
+// The channels' values for basis values `b`: channel c sums coef[c][j] b[j] over its terms;
+// by channel index, and as the correction they make.
+std::array<double, kFlexChannels> flex_channel_sums(const FlexCoefficients& coef,
+                                                    const std::vector<double>& b);
 FlexValues flex_values(const FlexCoefficients& coef, const std::vector<double>& b);
 
 struct FlexTerms {

@@ -37,17 +37,9 @@ const char* flex_channel_unit(int channel) {
   return "1";
 }
 
-const char* flex_basis_name(FlexBasisKind kind) {
-  return kind == FlexBasisKind::Gravity ? "gravity" : "poly";
-}
-
 double flex_channel_value(const FlexTerms& flex, int channel, double alpha_deg, double beta_deg) {
   if (channel < 0 || channel >= kFlexChannels) return 0.0;
-  const std::vector<double> b = flex.basis.eval(alpha_deg, beta_deg);
-  double v = 0.0;
-  for (std::size_t j = 0; j < flex.coef[channel].size() && j < b.size(); ++j)
-    v += flex.coef[channel][j] * b[j];
-  return v;
+  return flex_channel_sums(flex.coef, flex.basis.eval(alpha_deg, beta_deg))[channel];
 }
 
 }  // namespace carm::fit::plot

@@ -5,7 +5,7 @@
 #pragma once
 
 #include "calib/calibrate.hpp"
-#include "model/model.hpp"  // FlexTerms, flex_channel_name
+#include "model/model.hpp"  // FlexTerms, flex_channel_name, flex_basis_name
 
 #include <string>
 #include <vector>
@@ -30,9 +30,6 @@ std::vector<FlexTermRow> flex_term_rows(const FitResult& fit);
 
 // The unit of a channel's coefficients: "rad", "mm", "1" (focal, aspect: relative) or "px".
 const char* flex_channel_unit(int channel);
-
-// The basis name as the blob's JSON twin spells it, lower case: "poly" or "gravity".
-const char* flex_basis_name(FlexBasisKind kind);
 
 // The value of channel `channel` at (alpha, beta): sum of coef[j] * basis term j.
 double flex_channel_value(const FlexTerms& flex, int channel, double alpha_deg, double beta_deg);

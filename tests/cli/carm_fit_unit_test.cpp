@@ -333,8 +333,33 @@ TEST(Args, UsageErrors) {
                        V{"d.json", "-o", "m.carm", "--frobnicate"},
                        V{"d.json", "e.json", "-o", "m.carm"},
                        V{"d.json", "-o", "m.carm", "--report", "m.json"},
-                       V{"d.json", "-o", "m.carm", "--model", "m1", "--deg", "1,1"}})
+                       V{"d.json", "-o", "m.carm", "--model", "m1", "--deg", "1,1"},
+                       V{"d.json", "-o", "m.carm", "--flex-basis", "spline"},
+                       V{"d.json", "-o", "m.carm", "--flex-basis", "gravity", "--flex-basis", "x"},
+                       V{"d.json", "-o", "m.carm", "--model", "m3", "--flex-basis", "poly"},
+                       V{"d.json", "-o", "m.carm", "--no-flex", "--flex-basis", "poly"},
+                       V{"d.json", "-o", "m.carm", "--model", "flex", "--no-flex"}})
     EXPECT_THROW(parse_args(bad), UsageError) << ::testing::PrintToString(bad);
+}
+
+TEST(Args, FlexOptions) {
+  const CliOptions d = parse_args({"d.json", "-o", "m.carm"});
+  EXPECT_TRUE(d.flex_auto);
+  EXPECT_FALSE(d.flex_basis.has_value());
+  EXPECT_FALSE(parse_args({"d.json", "-o", "m.carm", "--no-flex"}).flex_auto);
+  const CliOptions f = parse_args({"d.json", "-o", "m.carm", "--model", "flex", "--flex-basis",
+                                   "gravity"});
+  EXPECT_EQ(f.kind, ModelKind::Flex);
+  EXPECT_EQ(f.flex_basis, FlexBasisKind::Gravity);
+  EXPECT_EQ(parse_args({"d.json", "-o", "m.carm", "--flex-basis", "poly"}).flex_basis,
+            FlexBasisKind::Poly);
+  try {
+    parse_args({"d.json", "-o", "m.carm", "--flex-basis", "spline"});
+    ADD_FAILURE() << "--flex-basis spline was accepted";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("--flex-basis expects gravity or poly"), std::string::npos)
+        << e.what();
+  }
 }
 
 // ---- dataset input: read, hashed and parsed once ---------------------------------------

@@ -93,9 +93,10 @@ CliOptions parse_args(const std::vector<std::string>& args) {
       o.flex_auto = false;
     } else if (a == "--flex-basis") {
       const std::string v = value(a);
-      if (v == "gravity") o.flex_basis = FlexBasisKind::Gravity;
-      else if (v == "poly") o.flex_basis = FlexBasisKind::Poly;
-      else throw UsageError("--flex-basis expects gravity or poly; got \"" + v + "\"");
+      o.flex_basis.reset();
+      for (const FlexBasisKind k : {FlexBasisKind::Gravity, FlexBasisKind::Poly})
+        if (v == flex_basis_name(k)) o.flex_basis = k;
+      if (!o.flex_basis) throw UsageError("--flex-basis expects gravity or poly; got \"" + v + "\"");
     } else if (a == "--accept-poor-fit") {
       o.accept_poor_fit = true;
     } else if (a.size() > 1 && a[0] == '-') {
@@ -118,6 +119,12 @@ CliOptions parse_args(const std::vector<std::string>& args) {
   if ((o.deg_u >= 0) && o.kind && (*o.kind == ModelKind::M1 || *o.kind == ModelKind::Dumay ||
                                    *o.kind == ModelKind::PerView))
     throw UsageError("--deg applies to --model m2 and m3 only");
+  const bool flex_tried = o.kind ? *o.kind == ModelKind::Flex : o.flex_auto;
+  if (!o.flex_auto && o.kind == ModelKind::Flex)
+    throw UsageError("--no-flex contradicts --model flex");
+  if (o.flex_basis && !flex_tried)
+    throw UsageError("--flex-basis applies when flex is tried: with --model flex, or with no "
+                     "--model and without --no-flex");
   return o;
 }
 

@@ -52,7 +52,7 @@ void flex_json(cJSON* parent, const FitResult& fit) {
   if (fit.model.kind != ModelKind::Flex) return;
   const FlexBasis& b = fit.model.flex.basis;
   cJSON* o = cJSON_AddObjectToObject(parent, "flex");
-  cJSON_AddStringToObject(o, "basis", plot::flex_basis_name(b.kind));
+  cJSON_AddStringToObject(o, "basis", flex_basis_name(b.kind));
   cJSON_AddNumberToObject(o, "order", b.order);
   if (b.kind == FlexBasisKind::Poly) {
     num(o, "alpha_c", b.alpha_c);
