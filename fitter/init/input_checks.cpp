@@ -256,8 +256,10 @@ std::string check_angles_against_poses(const Dataset& data, const PoseSet& ps, b
              " deg rms): the angles look like radians; give degrees";
     else
       msg += "; with alpha and beta exchanged they match (" + decimals(ma.rms_deg, 2) +
-             " deg rms): the angles look swapped; alpha is the primary (LAO/RAO) angle, beta "
-             "the secondary (CRA/CAU)";
+             " deg rms): the angles look swapped; alpha is the outer joint (the one that carries "
+             "the other: LAO/RAO on a ceiling or floor gantry, the rotation about the horizontal "
+             "arm on a mobile C-arm), beta the inner one (CRA/CAU; on a mobile C-arm the "
+             "orbital rotation): docs/usage.md";
   } else {
     msg += "; check the units and the pairing of the angles with the images";
   }

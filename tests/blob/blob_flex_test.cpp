@@ -9,6 +9,7 @@
 
 #include "blob/blob.hpp"
 #include "carm/carm.h"
+#include "expect_write_rejected.hpp"
 #include "util/file_io.hpp"
 
 using namespace carm::fit;
@@ -95,15 +96,6 @@ void expect_same_flex(const FlexTerms& a, const FlexTerms& b) {
     ASSERT_EQ(a.coef[c].size(), b.coef[c].size()) << flex_channel_name(c);
     for (std::size_t j = 0; j < a.coef[c].size(); ++j)
       EXPECT_TRUE(same_bits(a.coef[c][j], b.coef[c][j])) << flex_channel_name(c) << j;
-  }
-}
-
-void expect_write_rejected(const Model& m, const std::string& field) {
-  try {
-    encode_blob(m);
-    ADD_FAILURE() << "wrote a model that is bad in " << field;
-  } catch (const BlobError& e) {
-    EXPECT_EQ(e.field(), field) << e.what();
   }
 }
 

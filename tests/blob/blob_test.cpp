@@ -15,6 +15,7 @@
 #include <memory>
 #include <string>
 
+#include "expect_write_rejected.hpp"
 #include "util/file_io.hpp"
 
 using namespace carm::fit;
@@ -230,16 +231,6 @@ void expect_rejected(const std::vector<std::uint8_t>& b, std::size_t offset,
     EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("byte " + std::to_string(offset)), std::string::npos)
         << e.what();
-  }
-}
-
-void expect_write_rejected(const Model& m, const std::string& field) {
-  try {
-    encode_blob(m);
-    ADD_FAILURE() << "wrote a model that is bad in " << field;
-  } catch (const BlobError& e) {
-    EXPECT_EQ(e.field(), field) << e.what();
-    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
   }
 }
 
