@@ -1,16 +1,16 @@
 // calibrate()'s model-by-model flow: M1 first (every model starts from it), then the model
 // asked for, then the report (covariance, axis check, uncertainty, the Model for the blob).
-#include "calib/fit_finish.hpp"
-#include "calib/fit_tools.hpp"
-
-#include "init/initialize.hpp"
-#include "init/input_checks.hpp"
-
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <numeric>
 #include <sstream>
+
+#include "calib/fit_finish.hpp"
+#include "calib/fit_tools.hpp"
+#include "init/initialize.hpp"
+#include "init/input_checks.hpp"
 
 namespace carm::fit {
 
@@ -244,12 +244,39 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   recheck_identifiability(kind, &fit, &prob);
   int flex_held = 0;
   const auto [flex_off, flex_n] = prob.block("flex");
+  // One note per reason, naming its terms (a one-axis run holds some twenty u0/v0 terms for
+  // the same reason; the parameter table lists each).
+  std::vector<std::pair<std::string, std::vector<std::string>>> by_reason;
+  static constexpr const char* kNamePlace = "\x01";
   for (const HeldParam& h : fit.held) {
     if (h.index >= flex_off && h.index < flex_off + flex_n) {
       ++flex_held;  // one line for all of them below; each is in the parameter table
       continue;
     }
-    note("held " + h.name + " at its starting value: " + h.why);
+    // The reason with the term's own name taken out ("... do not depend on u0[2]").
+    std::string why = h.why;
+    const std::size_t at = why.rfind(h.name);
+    if (at != std::string::npos) why.replace(at, h.name.size(), kNamePlace);
+    auto it = std::find_if(by_reason.begin(), by_reason.end(),
+                           [&](const auto& r) { return r.first == why; });
+    if (it == by_reason.end()) it = by_reason.insert(by_reason.end(), {why, {}});
+    it->second.push_back(h.name);
+  }
+  constexpr std::size_t kNamesListed = 6;
+  for (auto& [why, names] : by_reason) {
+    const std::size_t at = why.find(kNamePlace);
+    if (at != std::string::npos)
+      why.replace(at, std::strlen(kNamePlace), names.size() == 1 ? names[0] : "them");
+    std::string list;
+    for (std::size_t i = 0; i < names.size() && i < kNamesListed; ++i)
+      list += (i ? ", " : "") + names[i];
+    if (names.size() > kNamesListed)
+      list += " and " + std::to_string(names.size() - kNamesListed) + " more";
+    note("held " + list +
+         (names.size() == 1
+              ? " at its starting value: "
+              : " (" + std::to_string(names.size()) + " terms) at their starting values: ") +
+         why);
   }
   if (flex_held > 0)
     note("held " + std::to_string(flex_held) + " flex terms at 0 (constant pose and focal "

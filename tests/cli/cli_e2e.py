@@ -11,9 +11,11 @@ import argparse
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
+import xml.etree.ElementTree as xml_etree
 
 TARGET_M1_PX = 0.02   # issue: M1 at 0.1 px noise, mean error vs truth at calibrated views
 TARGET_M2_PX = 0.3    # issue: M2 at held-out orientations inside the range
@@ -598,6 +600,39 @@ def flex_users_tools(env, d, flex, m2):
              "-o", os.path.join(d, "sweep.xml")], expect=1)
     check("skew" in p.stderr and "csv" in p.stderr, "carm-export rtk refusal:\n" + p.stderr)
     check(not os.path.exists(os.path.join(d, "sweep.xml")), "a refused rtk export left a file")
+    check("--square-pixels" in p.stderr, "the rtk refusal does not name --square-pixels")
+    # --square-pixels: the nearest square-pixel camera, each view within the move the file
+    # states, checked here against carm-query's exact P on a lattice around the isocentre.
+    xml = os.path.join(d, "square.xml")
+    run([env.exe("carm-export"), flex, "--format", "rtk", "--grid", "alpha=-20:20:20,beta=10,sid=1000",
+         "--square-pixels", "5", "-o", xml], expect=0)
+    text = open(xml).read()
+    check("Approximated (square-pixels option, 5 px)" in text,
+          "the rtk file does not say it is approximated")
+    xml_etree.parse(xml)  # well-formed (no "--" inside a comment)
+    modl = load(os.path.splitext(flex)[0] + ".json")["MODL"]  # the blob's JSON twin
+    W, H, pitch = modl["image_width"], modl["image_height"], modl["pixel_pitch_mm"]
+    views = re.findall(r"alpha (\S+) deg, beta (\S+) deg, sid (\S+) mm.*?moved by up to (\S+) px"
+                       r".*?<Matrix>(.*?)</Matrix>", text, re.S)
+    check(len(views) == 3, "%d approximated projections in the rtk file" % len(views))
+    for a, b, sid, moved, mtext in views:
+        M = [[float(x) for x in row.split()] for row in mtext.strip().splitlines()]
+        P = env.query(flex, a, b, sid)
+        worst = 0.0
+        for X in [(x, y, z) for x in (-60, 0, 60) for y in (-60, 0, 60) for z in (-60, 0, 60)]:
+            def proj(A):
+                h = [sum(A[r][c] * v for c, v in enumerate(X + (1,))) for r in range(3)]
+                return h[0] / h[2], h[1] / h[2]
+            xr, yr = proj(M)  # RTK: detector mm, v up (docs/export.md)
+            u, v = xr / pitch + (W - 1) / 2, -yr / pitch + (H - 1) / 2
+            pu, pv = proj(P)
+            worst = max(worst, math.hypot(u - pu, v - pv))
+        check(worst <= float(moved) + 1e-6, "view %s,%s: rtk camera %.4f px off carm's, the file "
+              "says at most %s" % (a, b, worst, moved))
+    p = run([env.exe("carm-export"), flex, "--format", "rtk", "--grid", "alpha=0,beta=0,sid=1000",
+             "--square-pixels", "1e-9", "-o", xml + ".tight"], expect=1)
+    check("above --square-pixels" in p.stderr, "a move above --square-pixels was not refused:\n" +
+          p.stderr)
 
 
 CASES = {n[5:]: f for n, f in globals().items() if n.startswith("case_")}

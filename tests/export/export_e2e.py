@@ -222,6 +222,9 @@ def case_usage(env):
         ([blob, "--format", "csv", "--grid", "alpha=x,beta=0,sid=1000", "-o", out], "\"x\" is not a finite number"),
         ([blob, "--format", "csv", "--grid", "alpha=0,beta=0,sid=10", "-o", out], "10 mm is outside [300, 2000]"),
         ([blob, "--format", "csv", "--grid", "alpha=0:1000:0.0001,beta=0,sid=1000", "-o", out], "more than"),
+        ([blob, "--format", "csv", "--grid", GRID, "-o", out, "--square-pixels", "1"], "--format rtk only"),
+        ([blob, "--format", "rtk", "--grid", GRID, "-o", out, "--square-pixels", "-1"], "positive number"),
+        ([blob, "--format", "rtk", "--grid", GRID, "-o", out, "--square-pixels", "px"], "expected a number"),
     ]
     for args, words in bad:
         r = run([env.exe("carm-export")] + args, expect=2)

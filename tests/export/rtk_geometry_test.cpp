@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
+using carm::exporter::nearest_square_pixel_camera;
 using carm::exporter::rtk_projection;
 using carm::exporter::RtkRepresentationError;
 
@@ -86,8 +88,72 @@ TEST(RtkGeometry, SkewAndNonSquarePixelsAreRefusedByName) {
       const std::string m = e.what();
       EXPECT_NE(m.find("traj.txt:7"), std::string::npos) << m;
       EXPECT_NE(m.find("square pixels without skew"), std::string::npos) << m;
+      EXPECT_NE(m.find("--square-pixels"), std::string::npos) << m;
     }
   }
+}
+
+// The move of pixel (u, v) when K is replaced by Kp with the pose kept: |Kp K^-1 x - x|,
+// with K^-1 by Cramer's rule (not the solver's normalisation).
+double move_px(const double K[3][3], const double Kp[3][3], double u, double v) {
+  const double det = K[0][0] * K[1][1];
+  const double Ki[3][3] = {
+      {K[1][1] / det, -K[0][1] / det, (K[0][1] * K[1][2] - K[0][2] * K[1][1]) / det},
+      {0, K[0][0] / det, -K[1][2] * K[0][0] / det},
+      {0, 0, 1}};
+  const double x[3] = {u, v, 1};
+  double y[3], z[3];
+  for (int i = 0; i < 3; ++i) y[i] = Ki[i][0] * x[0] + Ki[i][1] * x[1] + Ki[i][2] * x[2];
+  for (int i = 0; i < 3; ++i) z[i] = Kp[i][0] * y[0] + Kp[i][1] * y[1] + Kp[i][2] * y[2];
+  return std::hypot(z[0] / z[2] - u, z[1] / z[2] - v);
+}
+
+// Mean squared move over a dense pixel lattice (not the function's own 17 x 17).
+double mean_sq_move(const double K[3][3], const double Kp[3][3]) {
+  double ss = 0;
+  int n = 0;
+  for (int u = 0; u < kW; u += 8)
+    for (int v = 0; v < kH; v += 8, ++n) ss += std::pow(move_px(K, Kp, u, v), 2);
+  return ss / n;
+}
+
+TEST(RtkGeometry, NearestSquarePixelCameraIsTheLeastMoveAndReportsItsWorst) {
+  // A flex-like camera (skew 0.8 px, fy/fx - 1 = -4e-4, principal point off centre).
+  const double K[3][3] = {{2480, 0.8, 530}, {0, 2479, 371}, {0, 0, 1}};
+  const auto c = nearest_square_pixel_camera(K, kW, kH);
+  EXPECT_EQ(c.K[0][1], 0);
+  EXPECT_EQ(c.K[1][0], 0);
+  EXPECT_EQ(c.K[0][0], c.K[1][1]);
+  // The worst move over a dense lattice is the reported corner value, never above it.
+  double worst = 0;
+  for (int u = 0; u < kW; u += 4)
+    for (int v = 0; v < kH; v += 4) worst = std::max(worst, move_px(K, c.K, u, v));
+  worst = std::max(worst, move_px(K, c.K, kW - 1, kH - 1));
+  EXPECT_LE(worst, c.max_move_px + 1e-9);
+  EXPECT_GE(worst, 0.98 * c.max_move_px);
+  EXPECT_GT(c.max_move_px, 0.1);  // the skew alone moves a corner by ~0.8 * 384 / 2479 px
+  EXPECT_LT(c.max_move_px, 1.0);
+  // Least squares: any small change of f', u0' or v0' moves the image more on average.
+  const double best = mean_sq_move(K, c.K);
+  for (int which = 0; which < 3; ++which)
+    for (double d : {-0.02, 0.02}) {
+      double Kp[3][3];
+      std::copy(&c.K[0][0], &c.K[0][0] + 9, &Kp[0][0]);
+      if (which == 0)
+        Kp[0][0] = Kp[1][1] = c.K[0][0] + d;
+      else if (which == 1)
+        Kp[0][2] += d;
+      else
+        Kp[1][2] += d;
+      EXPECT_GT(mean_sq_move(K, Kp), best) << "parameter " << which << " step " << d;
+    }
+  // A square-pixel K is its own nearest camera.
+  const double square[3][3] = {{2500, 0, 512}, {0, 2500, 384}, {0, 0, 1}};
+  const auto same = nearest_square_pixel_camera(square, kW, kH);
+  EXPECT_NEAR(same.K[0][0], 2500, 1e-9);
+  EXPECT_NEAR(same.K[0][2], 512, 1e-9);
+  EXPECT_NEAR(same.K[1][2], 384, 1e-9);
+  EXPECT_LT(same.max_move_px, 1e-9);
 }
 
 }  // namespace

@@ -177,6 +177,31 @@ TEST(RealData, SecondaryNeverMovesSoRAndTheSplitAreHeld) {
     EXPECT_TRUE(r_held) << model_kind_name(res->model.kind) << ": r must be reported held";
     EXPECT_TRUE(split_held) << model_kind_name(res->model.kind)
                             << ": the E0/Eac split must be reported held";
+    // One note per reason: the twenty u0/v0 terms that beta's standstill leaves
+    // undetermined share one, which names the first six and counts the rest.
+    int held = 0, held_notes = 0;
+    for (const ParamReport& p : res->params) held += p.held && p.name.rfind("flex.", 0) != 0;
+    for (const std::string& n : res->notes) {
+      if (n.rfind("held ", 0) != 0 || n.find(" flex terms at 0") != std::string::npos) continue;
+      ++held_notes;
+      const std::size_t at = n.find(" terms) at their starting values");
+      if (at == std::string::npos) continue;
+      const int terms = std::stoi(n.substr(n.rfind('(', at) + 1));
+      const std::string list = n.substr(5, n.rfind('(', at) - 6);
+      const std::size_t more = list.find(" and ");
+      const int listed = int(std::count(list.begin(), list.end(), ',')) + 1;
+      EXPECT_EQ(more == std::string::npos ? listed : listed + std::stoi(list.substr(more + 5)),
+                terms)
+          << n;
+    }
+    if (res->model.kind == ModelKind::M2) {
+      EXPECT_LT(held_notes, held / 4);
+      bool named = false;
+      for (const std::string& n : res->notes)
+        named = named || (n.find("u0[2], ") != std::string::npos &&
+                          n.find("(20 terms)") != std::string::npos);
+      EXPECT_TRUE(named) << "the u0/v0 terms held for one reason are not one note";
+    }
     for (const std::string& n : res->notes) std::printf("  %s note: %s\n", model_kind_name(res->model.kind), n.c_str());
     for (const ParamReport& p : res->params)
       if (p.held) std::printf("  %s held %s = %.4g: %s\n", model_kind_name(res->model.kind),

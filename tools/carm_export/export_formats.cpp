@@ -127,18 +127,26 @@ std::string export_projtable(const std::vector<ExportView>& views, const ModelSu
   return o;
 }
 
-std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary& model) {
+std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary& model,
+                       double square_pixels_px) {
   const double p = model.pixel_pitch_mm;
+  int n_approx = 0;
+  double worst_move = 0;
+  std::string worst_where;
   const double ox = -0.5 * (model.width - 1) * p, oy = -0.5 * (model.height - 1) * p;
-  std::string o = "<?xml version=\"1.0\"?>\n<!DOCTYPE RTKGEOMETRY>\n";
-  o += "<!-- carm-export of " + xml_escaped(model.path) + " (" + model.kind + "), " +
-       std::to_string(views.size()) + " views. World = the model's world frame (mm).\n"
-       "     Projection images: " + std::to_string(model.width) + " x " +
-       std::to_string(model.height) + " px, spacing " + num(p) + " mm, flipped top to bottom\n"
-       "     (carm's row v becomes row H - 1 - v), origin (" + num(ox) + ", " + num(oy) +
-       ") mm;\n     or not flipped, with direction diag(1, -1) and origin (" + num(ox) + ", " +
-       num(-oy) + ") mm. docs/export.md -->\n";
-  o += "<RTKThreeDCircularGeometry version=\"3\">\n";
+  std::string head = "<?xml version=\"1.0\"?>\n<!DOCTYPE RTKGEOMETRY>\n";
+  head += "<!-- carm-export of " + xml_escaped(model.path) + " (" + model.kind + "), " +
+          std::to_string(views.size()) +
+          " views. World = the model's world frame (mm).\n"
+          "     Projection images: " +
+          std::to_string(model.width) + " x " + std::to_string(model.height) + " px, spacing " +
+          num(p) +
+          " mm, flipped top to bottom\n"
+          "     (carm's row v becomes row H - 1 - v), origin (" +
+          num(ox) + ", " + num(oy) +
+          ") mm;\n     or not flipped, with direction diag(1, -1) and origin (" + num(ox) + ", " +
+          num(-oy) + ") mm. docs/export.md -->\n";
+  std::string o;  // the projections
   for (const ExportView& v : views) {
     double K[3][3], R[3][3], S[3];
     for (int i = 0; i < 3; ++i) {
@@ -148,11 +156,32 @@ std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary&
         R[i][j] = v.pose.R[i][j];
       }
     }
+    std::string approx;
+    if (square_pixels_px > 0 && !has_square_pixels(K)) {
+      const SquarePixelCamera c = nearest_square_pixel_camera(K, model.width, model.height);
+      if (!(c.max_move_px <= square_pixels_px))
+        throw RtkRepresentationError(v.readout.where +
+                                     ": the nearest square-pixel camera moves this view's image "
+                                     "points by up to " +
+                                     num(c.max_move_px) + " px, above --square-pixels " +
+                                     num(square_pixels_px) + " (K has skew " + num(K[0][1]) +
+                                     " px, fy/fx " + num(K[1][1] / K[0][0]) +
+                                     "; --format csv, json or projtable keep the full 3x4 "
+                                     "matrix)");
+      std::copy(&c.K[0][0], &c.K[0][0] + 9, &K[0][0]);
+      approx = ", nearest square-pixel camera: image points moved by up to " + num(c.max_move_px) +
+               " px, rms " + num(c.rms_move_px) + " px";
+      ++n_approx;
+      if (c.max_move_px > worst_move) {
+        worst_move = c.max_move_px;
+        worst_where = v.readout.where;
+      }
+    }
     const RtkProjection g = rtk_projection(K, R, S, model.width, model.height, p, v.readout.where);
     o += "  <Projection>\n";
     o += "    <!-- alpha " + num(v.readout.alpha_deg) + " deg, beta " + num(v.readout.beta_deg) +
          " deg, sid " + num(v.readout.sid_mm) + " mm" +
-         (v.pose.flags ? " (" + flags_text(v.pose.flags, ", ", "") + ")" : std::string()) +
+         (v.pose.flags ? " (" + flags_text(v.pose.flags, ", ", "") + ")" : std::string()) + approx +
          " -->\n";
     auto put = [&](const char* tag, double x) {
       o += std::string("    <") + tag + ">" + num(x) + "</" + tag + ">\n";
@@ -174,8 +203,14 @@ std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary&
     }
     o += "    </Matrix>\n  </Projection>\n";
   }
-  o += "</RTKThreeDCircularGeometry>\n";
-  return o;
+  if (n_approx > 0)
+    head += "<!-- Approximated (square-pixels option, " + num(square_pixels_px) +
+            " px): " + std::to_string(n_approx) + " of " + std::to_string(views.size()) +
+            " views have skew or non-square pixels, which RTK cannot hold; each is the nearest "
+            "square-pixel camera with the same pose, moving image points by up to " +
+            num(worst_move) + " px (" + xml_escaped(worst_where) + "). docs/export.md -->\n";
+  return head + "<RTKThreeDCircularGeometry version=\"3\">\n" + o +
+         "</RTKThreeDCircularGeometry>\n";
 }
 
 }  // namespace carm::exporter

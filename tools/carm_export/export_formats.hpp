@@ -32,8 +32,12 @@ std::string export_json(const std::vector<ExportView>& views, const ModelSummary
 // `date` fills the table's date line (CONRAD writes the run's date there).
 std::string export_projtable(const std::vector<ExportView>& views, const ModelSummary& model,
                              const std::string& date);
-// Throws RtkRepresentationError for a view that RTK cannot hold exactly.
-std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary& model);
+// Throws RtkRepresentationError for a view that RTK cannot hold exactly. square_pixels_px
+// > 0: a view with skew or non-square pixels is exported as the nearest square-pixel camera
+// (rtk_geometry.hpp) when that moves its image points by at most this many px (refused
+// above), and the file says so.
+std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary& model,
+                       double square_pixels_px = 0);
 
 // P of a pose scaled for CONRAD: mirrored in u (u' = W - 1 - u), then divided by P(2, 3)
 // when the world origin is in front of the source (P(2, 3) > 0, CONRAD's own habit),

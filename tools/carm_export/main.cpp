@@ -22,6 +22,7 @@ namespace {
 
 const char* kUsage = R"(usage: carm-export MODEL.carm --format rtk|projtable|csv|json
                    (--trajectory FILE | --grid alpha=A,beta=B,sid=S) -o OUT [--extrapolate]
+                   [--square-pixels PX]
 
 Evaluates MODEL.carm with the C runtime at every console read-out of the trajectory and
 writes the projection matrices to OUT (docs/export.md):
@@ -35,6 +36,9 @@ options:
                      alpha=-60:60:5,beta=-30:30:10,sid=1000 (sid outer, alpha fastest)
   -o OUT             the output file (written atomically; never one of the inputs)
   --extrapolate      export read-outs outside the model's calibrated domain too (flagged)
+  --square-pixels PX rtk only: export a view with skew or non-square pixels (a flex model)
+                     as the nearest square-pixel camera when that moves its image points
+                     by at most PX; above, the view is refused
   --quiet            only errors
 exit status: 0 ok, 1 bad trajectory or a read-out the model cannot answer (the message names
 it) or a failed write, 2 bad usage or a refused output path, 3 the model cannot be read
@@ -88,6 +92,7 @@ std::string table_date(const carm_info& info) {
 int main(int argc, char** argv) {
   std::string model_path, format, trajectory_path, grid, out_path;
   bool extrapolate = false, quiet = false;
+  double square_pixels_px = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -98,6 +103,8 @@ int main(int argc, char** argv) {
     else if (a == "--grid") grid = kProgram.value(argc, argv, &i);
     else if (a == "-o" || a == "--out") out_path = kProgram.value(argc, argv, &i);
     else if (a == "--extrapolate") extrapolate = true;
+    else if (a == "--square-pixels")
+      square_pixels_px = kProgram.number(a, kProgram.value(argc, argv, &i));
     else if (a == "--quiet") quiet = true;
     else if (!a.empty() && a[0] == '-') kProgram.usage_error("unknown option " + a);
     else if (model_path.empty()) model_path = a;
@@ -108,6 +115,12 @@ int main(int argc, char** argv) {
     kProgram.usage_error(format.empty() ? "--format is required (rtk, projtable, csv or json)"
                                         : "--format must be rtk, projtable, csv or json, not \"" +
                                               format + "\"");
+  if (square_pixels_px != 0 && format != "rtk")
+    kProgram.usage_error(
+        "--square-pixels applies to --format rtk only (the other formats "
+        "keep the full 3x4 matrix)");
+  if (square_pixels_px < 0)
+    kProgram.usage_error("--square-pixels must be a positive number of pixels");
   if (trajectory_path.empty() == grid.empty())
     kProgram.usage_error("give exactly one of --trajectory FILE and --grid SPEC");
   if (out_path.empty()) kProgram.usage_error("-o OUT is required");
@@ -189,7 +202,8 @@ int main(int argc, char** argv) {
     if (format == "csv") text = export_csv(views);
     else if (format == "json") text = export_json(views, summary);
     else if (format == "projtable") text = export_projtable(views, summary, table_date(info));
-    else text = export_rtk(views, summary);
+    else
+      text = export_rtk(views, summary, square_pixels_px);
   } catch (const RtkRepresentationError& e) {
     fail(1, e.what(), nullptr);
   }

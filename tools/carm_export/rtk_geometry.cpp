@@ -1,5 +1,7 @@
 #include "carm_export/rtk_geometry.hpp"
 
+#include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -29,18 +31,69 @@ void euler_zxy(double x, double y, double z, double m[3][3]) {
 
 }  // namespace
 
+SquarePixelCamera nearest_square_pixel_camera(const double K[3][3], int width, int height) {
+  // Normalised coordinates y = K^-1 x of a pixel x (K upper triangular, K[2] = (0, 0, 1)).
+  const double fx = K[0][0], s = K[0][1], u0 = K[0][2], fy = K[1][1], v0 = K[1][2];
+  auto normalised = [&](double u, double v) {
+    const double y2 = (v - v0) / fy;
+    return Eigen::Vector2d((u - u0 - s * y2) / fx, y2);
+  };
+  // The move of x under K' = (f, u0', v0') is (f y1 + u0' - u, f y2 + v0' - v): linear in
+  // (f, u0', v0'), so the least-squares K' is one 3 x 3 solve.
+  constexpr int kLattice = 17;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (int i = 0; i < kLattice; ++i)
+    for (int j = 0; j < kLattice; ++j) {
+      const double u = (width - 1) * i / double(kLattice - 1);
+      const double v = (height - 1) * j / double(kLattice - 1);
+      const Eigen::Vector2d y = normalised(u, v);
+      const Eigen::Vector3d ru(y.x(), 1, 0), rv(y.y(), 0, 1);
+      A += ru * ru.transpose() + rv * rv.transpose();
+      b += ru * u + rv * v;
+    }
+  const Eigen::Vector3d x = A.ldlt().solve(b);
+  SquarePixelCamera c;
+  c.K[0][0] = c.K[1][1] = x[0];
+  c.K[0][2] = x[1];
+  c.K[1][2] = x[2];
+  c.K[2][2] = 1;
+  auto move = [&](double u, double v) {
+    const Eigen::Vector2d y = normalised(u, v);
+    return std::hypot(x[0] * y.x() + x[1] - u, x[0] * y.y() + x[2] - v);
+  };
+  double ss = 0;
+  for (int i = 0; i < kLattice; ++i)
+    for (int j = 0; j < kLattice; ++j) {
+      const double m =
+          move((width - 1) * i / double(kLattice - 1), (height - 1) * j / double(kLattice - 1));
+      ss += m * m;
+    }
+  c.rms_move_px = std::sqrt(ss / (kLattice * kLattice));
+  for (double u : {0.0, width - 1.0})
+    for (double v : {0.0, height - 1.0}) c.max_move_px = std::max(c.max_move_px, move(u, v));
+  return c;
+}
+
+bool has_square_pixels(const double K[3][3]) {
+  const double f = K[0][0];
+  return f > 0 && std::abs(K[0][1]) <= kIntrinsicsTol * f &&
+         std::abs(K[1][1] / f - 1) <= kIntrinsicsTol && K[1][0] == 0 && K[2][0] == 0 &&
+         K[2][1] == 0 && K[2][2] == 1;
+}
+
 RtkProjection rtk_projection(const double K[3][3], const double R[3][3], const double source_w[3],
                              int width, int height, double pitch_mm, const std::string& where) {
   const double f = K[0][0];
-  if (!(f > 0) || std::abs(K[0][1]) > kIntrinsicsTol * f ||
-      std::abs(K[1][1] / f - 1) > kIntrinsicsTol || K[1][0] != 0 || K[2][0] != 0 ||
-      K[2][1] != 0 || K[2][2] != 1) {
+  if (!has_square_pixels(K)) {
     std::ostringstream m;
     m.precision(6);
     m << where << ": K has skew " << K[0][1] << " px and aspect fy/fx " << K[1][1] / f
       << "; RTK's geometry (9 numbers a view, one pixel spacing) holds only square pixels "
          "without skew, so this view cannot be exported exactly to rtk (use --format csv, "
-         "json or projtable, which keep the full 3x4 matrix)";
+         "json or projtable, which keep the full 3x4 matrix, or --square-pixels PX for the "
+         "nearest square-pixel camera: it moves this view's image points by up to "
+      << nearest_square_pixel_camera(K, width, height).max_move_px << " px)";
     throw RtkRepresentationError(m.str());
   }
   const double u0 = K[0][2], v0 = K[1][2];

@@ -33,10 +33,26 @@ struct RtkProjection {
   double matrix[3][4] = {};  // RTK's matrix rebuilt from the nine numbers, as RTK does
 };
 
+// True when K is [[f, 0, u0], [0, f, v0], [0, 0, 1]] to rounding (what RTK holds exactly).
+bool has_square_pixels(const double K[3][3]);
+
 // From a runtime pose: K (px; must be [[f, 0, u0], [0, f, v0], [0, 0, 1]]), R (world ->
 // camera), source_w (mm), and the detector: width, height (px), pitch (mm). Throws
 // RtkRepresentationError naming `where` when K has skew or non-square pixels.
 RtkProjection rtk_projection(const double K[3][3], const double R[3][3], const double source_w[3],
                              int width, int height, double pitch_mm, const std::string& where);
+
+// The square-pixel, skew-free camera nearest to K over a width x height image, for a flex
+// model's poses (skew, fy != fx) that RTK cannot hold. Keeping the pose and replacing K by
+// K' moves every image point, whatever its depth, by the same affine map of the pixel,
+// x -> K' K^-1 x. f', u0', v0' minimise the mean squared move over the image (least squares
+// on a 17 x 17 lattice of pixels); the largest move is at a corner (the move's length is
+// convex in x).
+struct SquarePixelCamera {
+  double K[3][3] = {};     // [[f', 0, u0'], [0, f', v0'], [0, 0, 1]]
+  double max_move_px = 0;  // over the image (its corners)
+  double rms_move_px = 0;  // over the lattice
+};
+SquarePixelCamera nearest_square_pixel_camera(const double K[3][3], int width, int height);
 
 }  // namespace carm::exporter
