@@ -46,8 +46,10 @@ nodes, edges = {}, {}
 for path in glob.glob(sys.argv[1] + "/*.ci"):
     text = open(path).read()
     for m in re.finditer(r'node:\s*\{\s*title:\s*"([^"]+)"\s*label:\s*"([^"]*)"', text):
+        # A function called from another file has a node there too, without a frame
+        # size: keep the defining file's.
         su = re.search(r'(\d+) bytes', m.group(2))
-        nodes[m.group(1)] = int(su.group(1)) if su else 0
+        nodes[m.group(1)] = max(nodes.get(m.group(1), 0), int(su.group(1)) if su else 0)
     for m in re.finditer(r'edge:\s*\{\s*sourcename:\s*"([^"]+)"\s*targetname:\s*"([^"]+)"', text):
         edges.setdefault(m.group(1), set()).add(m.group(2))
 def worst(f, seen=()):
