@@ -132,21 +132,43 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
   double w = w_start;
   Candidates s1;
   std::vector<int> comp;
+  // The first attempt's grid, while the second one (at the wires' measured diameter) runs:
+  // thin wires in noise (2 px at 3000 quanta) are found at a wider filter and lost at their
+  // own width (570 grid nodes at 4.9 px, none at 1.6 px), so a second attempt that finds a
+  // contradiction or under half the first one's grid gives way to the first.
+  struct Found {
+    Candidates s1;
+    std::vector<int> comp;
+    double w = 0;
+  };
+  std::optional<Found> first;
   for (int attempt = 0; attempt < 2; ++attempt) {
     size_wire_image(f, w, &c);
     s1 = find_crossings(c);
     det.n_candidates = s1.count;
     std::vector<Node>& nodes = s1.nodes;
     comp.clear();
-    if (nodes.size() < 9) break;
-    link_nodes(&nodes, w);
     int contradictions = 0;
-    comp = consistent_grid(&nodes, &contradictions);
-    if (contradictions > 0) {
-      det.reason = "the crossings' neighbour graph contradicts a grid (" +
-                   std::to_string(contradictions) + " inconsistent links)";
-      det.n_crossings = int(nodes.size());
-      return det;
+    if (nodes.size() >= 9) {
+      link_nodes(&nodes, w);
+      comp = consistent_grid(&nodes, &contradictions);
+    }
+    if (first && (contradictions > 0 || 2 * comp.size() < first->comp.size())) {
+      // Back to the first attempt's grid and width; attempt 1 does not re-estimate, and the
+      // diameter measured below on the same nodes still sizes the sub-pixel fits.
+      det.n_candidates = first->s1.count;
+      s1 = std::move(first->s1);
+      comp = std::move(first->comp);
+      w = first->w;
+      size_wire_image(f, w, &c);
+    } else {
+      if (nodes.size() < 9) break;
+      if (contradictions > 0) {
+        det.reason = "the crossings' neighbour graph contradicts a grid (" +
+                     std::to_string(contradictions) + " inconsistent links)";
+        det.n_crossings = int(nodes.size());
+        return det;
+      }
     }
     // The wires' diameter: the half-maximum width of wire profiles half way between linked
     // crossings (on up to 60 links), reported. When the width was not given, only a clearly
@@ -168,6 +190,7 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
     if (reestimate && det.wire_diameter_px > 0) {
       const double w_est = std::max(1.5, reestimate_fraction * det.wire_diameter_px);
       if (attempt == 0 && (w_est >= 1.4 * w || w_est <= w / 1.4)) {
+        first = Found{s1, comp, w};
         w = w_est;
         continue;
       }

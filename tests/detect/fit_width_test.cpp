@@ -107,4 +107,40 @@ INSTANTIATE_TEST_SUITE_P(
       return std::string(i.index == 0 ? "SmoothClutter" : "RoundWires4px");
     });
 
+// 2 px round wires (0.58 mm at 0.4 mm pixels, blur 0.8 px, 3000 quanta: conditions.py's
+// "width 2 px round" row, view 0:0). The grid is found only at a filter about twice the
+// wires' width (at their own width the noise hides the crossings); the second pass at the
+// measured diameter found nothing and used to discard that grid, so every view was refused.
+TEST(FitWidth, ThinRoundWiresKeepTheGridTheWiderFilterFound) {
+  SimCarm carm = default_carm();
+  carm.pixel_pitch_mm = 0.40;
+  const Mat34 P = carm.P(0, 0, 1000);
+  Board b = default_board();
+  for (BoardWire& w : b.wires) w.width_mm = 0.58;
+  XrayOptions o;
+  o.width = carm.width;
+  o.height = carm.height;
+  o.supersample = 2;
+  o.photons = 3000;
+  o.focal_blur_px = 0;
+  o.detector_blur_px = 0.8;
+  o.bits = 12;
+  o.seed = 1 * 1000003u;  // carm-xray-sim --seed 1, view 0
+  o.wire_profile = WireProfile::Round;
+  const ViewDetection d = detect_view(render_xray(b, P, o), b, DetectOptions());
+  ASSERT_TRUE(d.ok) << d.reason;
+  const Score s = score(d, b, P);
+  std::printf(
+      "2 px round: %d points, wrong %d, rms %.4f px, bias %.4f px, wire %.2f px, fitted "
+      "at %.2f px\n",
+      s.n, s.wrong, s.rms, s.bias, d.wire_diameter_px, d.wire_width_px);
+  EXPECT_EQ(s.wrong, 0);
+  EXPECT_GT(s.n, 500);
+  EXPECT_LT(s.rms, 0.12);
+  EXPECT_LT(s.bias, 0.02);
+  // The measured diameter is the blurred profile's FWHM: 2 px (0.58 mm, magnification 1.38 at
+  // SID 1000, 0.4 mm pixels) with the 0.8 px blur, not the ~4.9 px filter that found the grid.
+  EXPECT_NEAR(d.wire_diameter_px, std::hypot(0.58 * 1.38 / 0.40, 2.3548 * 0.8), 0.4);
+}
+
 }  // namespace
