@@ -13,18 +13,21 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 20;
 constexpr double kConvergedPx = 1e-4;
+constexpr double kPlaneMovePx = 0.05;  // refit the background plane past this move
 constexpr double kRingWidthPx = 3;  // the background ring outside the window, px
 
-double median_abs(const cv::Mat& f) {
+// The pixel noise sigma from horizontal differences (robust: a dense pattern of blobs, such
+// as a hole plate, would inflate a spread of the values themselves).
+double pixel_noise_sigma(const cv::Mat& f) {
   std::vector<float> v;
-  v.reserve(f.total() / 9 + 1);
+  v.reserve(f.total() / 6 + 1);
   for (int y = 0; y < f.rows; y += 3) {
     const float* r = f.ptr<float>(y);
-    for (int x = 0; x < f.cols; x += 3) v.push_back(std::abs(r[x]));
+    for (int x = 0; x + 1 < f.cols; x += 2) v.push_back(std::abs(r[x + 1] - r[x]));
   }
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
+  return 1.4826 * v[v.size() / 2] / std::sqrt(2.0);
 }
 
 // The background at a scale above the largest blob: the median of a coarse pyramid level
@@ -40,99 +43,126 @@ cv::Mat smooth_background(const cv::Mat& f, double max_diameter_px) {
   return bg;
 }
 
+// The local background: a plane a + b dx + c dy (dx, dy about (u, v)) fitted to the ring
+// [ring_in, ring_out] without any component's pixels. Also the ring's rms about it, and
+// whether another component reaches inside `rw` (it would pull the centroid).
+struct RingPlane {
+  bool ok = false, crowded = false, at_border = false;
+  double a = 0, b = 0, c = 0, rms = 0;
+  double u = 0, v = 0;  // where it was fitted
+};
+
+RingPlane fit_ring_plane(const cv::Mat& f, const cv::Mat& labels, int label, double u, double v,
+                         double rw) {
+  RingPlane out;
+  out.u = u, out.v = v;
+  const double ring_in = rw + 1, ring_out = rw + 1 + kRingWidthPx;
+  const int x0 = int(std::floor(u - ring_out)), x1 = int(std::ceil(u + ring_out));
+  const int y0 = int(std::floor(v - ring_out)), y1 = int(std::ceil(v + ring_out));
+  if (x0 < 0 || y0 < 0 || x1 >= f.cols || y1 >= f.rows) {
+    out.at_border = true;
+    return out;
+  }
+  double A[3][3] = {{0}}, B[3] = {0}, ff = 0;
+  int n_ring = 0, n_foreign = 0;
+  const double win2 = (rw + 0.5) * (rw + 0.5), in2 = ring_in * ring_in, out2 = ring_out * ring_out;
+  for (int y = y0; y <= y1; ++y) {
+    const float* fr = f.ptr<float>(y);
+    const int* lr = labels.ptr<int>(y);
+    for (int x = x0; x <= x1; ++x) {
+      const double dx = x - u, dy = y - v, d2 = dx * dx + dy * dy;
+      const bool foreign = lr[x] != 0 && lr[x] != label;
+      if (d2 < in2) {
+        if (foreign && d2 < win2) {
+          out.crowded = true;
+          return out;
+        }
+        continue;
+      }
+      if (d2 > out2) continue;
+      if (lr[x] != 0) {
+        n_foreign += foreign;
+        continue;
+      }
+      const double g[3] = {1, dx, dy};
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) A[i][j] += g[i] * g[j];
+        B[i] += g[i] * fr[x];
+      }
+      ff += double(fr[x]) * fr[x];
+      ++n_ring;
+    }
+  }
+  if (n_ring < 12 || n_foreign > n_ring) {
+    out.crowded = true;
+    return out;
+  }
+  const cv::Matx33d Am(&A[0][0]);
+  const cv::Vec3d Bv(B[0], B[1], B[2]);
+  cv::Vec3d p;
+  if (!cv::solve(Am, Bv, p, cv::DECOMP_CHOLESKY)) return out;
+  out.a = p[0], out.b = p[1], out.c = p[2];
+  // Residual sum of squares of a least-squares fit: f.f - p.B.
+  out.rms = std::sqrt(std::max(0.0, ff - p.dot(Bv)) / n_ring);
+  out.ok = true;
+  return out;
+}
+
 struct Refined {
   bool ok = false;
   bool crowded = false, at_border = false;
   Blob blob;
 };
 
-// The background-corrected centroid over a disc of radius rw kept centred on the estimate;
-// the background is a plane fitted to the ring [rw + 1, rw + 1 + kRingWidthPx] outside
-// it, excluding other components' pixels. `sign` +1: dark blobs.
+// The background-corrected centroid over a disc of radius rw kept centred on the estimate
+// (the disc's pixel coverage as the weight), iterated to a fixed point; the plane is refitted
+// whenever the estimate has moved from where it was fitted. `sign` +1: dark blobs.
 Refined refine_centre(const cv::Mat& f, const cv::Mat& labels, int label, double u0, double v0,
                       double rw, double sign) {
   Refined out;
-  const double ring_in = rw + 1, ring_out = rw + 1 + kRingWidthPx;
   double u = u0, v = v0;
-  double plane[3] = {0, 0, 0};
-  double ring_rms = 0, S = 0, Sww = 0;
+  RingPlane pl;
+  double S = 0, Sww = 0;
+  const double inner2 = std::max(0.0, rw - 0.5) * std::max(0.0, rw - 0.5), outer2 = (rw + 0.5) * (rw + 0.5);
   for (int it = 0; it < kMaxIterations; ++it) {
-    const int x0 = int(std::floor(u - ring_out)), x1 = int(std::ceil(u + ring_out));
-    const int y0 = int(std::floor(v - ring_out)), y1 = int(std::ceil(v + ring_out));
-    if (x0 < 0 || y0 < 0 || x1 >= f.cols || y1 >= f.rows) {
-      out.at_border = true;
-      return out;
-    }
-    // Plane a + b dx + c dy through the ring (dx, dy about the estimate: well conditioned).
-    double A[3][3] = {{0}}, B[3] = {0};
-    int n_ring = 0, n_foreign = 0;
-    for (int y = y0; y <= y1; ++y) {
-      const float* fr = f.ptr<float>(y);
-      const int* lr = labels.ptr<int>(y);
-      for (int x = x0; x <= x1; ++x) {
-        const double dx = x - u, dy = y - v, d = std::hypot(dx, dy);
-        const bool foreign = lr[x] != 0 && lr[x] != label;
-        if (d < ring_in) {
-          if (foreign && d < rw + 0.5) {
-            out.crowded = true;  // another blob inside the window would pull the centroid
-            return out;
-          }
-          continue;
-        }
-        if (d > ring_out) continue;
-        if (foreign || lr[x] == label) {
-          n_foreign += foreign;
-          continue;
-        }
-        const double g[3] = {1, dx, dy};
-        for (int i = 0; i < 3; ++i) {
-          for (int j = 0; j < 3; ++j) A[i][j] += g[i] * g[j];
-          B[i] += g[i] * fr[x];
-        }
-        ++n_ring;
+    if (it == 0 || std::hypot(u - pl.u, v - pl.v) > kPlaneMovePx) {
+      pl = fit_ring_plane(f, labels, label, u, v, rw);
+      if (!pl.ok) {
+        out.crowded = pl.crowded, out.at_border = pl.at_border;
+        return out;
       }
     }
-    if (n_ring < 12 || n_foreign > n_ring) {
-      out.crowded = true;
-      return out;
-    }
-    cv::Matx33d Am(&A[0][0]);
-    cv::Vec3d Bv(B[0], B[1], B[2]), p;
-    if (!cv::solve(Am, Bv, p, cv::DECOMP_CHOLESKY)) return out;
-    for (int i = 0; i < 3; ++i) plane[i] = p[i];
     // Dark blobs attenuate the local beam multiplicatively: 1 - I / background is the
     // blob's own profile, even on a sloping background. Bright blobs: the difference.
-    const bool ratio = sign > 0 && plane[0] > 0;
-    double Su = 0, Sv = 0, ring_ss = 0;
-    S = 0;
-    Sww = 0;
+    const double scale = sign > 0 && pl.a > 0 ? 1.0 / pl.a : 1.0;
+    const double pu = pl.u, pv = pl.v;
+    const int x0 = int(std::floor(u - rw - 0.5)), x1 = int(std::ceil(u + rw + 0.5));
+    const int y0 = int(std::floor(v - rw - 0.5)), y1 = int(std::ceil(v + rw + 0.5));
+    double Su = 0, Sv = 0;
+    S = 0, Sww = 0;
     for (int y = y0; y <= y1; ++y) {
       const float* fr = f.ptr<float>(y);
-      const int* lr = labels.ptr<int>(y);
+      const double dy = y - v;
       for (int x = x0; x <= x1; ++x) {
-        const double dx = x - u, dy = y - v, d = std::hypot(dx, dy);
-        const double bg = plane[0] + plane[1] * dx + plane[2] * dy;
-        double s = sign * (bg - fr[x]);
-        if (ratio) s /= plane[0];
-        if (d >= ring_in && d <= ring_out && lr[x] == 0) ring_ss += s * s;
-        const double w = std::clamp(rw + 0.5 - d, 0.0, 1.0);  // the disc's pixel coverage
-        if (w <= 0) continue;
+        const double dx = x - u, d2 = dx * dx + dy * dy;
+        if (d2 > outer2) continue;
+        const double w = d2 <= inner2 ? 1.0 : std::clamp(rw + 0.5 - std::sqrt(d2), 0.0, 1.0);
+        const double s = sign * (pl.a + pl.b * (x - pu) + pl.c * (y - pv) - fr[x]) * scale;
         S += w * s;
         Su += w * s * dx;
         Sv += w * s * dy;
-        Sww += w * w * (dx * dx + dy * dy);
+        Sww += w * w * d2;
       }
     }
-    ring_rms = std::sqrt(ring_ss / n_ring);
     if (!(S > 0)) return out;
     const double du = Su / S, dv = Sv / S;
     u += du;
     v += dv;
     if (std::hypot(u - u0, v - v0) > rw) return out;  // ran off: not one round blob
-    if (std::hypot(du, dv) < kConvergedPx) break;
+    if (std::hypot(du, dv) < kConvergedPx && std::hypot(u - pl.u, v - pl.v) <= kPlaneMovePx) break;
   }
   // Peak (the mean over the central pixels) and the area above half of it: the FWHM.
-  const bool ratio = sign > 0 && plane[0] > 0;
+  const double scale = sign > 0 && pl.a > 0 ? 1.0 / pl.a : 1.0;
   double peak_sum = 0;
   int peak_n = 0;
   std::vector<double> inside;
@@ -142,8 +172,8 @@ Refined refine_centre(const cv::Mat& f, const cv::Mat& labels, int label, double
     for (int x = x0; x <= x1; ++x) {
       const double dx = x - u, dy = y - v, d = std::hypot(dx, dy);
       if (d > rw) continue;
-      double s = sign * ((plane[0] + plane[1] * dx + plane[2] * dy) - f.at<float>(y, x));
-      if (ratio) s /= plane[0];
+      const double s =
+          sign * (pl.a + pl.b * (x - pl.u) + pl.c * (y - pl.v) - f.at<float>(y, x)) * scale;
       inside.push_back(s);
       if (d <= 1.0) peak_sum += s, ++peak_n;
     }
@@ -155,7 +185,7 @@ Refined refine_centre(const cv::Mat& f, const cv::Mat& labels, int label, double
   out.blob.contrast = peak;
   out.blob.diameter_px = 2 * std::sqrt(half_area / kPi);
   // Var(centroid) per axis = sigma^2 sum(w^2 dx^2) / S^2; both axes together.
-  out.blob.quality = ring_rms * std::sqrt(0.5 * Sww) / S;
+  out.blob.quality = pl.rms * scale * std::sqrt(0.5 * Sww) / S;
   out.ok = peak > 0;
   return out;
 }
@@ -168,7 +198,8 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& bg, double sign, 
   cv::Mat rs;
   const double smooth_sigma = std::max(0.7, min_d / 4);
   cv::GaussianBlur(r, rs, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REPLICATE);
-  out.noise_sigma = 1.4826 * median_abs(rs);
+  // White noise through a Gaussian of sigma s keeps 1 / (2 sqrt(pi) s) of its sigma.
+  out.noise_sigma = pixel_noise_sigma(f) / (2 * std::sqrt(kPi) * smooth_sigma);
   const double threshold = opt.min_contrast_sigma * std::max(out.noise_sigma, 1e-12);
   cv::Mat mask = rs > threshold;
   cv::Mat labels, stats, centroids;
