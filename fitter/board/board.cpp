@@ -1,6 +1,6 @@
 #include "board/board.hpp"
 
-#include "json/json_strict.hpp"
+#include "board/json_fields.hpp"
 #include "util/file_io.hpp"
 
 #include <cjson/cJSON.h>
@@ -13,6 +13,8 @@
 #include <sstream>
 
 namespace carm::fit {
+
+using namespace phantom_json;
 
 namespace {
 
@@ -31,68 +33,6 @@ const char* const kDefaultCode[26] = {
     "11100111010101101001100010", "11001111011011111000111010"};
 
 using Json = std::unique_ptr<cJSON, decltype(&cJSON_Delete)>;
-
-[[noreturn]] void fail(const std::string& source, const std::string& what) {
-  throw BoardError(source + ": " + what);
-}
-
-// Messages name the field as a JSON path: "FILE: grid.pitch_mm: what is wrong".
-const cJSON* need(const cJSON* o, const char* key, const std::string& source,
-                  const std::string& at) {
-  const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
-  if (!v) fail(source, at + key + ": missing; every board file has it (docs/board.md)");
-  return v;
-}
-
-double num(const cJSON* o, const char* key, const std::string& source, const std::string& at) {
-  const cJSON* v = need(o, key, source, at);
-  if (!cJSON_IsNumber(v) || !std::isfinite(v->valuedouble))
-    fail(source, at + key + ": must be a finite number");
-  return v->valuedouble;
-}
-
-// A count or an id: a whole number that fits an int (cJSON would truncate 27.5 to 27).
-int whole(const cJSON* o, const char* key, const std::string& source, const std::string& at) {
-  const double v = num(o, key, source, at);
-  if (v != std::floor(v) || std::abs(v) > 1e9)
-    fail(source, at + key + ": " + std::to_string(v) + " is not a whole number below 1e9");
-  return int(v);
-}
-
-const cJSON* array(const cJSON* o, const char* key, const std::string& source,
-                   const std::string& at) {
-  const cJSON* v = need(o, key, source, at);
-  if (!cJSON_IsArray(v)) fail(source, at + key + ": must be an array");
-  return v;
-}
-
-const cJSON* object(const cJSON* o, const char* key, const std::string& source,
-                    const std::string& at) {
-  const cJSON* v = need(o, key, source, at);
-  if (!cJSON_IsObject(v)) fail(source, at + key + ": must be an object");
-  return v;
-}
-
-Eigen::Vector2d vec2(const cJSON* o, const char* key, const std::string& source,
-                     const std::string& at) {
-  const cJSON* v = need(o, key, source, at);
-  if (!cJSON_IsArray(v) || cJSON_GetArraySize(v) != 2)
-    fail(source, at + key + ": must be an array of 2 numbers");
-  Eigen::Vector2d out;
-  for (int i = 0; i < 2; ++i) {
-    const cJSON* e = cJSON_GetArrayItem(v, i);
-    if (!cJSON_IsNumber(e) || !std::isfinite(e->valuedouble))
-      fail(source, at + key + ": must be an array of 2 finite numbers");
-    out[i] = e->valuedouble;
-  }
-  return out;
-}
-
-std::string mm(double v) {
-  std::ostringstream o;
-  o << v << " mm";
-  return o.str();
-}
 
 cJSON* arr2(const Eigen::Vector2d& v) {
   cJSON* a = cJSON_CreateArray();
@@ -275,20 +215,8 @@ std::string board_to_json(const Board& b) {
 }
 
 Board board_from_json(const std::string& text, const std::string& src) {
-  // Strict JSON first (json_strict.hpp): trailing text, NaN, -080, duplicate keys are
-  // refused by field; cJSON then sees text that means one thing.
-  try {
-    check_strict_json(text, src, JsonLimits());
-  } catch (const JsonError& e) {
-    throw BoardError(e.what());
-  }
-  Json root(cJSON_ParseWithLength(text.data(), text.size()), cJSON_Delete);
-  if (!root || !cJSON_IsObject(root.get())) fail(src, "top level: must be a JSON object");
+  Json root(parse_phantom(text, src, "carm-board"), cJSON_Delete);
   const cJSON* o = root.get();
-  const cJSON* fmt = need(o, "format", src, "");
-  if (!cJSON_IsString(fmt) || std::string(fmt->valuestring) != "carm-board")
-    fail(src, "format: must be \"carm-board\"");
-  if (num(o, "version", src, "") != 1) fail(src, "version: unsupported (this reader knows 1)");
   Board b;
   const cJSON* name = cJSON_GetObjectItemCaseSensitive(o, "name");
   if (name && !cJSON_IsString(name)) fail(src, "name: must be a string");
@@ -361,13 +289,7 @@ Board board_from_json(const std::string& text, const std::string& src) {
 }
 
 Board read_board(const std::string& path) {
-  std::string text;
-  try {
-    text = read_json_text(path, JsonLimits());  // a file above the size limit is not read
-  } catch (const JsonError& e) {
-    throw BoardError(e.what());
-  }
-  return board_from_json(text, path);
+  return board_from_json(read_phantom_text(path), path);
 }
 
 void write_board(const Board& b, const std::string& path) {

@@ -32,3 +32,6 @@ add_test(NAME detect_cli_jobs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/jobs_test
 add_executable(blobs_test blobs_test.cpp)
 target_link_libraries(blobs_test PRIVATE carm_detect opencv_imgproc GTest::gtest_main)
 gtest_discover_tests(blobs_test DISCOVERY_TIMEOUT 30)
+add_executable(beads_test beads_test.cpp)
+target_link_libraries(beads_test PRIVATE carm_board GTest::gtest_main)
+gtest_discover_tests(beads_test DISCOVERY_TIMEOUT 30)
