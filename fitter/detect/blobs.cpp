@@ -30,21 +30,28 @@ double pixel_noise_sigma(const cv::Mat& f) {
   return 1.4826 * v[v.size() / 2] / std::sqrt(2.0);
 }
 
-// The background at a scale above the largest blob: the median of a coarse pyramid level
-// (robust to the blobs, which cover a minority of it), interpolated back to full size.
-cv::Mat smooth_background(const cv::Mat& f, double max_diameter_px) {
-  const int levels = std::clamp(int(std::ceil(std::log2(std::max(2.0, max_diameter_px / 2)))), 1, 6);
-  cv::Mat small = f;
-  for (int i = 0; i < levels && small.cols >= 16 && small.rows >= 16; ++i) cv::pyrDown(small, small);
-  cv::Mat med;
-  cv::medianBlur(small, med, 5);
+// The background without the blobs: a closing (dark blobs) or opening (bright) of the
+// smoothed image by a square a little larger than the largest blob, which removes the
+// blobs but keeps larger structure, such as the edge of a plate, in place. Large squares
+// work on an area-averaged copy (at most ~12 px), interpolated back.
+cv::Mat blob_free_background(const cv::Mat& smoothed, double max_diameter_px, bool dark) {
+  const int k = int(std::ceil(1.3 * max_diameter_px)) + 3;
+  const int s = std::max(1, k / 12);
+  cv::Mat small = smoothed;
+  if (s > 1)
+    cv::resize(smoothed, small, cv::Size((smoothed.cols + s - 1) / s, (smoothed.rows + s - 1) / s),
+               0, 0, cv::INTER_AREA);
+  const int ks = (k + s - 1) / s | 1;
+  const cv::Mat box = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(ks, ks));
   cv::Mat bg;
-  cv::resize(med, bg, f.size(), 0, 0, cv::INTER_LINEAR);
+  cv::morphologyEx(small, bg, dark ? cv::MORPH_CLOSE : cv::MORPH_OPEN, box, cv::Point(-1, -1), 1,
+                   cv::BORDER_REPLICATE);
+  if (s > 1) cv::resize(bg, bg, smoothed.size(), 0, 0, cv::INTER_LINEAR);
   return bg;
 }
 
 // The local background: a plane a + b dx + c dy (dx, dy about (u, v)) fitted to the ring
-// [ring_in, ring_out] without any component's pixels. Also the ring's rms about it, and
+// [ring_in, ring_out] without other components' pixels. Also the ring's rms about it, and
 // whether another component reaches inside `rw` (it would pull the centroid).
 struct RingPlane {
   bool ok = false, crowded = false, at_border = false;
@@ -80,8 +87,10 @@ RingPlane fit_ring_plane(const cv::Mat& f, const cv::Mat& labels, int label, dou
         continue;
       }
       if (d2 > out2) continue;
-      if (lr[x] != 0) {
-        n_foreign += foreign;
+      // The blob's own mask may reach into the ring (the mask is found on a smoothed copy,
+      // the ring lies outside the profile of the image itself); other blobs' may not.
+      if (foreign) {
+        ++n_foreign;
         continue;
       }
       const double g[3] = {1, dx, dy};
@@ -190,14 +199,11 @@ Refined refine_centre(const cv::Mat& f, const cv::Mat& labels, int label, double
   return out;
 }
 
-BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& bg, double sign, double min_d,
-                              double max_d, const BlobOptions& opt) {
+BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& fs, double smooth_sigma,
+                              double sign, double min_d, double max_d, const BlobOptions& opt) {
   BlobDetection out;
   out.dark = sign > 0;
-  cv::Mat r = sign * (bg - f);
-  cv::Mat rs;
-  const double smooth_sigma = std::max(0.7, min_d / 4);
-  cv::GaussianBlur(r, rs, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REPLICATE);
+  const cv::Mat rs = sign * (blob_free_background(fs, max_d, sign > 0) - fs);
   // White noise through a Gaussian of sigma s keeps 1 / (2 sqrt(pi) s) of its sigma.
   out.noise_sigma = pixel_noise_sigma(f) / (2 * std::sqrt(kPi) * smooth_sigma);
   const double threshold = opt.min_contrast_sigma * std::max(out.noise_sigma, 1e-12);
@@ -218,13 +224,24 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& bg, double sign, 
     const int bx = stats.at<int>(i, cv::CC_STAT_LEFT), by = stats.at<int>(i, cv::CC_STAT_TOP);
     const int bw = stats.at<int>(i, cv::CC_STAT_WIDTH), bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
     double m = 0, mu = 0, mv = 0, muu = 0, mvv = 0, muv = 0;
+    float peak = 0;
     for (int y = by; y < by + bh; ++y) {
       const int* lr = labels.ptr<int>(y);
+      const float* rr = rs.ptr<float>(y);
       for (int x = bx; x < bx + bw; ++x) {
         if (lr[x] != i) continue;
         m += 1;
         mu += x, mv += y, muu += double(x) * x, mvv += double(y) * y, muv += double(x) * y;
+        peak = std::max(peak, rr[x]);
       }
+    }
+    // The area above half the peak: the blob's size, whatever the threshold (the mask of a
+    // strong blob reaches far into its blur).
+    int half_area = 0;
+    for (int y = by; y < by + bh; ++y) {
+      const int* lr = labels.ptr<int>(y);
+      const float* rr = rs.ptr<float>(y);
+      for (int x = bx; x < bx + bw; ++x) half_area += lr[x] == i && rr[x] > 0.5f * peak;
     }
     mu /= m, mv /= m;
     const double cuu = muu / m - mu * mu, cvv = mvv / m - mv * mv, cuv = muv / m - mu * mv;
@@ -240,9 +257,16 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& bg, double sign, 
       ++out.n_overlapping;
       continue;
     }
-    const double radius = std::sqrt(area / kPi);
-    const double rw = radius + std::max(2.0, 0.3 * radius);
-    const Refined ref = refine_centre(f, labels, i, mu, mv, rw, sign);
+    const double rw = 1.2 * std::sqrt(half_area / kPi) + 2;
+    Refined ref = refine_centre(f, labels, i, mu, mv, rw, sign);
+    // Again with the window fitted to the measured profile (FWHM radius, plus the blur's
+    // reach): the mask's extent depends on the threshold, and every pixel of window
+    // beyond the profile only adds noise.
+    if (ref.ok) {
+      const double rw2 = std::max(2.0, 0.6 * ref.blob.diameter_px + 1.5);
+      const Refined again = refine_centre(f, labels, i, ref.blob.u, ref.blob.v, rw2, sign);
+      if (again.ok) ref = again;
+    }
     if (ref.at_border) {
       ++out.n_at_border;
       continue;
@@ -290,12 +314,16 @@ BlobDetection detect_blobs(const cv::Mat& image, const BlobOptions& opt) {
   image.convertTo(f, CV_32F);
   const double min_d = opt.min_diameter_px > 0 ? opt.min_diameter_px : 2.5;
   const double max_d =
-      opt.max_diameter_px > 0 ? opt.max_diameter_px : std::max(min_d, std::min(f.cols, f.rows) / 5.0);
-  const cv::Mat bg = smooth_background(f, max_d);
-  if (opt.polarity == BlobPolarity::Dark) return detect_polarity(f, bg, +1, min_d, max_d, opt);
-  if (opt.polarity == BlobPolarity::Bright) return detect_polarity(f, bg, -1, min_d, max_d, opt);
-  BlobDetection dark = detect_polarity(f, bg, +1, min_d, max_d, opt);
-  BlobDetection bright = detect_polarity(f, bg, -1, min_d, max_d, opt);
+      opt.max_diameter_px > 0 ? opt.max_diameter_px : std::max(min_d, std::min(std::min(f.cols, f.rows) / 2.0, std::max(64.0, std::min(f.cols, f.rows) / 16.0)));
+  // The mask is found on a smoothed copy (the noise down, small blobs kept).
+  const double smooth_sigma = std::max(0.7, min_d / 4);
+  cv::Mat fs;
+  cv::GaussianBlur(f, fs, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REPLICATE);
+  auto run = [&](double sign) { return detect_polarity(f, fs, smooth_sigma, sign, min_d, max_d, opt); };
+  if (opt.polarity == BlobPolarity::Dark) return run(+1);
+  if (opt.polarity == BlobPolarity::Bright) return run(-1);
+  BlobDetection dark = run(+1);
+  BlobDetection bright = run(-1);
   return bright.blobs.size() > dark.blobs.size() ? bright : dark;
 }
 

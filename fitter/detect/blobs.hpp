@@ -31,7 +31,7 @@ struct BlobOptions {
   // the polarity with more accepted blobs is kept.
   BlobPolarity polarity = BlobPolarity::Auto;
   // The apparent diameter (profile FWHM, px) a blob may have; 0 = automatic: 2.5 px and a
-  // fifth of the image's smaller side.
+  // sixteenth of the image's smaller side, at least 64 px (and at most half the side).
   double min_diameter_px = 0, max_diameter_px = 0;
   double min_contrast_sigma = 5;  // the mask's threshold, in noise sigmas of the smoothed residual
   // A component whose moment ellipse is more elongated than this (major / minor axis) is

@@ -1,9 +1,10 @@
 // carm-board: writes the default board (the paper's phantom with this project's dot code)
-// as JSON, and the SVG drawing for manufacture of a board file.
+// as JSON, and the SVG drawing for manufacture of a board file; or a built-in bead plate.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
+#include "board/beads.hpp"
 #include "board/board.hpp"
 #include "util/output_set.hpp"
 
@@ -14,10 +15,14 @@ namespace {
 void usage() {
   std::puts(
       "usage: carm-board [--in BOARD.json] [--json OUT.json] [--svg OUT.svg]\n"
+      "       carm-board --plate symmetric|marker --json OUT.json\n"
       "  Without --in, uses the default board (docs/board.md: 266 mm, 27 x 27 wire\n"
       "  crossings at 10 mm, 1 mm wires, a 3 mm centre dot, 1 mm code dots).\n"
       "  --json writes the board file, --svg its drawing (1 unit = 1 mm); both appear\n"
       "  together or not at all, and neither may replace --in (docs/usage.md, Outputs).\n"
+      "  --plate writes a built-in bead plate instead (docs/board.md, Bead phantoms: 25\n"
+      "  steel spheres of 3 mm, 5 x 5 at 20 mm on acrylic; symmetric, labelled from a hint,\n"
+      "  or with a 5 mm marker sphere); it has no drawing.\n"
       "Exit status: 0 written, 1 bad board file or a failed write, 2 usage or a refused\n"
       "output path.");
 }
@@ -25,7 +30,7 @@ void usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string in, json, svg;
+  std::string in, json, svg, plate;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](std::string* out) {
@@ -41,6 +46,8 @@ int main(int argc, char** argv) {
       value(&json);
     else if (a == "--svg")
       value(&svg);
+    else if (a == "--plate")
+      value(&plate);
     else if (a == "-h" || a == "--help") {
       usage();
       return 0;
@@ -55,8 +62,27 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "carm-board: give --json, --svg or both\nNothing was written.\n");
     return 2;
   }
+  if (!plate.empty() && plate != "symmetric" && plate != "marker") {
+    std::fprintf(stderr, "carm-board: --plate: expected symmetric or marker, got \"%s\"\nNothing was written.\n", plate.c_str());
+    return 2;
+  }
+  if (!plate.empty() && (!in.empty() || !svg.empty() || json.empty())) {
+    std::fprintf(stderr, "carm-board: --plate goes with --json only (a bead plate has no --in and no drawing)\nNothing was written.\n");
+    return 2;
+  }
   OutputSet out("carm-board");
   try {
+    if (!plate.empty()) {
+      const BeadPhantom p = builtin_sphere_plate(plate == "marker");
+      out.output(json, "the new bead phantom file", "--json");
+      out.lock();
+      validate_beads(p, json);
+      out.write(json, beads_to_json(p));
+      out.commit();
+      std::printf("%s: %s, %zu beads\n%s\n", json.c_str(), p.name.c_str(), p.beads.size(),
+                  out.written_line().c_str());
+      return 0;
+    }
     out.input(in, "the board file (--in)");
     if (!json.empty()) out.output(json, "the new board file", "--json");
     if (!svg.empty()) out.output(svg, "the drawing", "--svg");

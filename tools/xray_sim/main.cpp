@@ -1,5 +1,6 @@
-// carm-xray-sim: renders X-ray images of a board over a simulated C-arm's views and writes
-// them with the dataset of their true crossings (noise-free projections) and the truth.
+// carm-xray-sim: renders X-ray images of a phantom (a wire board, or a bead phantom: a plate
+// of spheres or a 3-D bead phantom) over a simulated C-arm's views and writes them with the
+// dataset of their true control points (noise-free projections) and the truth.
 
 #include <chrono>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "board/beads.hpp"
 #include "board/board.hpp"
 #include "cli_options/cli_options.hpp"
 #include "dataset/dataset.hpp"
@@ -17,6 +19,7 @@
 #include "sim/sim.hpp"
 #include "util/option_range.hpp"
 #include "util/output_set.hpp"
+#include "xray_sim/beads_render.hpp"
 #include "xray_sim/xray_sim.hpp"
 
 using namespace carm::fit;
@@ -36,7 +39,9 @@ const char* kUsage =
     "Exit status: 0 written, 1 bad board file or a failed write, 2 usage or a refused\n"
     "output path.\n"
     "  -o, --out DIR       output folder (created if absent)\n"
-    "  --board FILE        board JSON (default: the default board of docs/board.md)\n"
+    "  --board FILE        phantom JSON: a wire board (carm-board) or a bead phantom\n"
+    "                      (carm-beads: spheres as exact chords, docs/board.md); default:\n"
+    "                      the default board of docs/board.md\n"
     "  --seed N            noise seed; with --random also the C-arm's (default 1)\n"
     "  --random            a random non-ideal C-arm (default: tools/sim's fixed one)\n"
     "  --sid MM            SID (default 1000)\n"
@@ -220,12 +225,17 @@ int main(int argc, char** argv) {
       declare(&all, views.size(), &unused);
       all.check();
     }
-    Board board = board_path.empty() ? default_board() : read_board(board_path);
+    Phantom phantom = board_path.empty() ? Phantom(default_board()) : read_phantom(board_path);
+    Board* board = std::get_if<Board>(&phantom);
+    const BeadPhantom* beads = std::get_if<BeadPhantom>(&phantom);
+    if (beads && (wire_mm > 0 || xo.wire_profile != WireProfile::Round))
+      kCli.usage_error(std::string(wire_mm > 0 ? "--wire-mm" : "--wire-profile") + ": " +
+                       board_path + " is a bead phantom, which has no wires");
     if (wire_mm > 0) {
-      if (wire_mm >= board.grid.pitch_mm)
-        kCli.usage_error(range_error("--wire-mm", wire_mm, kMinWireMm, board.grid.pitch_mm, "mm") +
+      if (wire_mm >= board->grid.pitch_mm)
+        kCli.usage_error(range_error("--wire-mm", wire_mm, kMinWireMm, board->grid.pitch_mm, "mm") +
                          " (the board's grid pitch; the wires would merge)");
-      for (BoardWire& w : board.wires) w.width_mm = wire_mm;
+      for (BoardWire& w : board->wires) w.width_mm = wire_mm;
     }
     SimCarm carm = random ? random_carm(seed) : default_carm();
     if (pixel_mm > 0) carm.pixel_pitch_mm = pixel_mm;
@@ -240,8 +250,8 @@ int main(int argc, char** argv) {
     so.sids = {sid};
     so.orientations = views;
     so.noise_px = 0.0;
-    so.phantom = board.points;
-    so.phantom_name = board.name;
+    so.phantom = board ? board->points : bead_points(*beads);
+    so.phantom_name = board ? board->name : beads->name;
     so.min_view_points = 6;
     SimTruth truth;
     Dataset d = simulate(carm, so, &truth);  // projections only: cheap
@@ -269,7 +279,8 @@ int main(int argc, char** argv) {
         distortions += buf;
       }
       const auto t0 = std::chrono::steady_clock::now();
-      const cv::Mat img = render_xray(board, truth.views[i].P, xo);
+      const cv::Mat img = board ? render_xray(*board, truth.views[i].P, xo)
+                                : render_beads(*beads, truth.views[i].P, xo);
       if (dicom) {
         ImageMeta meta;
         meta.bits_stored = xo.bits;
@@ -292,9 +303,9 @@ int main(int argc, char** argv) {
       }
       const double ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      std::printf("view %zu/%zu alpha %.1f beta %.1f: %s (%zu crossings, %.0f ms)\n", i + 1,
+      std::printf("view %zu/%zu alpha %.1f beta %.1f: %s (%zu %s, %.0f ms)\n", i + 1,
                   d.views.size(), d.views[i].alpha_deg, d.views[i].beta_deg, name,
-                  d.views[i].points.size(), ms);
+                  d.views[i].points.size(), board ? "crossings" : "beads", ms);
       std::fflush(stdout);
       d.views[i].image = name;
     }
@@ -307,17 +318,27 @@ int main(int argc, char** argv) {
     };
     {
       // The conditions the images were rendered under, for benchmarks and reports.
-      char buf[700];
+      char phantom_keys[300];
+      if (board)
+        std::snprintf(phantom_keys, sizeof phantom_keys,
+                      "\"wire_profile\": \"%s\", \"wire_diameter_mm\": %.17g, \"wire_mu_per_mm\": %.17g",
+                      xo.wire_profile == WireProfile::Flat ? "flat" : "round",
+                      board->wires.empty() ? 0.0 : board->wires.front().width_mm,
+                      board->material.wire_mu_per_mm);
+      else
+        std::snprintf(phantom_keys, sizeof phantom_keys,
+                      "\"phantom\": \"beads\", \"bead_mu_per_mm\": %.17g, \"substrate_mu_per_mm\": "
+                      "%.17g, \"substrate_thickness_mm\": %.17g",
+                      beads->material.bead_mu_per_mm, beads->material.substrate_mu_per_mm,
+                      beads->material.substrate_thickness_mm);
+      char buf[900];
       std::snprintf(
           buf, sizeof buf,
-          "\t\"rendering\": {\"wire_profile\": \"%s\", \"wire_diameter_mm\": %.17g, "
-          "\"wire_mu_per_mm\": %.17g, \"photons\": %.17g, \"focal_blur_px\": %.17g, "
+          "\t\"rendering\": {%s, \"photons\": %.17g, \"focal_blur_px\": %.17g, "
           "\"detector_blur_px\": %.17g, \"blur_sigma_px\": %.17g, \"bits\": %d, "
           "\"full_scale\": %.17g, \"invert\": %s, \"clutter\": %.17g, \"clutter_bars\": %s, "
           "\"supersample\": %d}",
-          xo.wire_profile == WireProfile::Flat ? "flat" : "round",
-          board.wires.empty() ? 0.0 : board.wires.front().width_mm,
-          board.material.wire_mu_per_mm, xo.photons, xo.focal_blur_px, xo.detector_blur_px,
+          phantom_keys, xo.photons, xo.focal_blur_px, xo.detector_blur_px,
           std::hypot(xo.focal_blur_px, xo.detector_blur_px), xo.bits, xo.full_scale,
           xo.invert ? "true" : "false", xo.clutter, xo.clutter_bars ? "true" : "false",
           xo.supersample);

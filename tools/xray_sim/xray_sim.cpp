@@ -1,5 +1,7 @@
 #include "xray_sim/xray_sim.hpp"
 
+#include "xray_sim/xray_render.hpp"
+
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -8,6 +10,9 @@
 #include <random>
 
 namespace carm::fit {
+
+using detail::Camera;
+using detail::normalise_sign;
 
 void XrayOptions::validate() const {
   auto bad = [](const char* what) {
@@ -152,30 +157,6 @@ struct Scene {
   }
 };
 
-struct Camera {
-  Eigen::Matrix3d Minv;
-  Eigen::Vector3d C;
-  void set(const Mat34& P) {
-    const Eigen::Matrix3d M = P.leftCols<3>();
-    if (std::abs(M.determinant()) < 1e-300)
-      throw std::invalid_argument("x-ray render: P is singular");
-    Minv = M.inverse();
-    C = -Minv * P.col(3);
-  }
-  // Board-plane hit and unit direction of the ray through (u, v); false when parallel or behind.
-  bool hit(double u, double v, double* x, double* y, Eigen::Vector3d* dir) const {
-    Eigen::Vector3d d = Minv * Eigen::Vector3d(u, v, 1.0);
-    if (std::abs(d.z()) < 1e-12) return false;
-    const double t = -C.z() / d.z();
-    if (t <= 0)
-      return false;  // sign of d fixed so that it points from the source through the pixel
-    *x = C.x() + t * d.x();
-    *y = C.y() + t * d.y();
-    *dir = d.normalized();
-    return true;
-  }
-};
-
 // SplitMix64 (Steele, Lea, Flood 2014) as a standard uniform random bit generator: small
 // enough to seed afresh for every pixel, so a pixel's noise depends only on the seed, its
 // position and its mean (a Poisson draw takes a varying number of random numbers; with one
@@ -192,12 +173,6 @@ struct SplitMix64 {
     return z ^ (z >> 31);
   }
 };
-
-// The ray through a pixel goes from the source along +Minv (u, v, 1) when det(M) > 0; a P of
-// the opposite overall sign describes the same camera.
-Mat34 normalise_sign(const Mat34& P) {
-  return P.leftCols<3>().determinant() < 0 ? Mat34(-P) : P;
-}
 
 // Background clutter in detector pixels: a smooth field (blobs + table) sampled per pixel
 // (it varies over >= 20 px) and bars evaluated per supersample (their edges are sharp).
@@ -345,11 +320,27 @@ double xray_line_integral(const Board& board, const Mat34& P_in, double u, doubl
 
 cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& opt) {
   opt.validate();
-  const Mat34 P = normalise_sign(P_in);
   Camera cam;
-  cam.set(P);
+  cam.set(normalise_sign(P_in));
   Scene sc;
   sc.build(board, opt.wire_profile);
+  return detail::render_line_integrals(
+      [&](double u, double v) {
+        double x, y;
+        Eigen::Vector3d d;
+        return cam.hit(u, v, &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+      },
+      opt);
+}
+
+namespace detail {
+
+Mat34 normalise_sign(const Mat34& P) {
+  return P.leftCols<3>().determinant() < 0 ? Mat34(-P) : P;
+}
+
+cv::Mat render_line_integrals(const LineIntegral& line_integral, const XrayOptions& opt) {
+  opt.validate();
   const int W = opt.width, H = opt.height, S = opt.supersample;
   cv::Mat intensity(H, W, CV_32F);
   const double inv = 1.0 / (S * S);
@@ -369,10 +360,8 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
         for (int a = 0; a < S; ++a)
           for (int c = 0; c < S; ++c) {
             const double uu = u - 0.5 + (c + 0.5) / S, vv = v - 0.5 + (a + 0.5) / S;
-            double x, y;
-            Eigen::Vector3d d;
             if (!ii.enabled) {
-              const double mu_l = cam.hit(uu, vv, &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+              const double mu_l = line_integral(uu, vv);
               sum += std::exp(-mu_l);
               continue;
             }
@@ -385,7 +374,7 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
               continue;
             }
             const Eigen::Vector2d p = intensifier_undistort(ii, Eigen::Vector2d(uu, vv));
-            const double mu_l = cam.hit(p.x(), p.y(), &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+            const double mu_l = line_integral(p.x(), p.y());
             sum += std::exp(-mu_l) * (kDark + (1 - kDark) * f);
           }
         double q = sum * inv;
@@ -431,5 +420,7 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
   }
   return out;
 }
+
+}  // namespace detail
 
 }  // namespace carm::fit
