@@ -16,6 +16,18 @@ constexpr double kConvergedPx = 1e-4;
 constexpr double kPlaneMovePx = 0.05;  // refit the background plane past this move
 constexpr double kRingWidthPx = 3;  // the background ring outside the window, px
 
+double median_value(const cv::Mat& f) {
+  std::vector<float> v;
+  v.reserve(f.total() / 9 + 1);
+  for (int y = 0; y < f.rows; y += 3) {
+    const float* r = f.ptr<float>(y);
+    for (int x = 0; x < f.cols; x += 3) v.push_back(r[x]);
+  }
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
 // The pixel noise sigma from horizontal differences (robust: a dense pattern of blobs, such
 // as a hole plate, would inflate a spread of the values themselves).
 double pixel_noise_sigma(const cv::Mat& f) {
@@ -120,6 +132,7 @@ RingPlane fit_ring_plane(const cv::Mat& f, const cv::Mat& labels, int label, dou
 struct Refined {
   bool ok = false;
   bool crowded = false, at_border = false;
+  double snr = 0;  // the central value over its noise
   Blob blob;
 };
 
@@ -195,6 +208,10 @@ Refined refine_centre(const cv::Mat& f, const cv::Mat& labels, int label, double
   out.blob.diameter_px = 2 * std::sqrt(half_area / kPi);
   // Var(centroid) per axis = sigma^2 sum(w^2 dx^2) / S^2; both axes together.
   out.blob.quality = pl.rms * scale * std::sqrt(0.5 * Sww) / S;
+  // The central value must stand above the ring's noise (averaged over the central pixels)
+  // by the mask's own margin: a speck of noise or an edge's corner that passed the mask on
+  // the smoothed copy does not.
+  out.snr = peak_n && pl.rms > 0 ? peak / (pl.rms * scale / std::sqrt(double(peak_n))) : 0;
   out.ok = peak > 0;
   return out;
 }
@@ -203,7 +220,10 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& fs, double smooth
                               double sign, double min_d, double max_d, const BlobOptions& opt) {
   BlobDetection out;
   out.dark = sign > 0;
-  const cv::Mat rs = sign * (blob_free_background(fs, max_d, sign > 0) - fs);
+  cv::Mat rs = sign * (blob_free_background(fs, max_d, sign > 0) - fs);
+  // A closing lies on the noise's upper envelope (an opening on its lower): the residual's
+  // median, over a background that covers most of the image, is that bias.
+  rs -= median_value(rs);
   // White noise through a Gaussian of sigma s keeps 1 / (2 sqrt(pi) s) of its sigma.
   out.noise_sigma = pixel_noise_sigma(f) / (2 * std::sqrt(kPi) * smooth_sigma);
   const double threshold = opt.min_contrast_sigma * std::max(out.noise_sigma, 1e-12);
@@ -212,6 +232,10 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& fs, double smooth
   const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
   out.n_components = n - 1;
   const double min_area = std::max(3.0, 0.25 * kPi * min_d * min_d / 4);
+  // Specks below the smallest blob are noise: background for the windows and rings below.
+  std::vector<int> keep(size_t(n), 0);
+  for (int i = 1; i < n; ++i) keep[size_t(i)] = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area ? i : 0;
+  labels.forEach<int>([&](int& l, const int*) { l = keep[size_t(l)]; });
   const double max_area = 4.0 * kPi * max_d * max_d / 4;  // the mask reaches past the FWHM
   std::vector<double> sigmas;
   for (int i = 1; i < n; ++i) {
@@ -273,6 +297,10 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& fs, double smooth
     }
     if (ref.crowded) {
       ++out.n_overlapping;
+      continue;
+    }
+    if (ref.ok && ref.snr < opt.min_contrast_sigma) {
+      ++out.n_faint;
       continue;
     }
     if (!ref.ok || ref.blob.diameter_px < min_d || ref.blob.diameter_px > max_d) {

@@ -364,7 +364,7 @@ struct FileDetections {
 // reads take turns, the detections do not.
 std::mutex g_read_mutex;
 
-FileDetections read_and_detect(const std::string& path, const Board& board,
+FileDetections read_and_detect(const std::string& path, const Phantom& phantom,
                                const DetectOptions& opt, const DetectGeometry* geometry) {
   FileDetections r;
   try {
@@ -387,7 +387,7 @@ FileDetections read_and_detect(const std::string& path, const Board& board,
     if (opt.auto_polarity &&
         (r.meta.photometric == "MONOCHROME1" || r.meta.photometric == "MONOCHROME2"))
       o.polarity_from_image = false;
-    for (const cv::Mat& frame : frames) r.frames.push_back(detect_view(frame, board, o));
+    for (const cv::Mat& frame : frames) r.frames.push_back(detect_phantom_view(frame, phantom, o));
   } catch (...) {
     r.error = std::current_exception();
   }
@@ -412,16 +412,16 @@ class OpenCvThreadsOff {
 // for the files already being detected.
 class DetectPool {
  public:
-  DetectPool(const std::vector<std::string>& images, const Board& board, const DetectOptions& opt,
+  DetectPool(const std::vector<std::string>& images, const Phantom& phantom, const DetectOptions& opt,
              const std::vector<DetectGeometry>& geometry, int n)
       : results_(images.size()) {
     for (int t = 0; t < n; ++t)
-      threads_.emplace_back([this, &images, &board, &opt, &geometry] {
+      threads_.emplace_back([this, &images, &phantom, &opt, &geometry] {
         for (;;) {
           const size_t i = next_.fetch_add(1);
           if (i >= images.size() || stop_.load()) return;
           FileDetections r =
-              read_and_detect(images[i], board, opt, i < geometry.size() ? &geometry[i] : nullptr);
+              read_and_detect(images[i], phantom, opt, i < geometry.size() ? &geometry[i] : nullptr);
           r.done = true;
           {
             const std::lock_guard<std::mutex> lock(mutex_);
@@ -464,7 +464,18 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
                        void (*progress)(const std::string&, void*), void* user,
                        std::vector<ViewDetection>* detections) {
+  return detect_dataset(images, Phantom(board), opt, geometry, progress, user, detections);
+}
+
+Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& phantom,
+                       const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
+                       void (*progress)(const std::string&, void*), void* user,
+                       std::vector<ViewDetection>* detections) {
   opt.validate();
+  const BeadPhantom* beads = std::get_if<BeadPhantom>(&phantom);
+  if (beads && beads->layout == BeadLayout::Volume)
+    throw std::invalid_argument(beads->name + ": a 3-D bead phantom; this build detects wire "
+                                "boards and bead plates only");
   {
     // Every file's geometry judged from its header first: one message for the run.
     std::vector<GeometryOverride> ov(geometry.size());
@@ -475,8 +486,8 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
   }
   Dataset d;
   d.dewarped = opt.dewarp;
-  d.phantom = board.points;
-  d.phantom_name = board.name;
+  d.phantom = beads ? bead_points(*beads) : std::get<Board>(phantom).points;
+  d.phantom_name = beads ? beads->name : std::get<Board>(phantom).name;
   auto say = [&](const std::string& s) {
     if (progress) progress(s, user);
   };
@@ -487,7 +498,7 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
   std::optional<DetectPool> pool;
   if (jobs > 1) {
     opencv_off.emplace();
-    pool.emplace(images, board, opt, geometry, jobs);
+    pool.emplace(images, phantom, opt, geometry, jobs);
   }
   std::string spacing_from;  // the file the dataset's pixel spacing came from
   std::vector<std::string> empty_spacing;  // files whose pitch tag is present but empty
@@ -496,7 +507,7 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
     const std::string& path = images[i];
     FileDetections file =
         pool ? pool->take(i)
-             : read_and_detect(path, board, opt, i < geometry.size() ? &geometry[i] : nullptr);
+             : read_and_detect(path, phantom, opt, i < geometry.size() ? &geometry[i] : nullptr);
     if (file.error) std::rethrow_exception(file.error);
     const ImageMeta& meta = file.meta;
     if (d.width == 0) {
@@ -531,7 +542,7 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
       ViewDetection& det = file.frames[fr];
       if (detections) detections->push_back(det);
       if (!det.ok) {
-        const std::string msg = name + ": no usable board: " + det.reason;
+        const std::string msg = name + (beads ? ": no usable plate: " : ": no usable board: ") + det.reason;
         d.warnings.push_back(msg);
         say("[" + std::to_string(i + 1) + "/" + std::to_string(images.size()) + "] " + msg);
         continue;
@@ -546,13 +557,21 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                 [](const ImagePoint& a, const ImagePoint& b) { return a.id < b.id; });
       d.views.push_back(v);
       char buf[256];
-      std::snprintf(
-          buf, sizeof buf,
-          "[%zu/%zu] %s: %zu points, line-fit rms %.3f px, homography rms %.3f px, coverage "
-          "%.0f%%, wire %.1f px (filters at %.1f px, wires %s)",
-          i + 1, images.size(), name.c_str(), det.points.size(), det.local_fit_rms_px,
-          det.homography_rms_px, 100 * det.coverage, det.wire_diameter_px, det.wire_width_px,
-          det.wires_dark ? "dark" : "bright");
+      if (beads)
+        std::snprintf(buf, sizeof buf,
+                      "[%zu/%zu] %s: %zu beads, centre sigma %.3f px, homography rms %.3f px, "
+                      "coverage %.0f%%, bead %.1f px (beads %s)",
+                      i + 1, images.size(), name.c_str(), det.points.size(), det.local_fit_rms_px,
+                      det.homography_rms_px, 100 * det.coverage, det.wire_diameter_px,
+                      det.wires_dark ? "dark" : "bright");
+      else
+        std::snprintf(
+            buf, sizeof buf,
+            "[%zu/%zu] %s: %zu points, line-fit rms %.3f px, homography rms %.3f px, coverage "
+            "%.0f%%, wire %.1f px (filters at %.1f px, wires %s)",
+            i + 1, images.size(), name.c_str(), det.points.size(), det.local_fit_rms_px,
+            det.homography_rms_px, 100 * det.coverage, det.wire_diameter_px, det.wire_width_px,
+            det.wires_dark ? "dark" : "bright");
       std::string line = buf;
       if (opt.dewarp) {
         const DewarpResult& w = det.dewarp;

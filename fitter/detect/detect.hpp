@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "board/beads.hpp"
 #include "board/board.hpp"
 #include "dataset/dataset.hpp"
 #include "detect/dewarp.hpp"
@@ -69,6 +70,17 @@ struct ViewDetection {
 // Detects and labels one grey image (CV_8U, CV_16U, CV_16S or CV_32F, one channel).
 ViewDetection detect_view(const cv::Mat& image, const Board& board, const DetectOptions& opt);
 
+// One view of a bead plate (layout "plate", board/beads.hpp): blobs (blobs.hpp) labelled by
+// plate_label.hpp, with the wire board's policy (a wrong label is never returned: the view
+// is refused with the reason). The polarity options apply to the beads; points carry the
+// plate node in gi, gj (-1, -1 for an off-grid marker) and the blob's centre sigma in
+// fit_rms_px; wire_diameter_px is the median bead's FWHM. (plate_view.cpp)
+ViewDetection detect_plate_view(const cv::Mat& image, const BeadPhantom& plate,
+                                const DetectOptions& opt);
+// detect_view or detect_plate_view by the phantom's kind.
+ViewDetection detect_phantom_view(const cv::Mat& image, const Phantom& phantom,
+                                  const DetectOptions& opt);
+
 // Every image file (PNG/TIFF/DICOM; every frame of a multi-frame DICOM is one view, taken
 // with the same angles) -> a dataset of labelled points. Angles/SID from the DICOM tags; a
 // file without them is refused by name unless `geometry` supplies them (one entry per
@@ -82,6 +94,12 @@ struct DetectGeometry {
 Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
                        const DetectOptions& opt);
 Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
+                       const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
+                       void (*progress)(const std::string& line, void* user), void* user,
+                       std::vector<ViewDetection>* detections);
+// The same for a phantom of either kind (read_phantom). A 3-D bead phantom (layout
+// "volume") is refused: its labelling is fitter/detect/bead_match3d's, not this one's.
+Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& phantom,
                        const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
                        void (*progress)(const std::string& line, void* user), void* user,
                        std::vector<ViewDetection>* detections);

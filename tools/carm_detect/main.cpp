@@ -33,7 +33,8 @@ const std::string kUsage = std::string(
     "frame of a multi-frame DICOM is one view) and writes a dataset. The dataset and the\n"
     "overlays appear together or not at all, and none may replace an input (docs/usage.md).\n"
     "  -o, --out FILE       the dataset to write (required)\n"
-    "  --phantom FILE       board JSON (default: the default board, docs/board.md)\n"
+    "  --phantom FILE       board JSON, or a bead plate (carm-beads; default: the default\n"
+    "                       board, docs/board.md)\n"
     "  --alpha DEG, --beta DEG, --sid MM\n"
     "                       angles/SID for files that lack the DICOM tags (all such files)\n"
     "  --angles-from FILE   take each image's angles/SID from the view of this dataset whose\n"
@@ -154,7 +155,7 @@ int main(int argc, char** argv) {
       for (const std::string& o : overlays) output.output(o, "the overlay", "--draw");
     }
     output.lock();
-    const Board board = phantom.empty() ? default_board() : read_board(phantom);
+    const Phantom board = phantom.empty() ? Phantom(default_board()) : read_phantom(phantom);
     std::vector<DetectGeometry> geos(files.size(), geo);
     AnglesSource ref;
     if (!angles_from.empty()) {

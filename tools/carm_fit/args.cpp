@@ -164,7 +164,7 @@ Options:
                            (residuals far above the per-view baseline or the noise,
                            docs/model.md) or the input checks find the angles, SIDs or
                            phantom implausible; the findings go into the report's notes
-  --phantom BOARD.json     image input: the board (default: the paper's board, docs/board.md)
+  --phantom BOARD.json     image input: the board or a bead plate (default: the paper's board, docs/board.md)
   -q, --quiet              print errors only
   -h, --help               this text
 )" + std::string("Detection options (image input only):\n") + detect_options_usage(27) + R"(

@@ -68,7 +68,7 @@ bool find_image_folder(const std::string& path, ImageInput* in) {
 
 Dataset detect_image_input(const ImageInput& in, const std::string& phantom_path,
                            const DetectOptions& opt, bool quiet, const char* tool) {
-  const Board board = phantom_path.empty() ? default_board() : read_board(phantom_path);
+  const Phantom board = phantom_path.empty() ? Phantom(default_board()) : read_phantom(phantom_path);
   if (!in.skipped.empty() && !quiet) std::fprintf(stderr, "%s: %s\n", tool, in.skipped.c_str());
   if (phantom_path.empty() && !quiet)
     std::fprintf(stderr, "%s: no --phantom given: detecting the default board "
