@@ -1,5 +1,7 @@
 #include "detect/detect.hpp"
 
+#include "detect/dewarp_points.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
@@ -265,31 +267,16 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
   if (opt.dewarp) {
     // Fit D(H(X)) to the labelled points, keep its inliers, undistort them; the homography
     // check below then runs on the undistorted points.
-    std::vector<Eigen::Vector2d> bxy, im;
-    for (const DetectedPoint& p : det.points) {
-      const Eigen::Vector3d& X = board.points.at(p.id);
-      bxy.emplace_back(X.x(), X.y());
-      im.emplace_back(p.u, p.v);
-    }
-    det.dewarp = fit_dewarp(bxy, im, image_size.width, image_size.height, opt.dewarp_options);
-    if (!det.dewarp.ok) {
-      det.reason = det.dewarp.reason;
-      det.points.clear();
+    if (!dewarp_labelled_points(&det, board.points, image_size.width, image_size.height,
+                                opt.dewarp_options))
       return det;
-    }
-    std::vector<DetectedPoint> kept;
     src.clear();
     dst.clear();
-    for (size_t k = 0; k < det.points.size(); ++k) {
-      if (!det.dewarp.inlier[k]) continue;
-      DetectedPoint p = det.points[k];
-      p.u = det.dewarp.undistorted[k].x();
-      p.v = det.dewarp.undistorted[k].y();
-      kept.push_back(p);
-      src.emplace_back(float(bxy[k].x()), float(bxy[k].y()));
+    for (const DetectedPoint& p : det.points) {
+      const Eigen::Vector3d& X = board.points.at(p.id);
+      src.emplace_back(float(X.x()), float(X.y()));
       dst.emplace_back(float(p.u), float(p.v));
     }
-    det.points = kept;
   }
   // One homography must carry the board onto every labelled point (a planar board, no
   // distortion assumed, or dewarped above): points beyond max_homography_px are dropped.

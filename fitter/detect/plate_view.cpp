@@ -4,6 +4,7 @@
 
 #include "detect/blobs.hpp"
 #include "detect/detect.hpp"
+#include "detect/dewarp_points.hpp"
 #include "detect/plate_label.hpp"
 
 namespace carm::fit {
@@ -45,28 +46,8 @@ ViewDetection detect_plate_view(const cv::Mat& image, const BeadPhantom& plate,
   }
   std::nth_element(diameters.begin(), diameters.begin() + diameters.size() / 2, diameters.end());
   det.wire_diameter_px = diameters[diameters.size() / 2];  // for plates: the median blob's FWHM
-  if (opt.dewarp) {
-    std::vector<Eigen::Vector2d> bxy, im;
-    for (const DetectedPoint& p : det.points) {
-      bxy.emplace_back(X.at(p.id).x(), X.at(p.id).y());
-      im.emplace_back(p.u, p.v);
-    }
-    det.dewarp = fit_dewarp(bxy, im, image.cols, image.rows, opt.dewarp_options);
-    if (!det.dewarp.ok) {
-      det.reason = det.dewarp.reason;
-      det.points.clear();
-      return det;
-    }
-    std::vector<DetectedPoint> kept;
-    for (size_t k = 0; k < det.points.size(); ++k) {
-      if (!det.dewarp.inlier[k]) continue;
-      DetectedPoint p = det.points[k];
-      p.u = det.dewarp.undistorted[k].x();
-      p.v = det.dewarp.undistorted[k].y();
-      kept.push_back(p);
-    }
-    det.points = kept;
-  }
+  if (opt.dewarp && !detail::dewarp_labelled_points(&det, X, image.cols, image.rows, opt.dewarp_options))
+    return det;
   double q = 0;
   for (const DetectedPoint& p : det.points) q += p.fit_rms_px / double(det.points.size());
   det.local_fit_rms_px = q;
