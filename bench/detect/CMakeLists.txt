@@ -8,3 +8,11 @@ add_custom_target(bench_detect_conditions
   DEPENDS carm-sim carm-xray-sim carm-detect carm-fit carm-board
   USES_TERMINAL
   COMMENT "bench/detect/conditions.py: detection under the conditions of issue 11")
+# Bead plates: centres, labels, the perspective offset, blob speed (bench/RESULTS.md).
+add_executable(carm_bench_plates bench_plates.cpp)
+target_link_libraries(carm_bench_plates PRIVATE carm_detect carm_xray_sim carm_sim carm_board opencv_features2d opencv_imgproc)
+add_custom_target(bench_plate_m1
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plate_m1.sh $<TARGET_FILE_DIR:carm-detect> ${CMAKE_BINARY_DIR}/bench_plate_m1
+  DEPENDS carm-board carm-xray-sim carm-detect carm-fit
+  USES_TERMINAL
+  COMMENT "bench/detect/plate_m1.sh: images of the sphere plate -> M1 against truth")

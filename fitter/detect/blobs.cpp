@@ -347,12 +347,28 @@ BlobDetection detect_blobs(const cv::Mat& image, const BlobOptions& opt) {
   const double smooth_sigma = std::max(0.7, min_d / 4);
   cv::Mat fs;
   cv::GaussianBlur(f, fs, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REPLICATE);
-  auto run = [&](double sign) { return detect_polarity(f, fs, smooth_sigma, sign, min_d, max_d, opt); };
-  if (opt.polarity == BlobPolarity::Dark) return run(+1);
-  if (opt.polarity == BlobPolarity::Bright) return run(-1);
-  BlobDetection dark = run(+1);
-  BlobDetection bright = run(-1);
-  return bright.blobs.size() > dark.blobs.size() ? bright : dark;
+  auto run = [&](double sign, double max_diameter) {
+    return detect_polarity(f, fs, smooth_sigma, sign, min_d, max_diameter, opt);
+  };
+  BlobDetection best;
+  if (opt.polarity != BlobPolarity::Auto) {
+    best = run(opt.polarity == BlobPolarity::Dark ? +1 : -1, max_d);
+  } else {
+    BlobDetection dark = run(+1, max_d);
+    BlobDetection bright = run(-1, max_d);
+    best = bright.blobs.size() > dark.blobs.size() ? bright : dark;
+  }
+  if (opt.max_diameter_px > 0 || best.blobs.empty()) return best;
+  // Automatic size: once more with the background's square fitted to the blobs found (1.6
+  // times the largest): the generous first square takes a margin around any larger dark
+  // structure, such as the edge of a plate, into the background's error, and loses the
+  // blobs near it. The pass that accepts more blobs is kept.
+  double largest = 0;
+  for (const Blob& b : best.blobs) largest = std::max(largest, b.diameter_px);
+  const double fitted = std::max(min_d, 1.6 * largest);
+  if (fitted >= max_d) return best;
+  BlobDetection again = run(best.dark ? +1 : -1, fitted);
+  return again.blobs.size() >= best.blobs.size() ? again : best;
 }
 
 }  // namespace carm::fit

@@ -30,7 +30,8 @@ struct BlobOptions {
   // the other way (a display-inverted image, holes in a plate). Auto: both are tried and
   // the polarity with more accepted blobs is kept.
   BlobPolarity polarity = BlobPolarity::Auto;
-  // The apparent diameter (profile FWHM, px) a blob may have; 0 = automatic: 2.5 px and a
+  // The apparent diameter (profile FWHM, px) a blob may have; 0 = automatic (then a second
+  // pass sizes the background to 1.6 times the largest blob found): 2.5 px and a
   // sixteenth of the image's smaller side, at least 64 px (and at most half the side).
   double min_diameter_px = 0, max_diameter_px = 0;
   double min_contrast_sigma = 5;  // the mask's threshold, in noise sigmas of the smoothed residual

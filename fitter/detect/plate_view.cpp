@@ -27,7 +27,9 @@ ViewDetection detect_plate_view(const cv::Mat& image, const BeadPhantom& plate,
   det.wires_dark = blobs.dark;
   det.n_candidates = det.n_crossings = int(blobs.blobs.size());
   PlateLabelOptions lo;
-  lo.min_points = std::max(4, std::min(opt.min_points, int(plate.beads.size())));
+  // The wire board's minimum suits hundreds of crossings; a plate of 25 beads seen in part
+  // is still labelled from 6 (the labeller's own checks guard the labels).
+  lo.min_points = std::max(6, std::min(opt.min_points, int(plate.beads.size()) / 4));
   const PlateLabelling lab = label_plate(blobs.blobs, plate, lo);
   det.n_grid = lab.n_grid;
   det.symmetry = lab.symmetry;
