@@ -1,6 +1,6 @@
 # The X-ray image renderer (library) and carm-xray-sim (its command line).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
-add_library(carm_xray_sim STATIC xray_sim.cpp)
+add_library(carm_xray_sim STATIC xray_sim.cpp intensifier_high_order.cpp dewarp_plate_render.cpp)
 add_library(carm::xray_sim ALIAS carm_xray_sim)
 target_include_directories(carm_xray_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_xray_sim PUBLIC cxx_std_17)

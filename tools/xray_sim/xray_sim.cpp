@@ -304,7 +304,18 @@ Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, i
   return d;
 }
 
-Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d& p) {
+Intensifier realistic_intensifier_for_view(double alpha_deg, double beta_deg, int width,
+                                           int height) {
+  Intensifier d = intensifier_for_view(alpha_deg, beta_deg, width, height);
+  // The low-order part at 3/4 of the default's, so that one homography leaves about 2 px.
+  d.k1 *= kRealisticLowOrder, d.k2 *= kRealisticLowOrder, d.s *= kRealisticLowOrder;
+  d.high = high_order_for_view(alpha_deg, beta_deg, width, height);
+  return d;
+}
+
+namespace {
+
+Eigen::Vector2d low_order_distort(const Intensifier& d, const Eigen::Vector2d& p) {
   const double x = p.x() - d.cx, y = p.y() - d.cy;
   const double t = (x * x + y * y) / (d.scale * d.scale);
   const double f = 1 + d.k1 * t + d.k2 * t * t, th = d.s * t;
@@ -312,13 +323,13 @@ Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d&
   return {d.cx + f * (c * x - sn * y), d.cy + f * (sn * x + c * y)};
 }
 
-Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2d& y) {
+Eigen::Vector2d low_order_undistort(const Intensifier& d, const Eigen::Vector2d& y) {
   // Newton from the first-order inverse 2y - D(y); the Jacobian of D in polar form:
   // radius r -> r f(t), angle + s t, t = r^2 / scale^2.
-  Eigen::Vector2d p = 2 * y - intensifier_distort(d, y);
+  Eigen::Vector2d p = 2 * y - low_order_distort(d, y);
   const double S2 = d.scale * d.scale;
   for (int it = 0; it < 30; ++it) {
-    const Eigen::Vector2d e = intensifier_distort(d, p) - y;
+    const Eigen::Vector2d e = low_order_distort(d, p) - y;
     if (e.norm() < 1e-12 * d.scale) break;
     const double x = p.x() - d.cx, yy = p.y() - d.cy, t = (x * x + yy * yy) / S2;
     const double f = 1 + d.k1 * t + d.k2 * t * t, fp = d.k1 + 2 * d.k2 * t, th = d.s * t;
@@ -332,6 +343,32 @@ Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2
   return p;
 }
 
+}  // namespace
+
+Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d y = low_order_distort(d, p);
+  return d.high.enabled ? Eigen::Vector2d(y + high_order_displacement(d.high, y)) : y;
+}
+
+Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2d& z) {
+  Eigen::Vector2d y = z;
+  if (d.high.enabled) {
+    // y + delta(y) = z by Newton (delta moves points by a few px, its slope is ~1e-2).
+    for (int it = 0; it < 30; ++it) {
+      const Eigen::Vector2d e = y + high_order_displacement(d.high, y) - z;
+      if (e.norm() < 1e-12 * d.scale) break;
+      y -= (Eigen::Matrix2d::Identity() + high_order_jacobian(d.high, y)).inverse() * e;
+    }
+  }
+  return low_order_undistort(d, y);
+}
+
+double intensifier_field_gain(const Intensifier& d, int width, int height, double u, double v) {
+  const double r = std::hypot(u - 0.5 * (width - 1), v - 0.5 * (height - 1));
+  const double f = std::clamp((d.field_radius - r) / 1.5 + 0.5, 0.0, 1.0);
+  return Intensifier::kDark + (1 - Intensifier::kDark) * f;
+}
+
 double xray_line_integral(const Board& board, const Mat34& P_in, double u, double v,
                           WireProfile profile) {
   Scene sc;
@@ -343,65 +380,8 @@ double xray_line_integral(const Board& board, const Mat34& P_in, double u, doubl
   return cam.hit(u, v, &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
 }
 
-cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& opt) {
-  opt.validate();
-  const Mat34 P = normalise_sign(P_in);
-  Camera cam;
-  cam.set(P);
-  Scene sc;
-  sc.build(board, opt.wire_profile);
-  const int W = opt.width, H = opt.height, S = opt.supersample;
-  cv::Mat intensity(H, W, CV_32F);
-  const double inv = 1.0 / (S * S);
-  const Intensifier& ii = opt.intensifier;
-  constexpr double kDark = 0.03;  // signal outside the intensifier's field
-  Clutter clutter;
-  clutter.build(opt);
-  const bool has_clutter = opt.clutter > 0;
-  const bool has_collimator = opt.collimate > 0 && opt.collimate < 1;
-  // Rows in parallel: each pixel depends only on the geometry, so the result is the same
-  // for any thread count (the noise is drawn afterwards, in order).
-  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    for (int v = rows.start; v < rows.end; ++v) {
-      float* row = intensity.ptr<float>(v);
-      for (int u = 0; u < W; ++u) {
-        double sum = 0;
-        for (int a = 0; a < S; ++a)
-          for (int c = 0; c < S; ++c) {
-            const double uu = u - 0.5 + (c + 0.5) / S, vv = v - 0.5 + (a + 0.5) / S;
-            double x, y;
-            Eigen::Vector3d d;
-            if (!ii.enabled) {
-              const double mu_l = cam.hit(uu, vv, &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
-              sum += std::exp(-mu_l);
-              continue;
-            }
-            // Intensifier: a dark surround with a 1.5 px soft edge, and inside it the ray
-            // through the undistorted position of this output sample.
-            const double r = std::hypot(uu - 0.5 * (W - 1), vv - 0.5 * (H - 1));
-            const double f = std::clamp((ii.field_radius - r) / 1.5 + 0.5, 0.0, 1.0);
-            if (f <= 0) {
-              sum += kDark;
-              continue;
-            }
-            const Eigen::Vector2d p = intensifier_undistort(ii, Eigen::Vector2d(uu, vv));
-            const double mu_l = cam.hit(p.x(), p.y(), &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
-            sum += std::exp(-mu_l) * (kDark + (1 - kDark) * f);
-          }
-        double q = sum * inv;
-        if (has_clutter) {
-          // Smooth part per pixel, bars per sample (their edges are sharp).
-          double bars = 0;
-          for (int a = 0; a < S; ++a)
-            for (int c = 0; c < S; ++c)
-              bars += std::exp(-clutter.bars_at(u - 0.5 + (c + 0.5) / S, v - 0.5 + (a + 0.5) / S));
-          q *= std::exp(-double(clutter.smooth.at<float>(v, u))) * bars * inv;
-        }
-        if (has_collimator) q *= collimator_transmission(opt, u, v);
-        row[u] = float(q);
-      }
-    }
-  });
+cv::Mat expose_and_quantise(cv::Mat intensity, const XrayOptions& opt) {
+  const int W = intensity.cols, H = intensity.rows;
   const double sigma = std::hypot(opt.focal_blur_px, opt.detector_blur_px);
   if (sigma > 0.05)
     cv::GaussianBlur(intensity, intensity, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
@@ -430,6 +410,54 @@ cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& op
     }
   }
   return out;
+}
+
+cv::Mat render_xray(const Board& board, const Mat34& P_in, const XrayOptions& opt) {
+  opt.validate();
+  const Mat34 P = normalise_sign(P_in);
+  Camera cam;
+  cam.set(P);
+  Scene sc;
+  sc.build(board, opt.wire_profile);
+  const int W = opt.width, H = opt.height, S = opt.supersample;
+  cv::Mat intensity(H, W, CV_32F);
+  const double inv = 1.0 / (S * S);
+  const Intensifier& ii = opt.intensifier;
+  Clutter clutter;
+  clutter.build(opt);
+  const bool has_clutter = opt.clutter > 0;
+  const bool has_collimator = opt.collimate > 0 && opt.collimate < 1;
+  // Rows in parallel: each pixel depends only on the geometry, so the result is the same
+  // for any thread count (the noise is drawn afterwards, in order).
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      float* row = intensity.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        double sum = 0;
+        for (int a = 0; a < S; ++a)
+          for (int c = 0; c < S; ++c) {
+            const double uu = u - 0.5 + (c + 0.5) / S, vv = v - 0.5 + (a + 0.5) / S;
+            sum += sample_through_intensifier(ii, W, H, uu, vv, [&](const Eigen::Vector2d& p) {
+              double x, y;
+              Eigen::Vector3d d;
+              return cam.hit(p.x(), p.y(), &x, &y, &d) ? sc.integral(x, y, d) : 0.0;
+            });
+          }
+        double q = sum * inv;
+        if (has_clutter) {
+          // Smooth part per pixel, bars per sample (their edges are sharp).
+          double bars = 0;
+          for (int a = 0; a < S; ++a)
+            for (int c = 0; c < S; ++c)
+              bars += std::exp(-clutter.bars_at(u - 0.5 + (c + 0.5) / S, v - 0.5 + (a + 0.5) / S));
+          q *= std::exp(-double(clutter.smooth.at<float>(v, u))) * bars * inv;
+        }
+        if (has_collimator) q *= collimator_transmission(opt, u, v);
+        row[u] = float(q);
+      }
+    }
+  });
+  return expose_and_quantise(intensity, opt);
 }
 
 }  // namespace carm::fit

@@ -12,22 +12,27 @@
 // high-contrast bars), both off by default. Not modelled: scatter, heel effect.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <stdexcept>
 
 #include "board/board.hpp"
 #include "model/model.hpp"
+#include "xray_sim/intensifier_high_order.hpp"
 
 namespace carm::fit {
 
 // Image-intensifier distortion of one view: an undistorted (pinhole) point p is seen at
 //   D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) (p - c),  rho = |p - c| / scale,
 // and outside the circle of radius field_radius (px, about the image centre, measured in
-// the output image) the image is dark.
+// the output image) the image is dark. With high.enabled the image point is then moved on
+// by the high-order field: D(p) + delta(D(p)) (intensifier_high_order.hpp).
 struct Intensifier {
   bool enabled = false;
   double cx = 0, cy = 0, k1 = 0, k2 = 0, s = 0, scale = 1, field_radius = 0;
+  HighOrderDistortion high;  // off: the 5-term D alone
+  static constexpr double kDark = 0.03;  // signal outside the field
 };
 
 // The view's distortion as it varies with orientation (the Earth's field bends the
@@ -37,7 +42,23 @@ struct Intensifier {
 //   centre = image centre + (3 + 2 sin(alpha), -2 + 1.5 sin(beta)) px,
 //   scale = min(W, H) / 2, field radius 0.48 min(W, H).
 Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, int height);
-// D and its inverse (Newton) for the renderer.
+// The same with k1, k2 and s scaled by kRealisticLowOrder and the high-order field of
+// high_order_for_view on top (carm-xray-sim --intensifier-high-order): the strength of a
+// real intensifier (one homography leaves about 2 px rms, the 5-term model about 0.5).
+constexpr double kRealisticLowOrder = 0.75;
+Intensifier realistic_intensifier_for_view(double alpha_deg, double beta_deg, int width,
+                                           int height);
+// The field's signal gain at output pixel (u, v): 1 inside, kDark outside, a 1.5 px soft
+// edge at field_radius about the image centre.
+double intensifier_field_gain(const Intensifier& d, int width, int height, double u, double v);
+// One sample's transmission at output position (u, v) behind the intensifier ii (a flat
+// panel when disabled): exp(-mu_l(p)) at the undistorted position p, times the field's
+// gain; mu_l(p) (a callable, Eigen::Vector2d -> double) is the line integral of the ray
+// through p. Outside the field it is the dark surround, without a ray.
+template <class LineIntegral>
+double sample_through_intensifier(const Intensifier& ii, int width, int height, double u,
+                                  double v, const LineIntegral& mu_l);
+// D (with the high-order field when enabled) and its inverse (Newton) for the renderer.
 Eigen::Vector2d intensifier_distort(const Intensifier& d, const Eigen::Vector2d& undistorted);
 Eigen::Vector2d intensifier_undistort(const Intensifier& d, const Eigen::Vector2d& distorted);
 
@@ -88,6 +109,11 @@ struct XrayOptions {
 // source. Throws std::invalid_argument for bad options or a degenerate P.
 cv::Mat render_xray(const Board& board, const Mat34& P, const XrayOptions& opt);
 
+// The common last stage of every renderer: the transmission image (CV_32F, 1 = nothing in
+// the beam; the supersampled geometry done) blurred by hypot(focal, detector), counted as
+// Poisson quanta and quantised to opt.bits, optionally inverted.
+cv::Mat expose_and_quantise(cv::Mat intensity, const XrayOptions& opt);
+
 // The noise-free, unblurred line integral sum(mu * length) along the ray through pixel
 // (u, v) (single ray, no supersampling): for tests of the geometry.
 double xray_line_integral(const Board& board, const Mat34& P, double u, double v,
@@ -99,5 +125,14 @@ double collimator_transmission(const XrayOptions& opt, double u, double v);
 // True when (u, v) lies in the collimator's open field shrunk by `margin_px` (everywhere
 // when there is no collimator).
 bool in_open_field(const XrayOptions& opt, double u, double v, double margin_px);
+
+template <class LineIntegral>
+double sample_through_intensifier(const Intensifier& ii, int width, int height, double u,
+                                  double v, const LineIntegral& mu_l) {
+  if (!ii.enabled) return std::exp(-mu_l(Eigen::Vector2d(u, v)));
+  const double gain = intensifier_field_gain(ii, width, height, u, v);
+  if (gain <= Intensifier::kDark) return gain;
+  return std::exp(-mu_l(intensifier_undistort(ii, Eigen::Vector2d(u, v)))) * gain;
+}
 
 }  // namespace carm::fit

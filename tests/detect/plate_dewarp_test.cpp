@@ -1,0 +1,302 @@
+// The dewarp plate against truth the fit did not produce: the hole centres of a plate
+// mounted on the detector (tools/xray_sim's similarity mount) carried through the
+// renderer's intensifier distortion (its own forward map and inverse), with Gaussian
+// centre noise; labels are checked against the plate's true lattice indices and the
+// corrected points against the true undistorted positions.
+#include "detect/plate_dewarp.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <random>
+
+#include "board/dewarp_plate.hpp"
+#include "detect/dewarp.hpp"
+#include "detect/lattice_label.hpp"
+#include "xray_sim/dewarp_plate_render.hpp"
+#include "xray_sim/xray_sim.hpp"
+
+using namespace carm::fit;
+
+namespace {
+
+constexpr int kSize = 1024;
+constexpr double kNoisePx = 0.03;  // centre noise of a good blob detector at 15 px pitch
+
+struct View {
+  double alpha, beta;
+};
+const View kViews[] = {{0, 0}, {30, 20}, {-40, -25}};
+
+// The best affine map a -> b (least squares) and the rms left: the dewarp's gauge (which
+// affine of the true undistorted frame it returns) is removed before comparing.
+double rms_after_affine(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b,
+                        Eigen::Matrix<double, 2, 3>* T = nullptr) {
+  Eigen::MatrixXd A(a.size(), 3), B(a.size(), 2);
+  for (size_t k = 0; k < a.size(); ++k) {
+    A.row(k) << a[k].x(), a[k].y(), 1;
+    B.row(k) = b[k].transpose();
+  }
+  const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
+  if (T) *T = X.transpose();
+  return std::sqrt((A * X - B).squaredNorm() / double(a.size()));
+}
+
+struct Strength {
+  double homography_rms = 0, homography_max = 0, five_term_rms = 0;
+};
+
+// One homography and the 5-term model (dewarp.hpp) fitted to the undistorted -> image map
+// of the plate's dense grid; residuals over every point.
+Strength strength(const Intensifier& ii) {
+  const std::vector<PlateHoleImage> holes =
+      plate_hole_images(DewarpPlate(), PlateMount(), ii, kSize, kSize, 2.0);
+  std::vector<cv::Point2d> src, dst;
+  std::vector<Eigen::Vector2d> und, img;
+  for (const PlateHoleImage& h : holes) {
+    src.emplace_back(h.undistorted_px.x(), h.undistorted_px.y());
+    dst.emplace_back(h.image_px.x(), h.image_px.y());
+    und.push_back(h.undistorted_px);
+    img.push_back(h.image_px);
+  }
+  Strength s;
+  const cv::Mat Hm = cv::findHomography(src, dst, 0);
+  std::vector<cv::Point2d> mapped;
+  cv::perspectiveTransform(src, mapped, Hm);
+  double ss = 0;
+  for (size_t k = 0; k < src.size(); ++k) {
+    const double e = std::hypot(mapped[k].x - dst[k].x, mapped[k].y - dst[k].y);
+    ss += e * e;
+    s.homography_max = std::max(s.homography_max, e);
+  }
+  s.homography_rms = std::sqrt(ss / double(src.size()));
+  DewarpOptions o;
+  o.outlier_px = 1e6;  // keep every point: the residual is what is measured
+  o.max_rms_px = 1e6;
+  const DewarpResult d = fit_dewarp(und, img, kSize, kSize, o);
+  ss = 0;
+  for (size_t k = 0; k < und.size(); ++k) {
+    const Eigen::Vector3d h = d.H * Eigen::Vector3d(und[k].x(), und[k].y(), 1);
+    ss += (distort(d.distortion, h.hnormalized()) - img[k]).squaredNorm();
+  }
+  s.five_term_rms = std::sqrt(ss / double(und.size()));
+  return s;
+}
+
+// Noisy image centres of the plate's holes through ii, in a shuffled order.
+struct Centres {
+  std::vector<PlateHoleImage> holes;
+  std::vector<Eigen::Vector2d> image;
+};
+Centres noisy_centres(const Intensifier& ii, double noise, std::uint64_t seed) {
+  Centres c;
+  c.holes = plate_hole_images(DewarpPlate(), PlateMount(), ii, kSize, kSize, 6.0);
+  std::mt19937_64 rng(seed);
+  std::shuffle(c.holes.begin(), c.holes.end(), rng);
+  std::normal_distribution<double> g(0, noise);
+  for (const PlateHoleImage& h : c.holes) c.image.push_back(h.image_px + Eigen::Vector2d(g(rng), g(rng)));
+  return c;
+}
+
+}  // namespace
+
+// The realistic distortion's strength, measured as the issue measured the real one: one
+// homography leaves about 2 px rms (max about 6), the 5-term model about 0.5 px.
+TEST(IntensifierHighOrder, StrengthMatchesARealIntensifier) {
+  for (const View& v : kViews) {
+    const Strength low = strength(intensifier_for_view(v.alpha, v.beta, kSize, kSize));
+    const Strength real = strength(realistic_intensifier_for_view(v.alpha, v.beta, kSize, kSize));
+    std::printf("view (%g, %g): low-order only: homography %.2f rms / %.2f max, 5-term %.3f px; "
+                "realistic: homography %.2f rms / %.2f max, 5-term %.3f px\n",
+                v.alpha, v.beta, low.homography_rms, low.homography_max, low.five_term_rms,
+                real.homography_rms, real.homography_max, real.five_term_rms);
+    EXPECT_LT(low.five_term_rms, 0.01);  // the 5-term model is exact for its own distortion
+    EXPECT_GT(real.homography_rms, 1.5);
+    EXPECT_LT(real.homography_rms, 3.0);
+    EXPECT_GT(real.homography_max, 4.0);
+    EXPECT_LT(real.homography_max, 9.0);
+    EXPECT_GT(real.five_term_rms, 0.35);
+    EXPECT_LT(real.five_term_rms, 0.75);
+  }
+}
+
+TEST(IntensifierHighOrder, InverseRoundTrips) {
+  const Intensifier ii = realistic_intensifier_for_view(30, 20, kSize, kSize);
+  for (double u = 40; u < kSize; u += 97)
+    for (double v = 40; v < kSize; v += 89) {
+      const Eigen::Vector2d p(u, v);
+      EXPECT_LT((intensifier_undistort(ii, intensifier_distort(ii, p)) - p).norm(), 1e-8);
+    }
+}
+
+TEST(IntensifierHighOrder, JacobianMatchesFiniteDifferences) {
+  const HighOrderDistortion h = high_order_for_view(-40, -25, kSize, kSize);
+  const Eigen::Vector2d y(300, 700);
+  const double e = 1e-4;
+  Eigen::Matrix2d fd;
+  for (int k = 0; k < 2; ++k) {
+    Eigen::Vector2d d = Eigen::Vector2d::Zero();
+    d[k] = e;
+    fd.col(k) = (high_order_displacement(h, y + d) - high_order_displacement(h, y - d)) / (2 * e);
+  }
+  EXPECT_LT((fd - high_order_jacobian(h, y)).norm(), 1e-8);
+}
+
+// Labels: every labelled hole's index is its true index less the seed's (the mount turns
+// the plate by 0.03 rad only, so no lattice symmetry is involved), and nearly all are found.
+TEST(LatticeLabel, LabelsMatchTheTrueIndices) {
+  for (const View& v : kViews) {
+    const Centres c = noisy_centres(realistic_intensifier_for_view(v.alpha, v.beta, kSize, kSize),
+                                    kNoisePx, 7);
+    const LatticeLabels L = label_lattice(c.image, LatticeKind::Hexagonal);
+    ASSERT_TRUE(L.ok) << L.reason;
+    EXPECT_NEAR(L.pitch_px, 15.5, 0.6);
+    int seed = -1;
+    for (size_t k = 0; k < L.i.size(); ++k)
+      if (L.i[k] == 0 && L.j[k] == 0) seed = int(k);
+    ASSERT_GE(seed, 0);
+    int wrong = 0;
+    for (size_t k = 0; k < L.i.size(); ++k) {
+      if (L.i[k] == LatticeLabels::kUnlabelled) continue;
+      wrong += L.i[k] != c.holes[k].i - c.holes[seed].i || L.j[k] != c.holes[k].j - c.holes[seed].j;
+    }
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GE(L.n_labelled, int(0.99 * c.holes.size()));
+    EXPECT_GT(int(c.holes.size()), 3000);  // the issue's plate: about 3400 holes a view
+  }
+}
+
+// An edge dislocation (an extra half row, the Burgers vector a1 spread around the core as
+// b theta / 2 pi) is a lattice locally everywhere but cannot be labelled consistently:
+// refused, not guessed.
+TEST(LatticeLabel, DislocationIsRefused) {
+  const Centres c = noisy_centres(Intensifier(), 0.0, 3);
+  const PlateMount m;
+  const Eigen::Vector2d b = plate_undistorted_px(m, kSize, kSize, Eigen::Vector2d(6.2, 0)) -
+                            plate_undistorted_px(m, kSize, kSize, Eigen::Vector2d::Zero());
+  const Eigen::Vector2d core(660, 540);
+  std::vector<Eigen::Vector2d> pts;
+  for (const Eigen::Vector2d& q : c.image) {
+    const Eigen::Vector2d r = q - core;
+    if (r.norm() < 15.5) continue;  // the core itself
+    double theta = std::atan2(r.y(), r.x());
+    if (theta < 0) theta += 2 * 3.14159265358979;
+    pts.push_back(q + b * theta / (2 * 3.14159265358979));
+  }
+  const LatticeLabels L = label_lattice(pts, LatticeKind::Hexagonal);
+  EXPECT_FALSE(L.ok);
+  EXPECT_GT(L.n_contradictions, 0);
+  EXPECT_NE(L.reason.find("contradiction"), std::string::npos) << L.reason;
+}
+
+TEST(LatticeLabel, WrongKindIsRefused) {
+  const Centres c = noisy_centres(Intensifier(), 0.0, 3);
+  const LatticeLabels L = label_lattice(c.image, LatticeKind::Square);
+  EXPECT_FALSE(L.ok);
+  EXPECT_NE(L.reason.find("lattice refused"), std::string::npos);
+}
+
+// The plate dewarp on the realistic distortion: within the targets of issue 12 at the
+// plate points (0.05 px) and at held-out points (0.1 px), after the gauge (one affine).
+TEST(PlateDewarp, RecoversTheTrueUndistortedPoints) {
+  for (const View& v : kViews) {
+    const Intensifier ii = realistic_intensifier_for_view(v.alpha, v.beta, kSize, kSize);
+    const Centres c = noisy_centres(ii, kNoisePx, 11);
+    const LatticeLabels L = label_lattice(c.image, LatticeKind::Hexagonal);
+    ASSERT_TRUE(L.ok) << L.reason;
+    std::vector<Eigen::Vector2d> xy, img, truth;
+    for (size_t k = 0; k < L.i.size(); ++k)
+      if (L.i[k] != LatticeLabels::kUnlabelled) {
+        xy.push_back(lattice_position(LatticeKind::Hexagonal, 6.2, L.i[k], L.j[k]));
+        img.push_back(c.image[k]);
+        truth.push_back(c.holes[k].undistorted_px);
+      }
+    const PlateDewarpResult r = fit_plate_dewarp(xy, img, kSize, kSize, kNoisePx);
+    ASSERT_TRUE(r.ok) << r.reason;
+    std::vector<Eigen::Vector2d> corrected;
+    for (const Eigen::Vector2d& q : img) corrected.push_back(r.dewarp.apply(q));
+    Eigen::Matrix<double, 2, 3> T;
+    const double at_plate = rms_after_affine(truth, corrected, &T);
+    // Held out: random true points in the plate's reach, through the same distortion.
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> U(0, kSize);
+    double ss = 0;
+    int n = 0;
+    while (n < 2000) {
+      const Eigen::Vector2d p(U(rng), U(rng));
+      const Eigen::Vector2d q = intensifier_distort(ii, p);
+      if (!r.dewarp.covers(q, -8)) continue;
+      ss += (T * p.homogeneous() - r.dewarp.apply(q)).squaredNorm();
+      ++n;
+    }
+    const double held_out = std::sqrt(ss / n);
+    std::printf("view (%g, %g): degree %d, CV %.4f px, fit %.4f px, affine-only %.2f px; "
+                "against truth: plate points %.4f px, held-out %.4f px\n",
+                v.alpha, v.beta, r.dewarp.degree, r.cv_rms_px_chosen, r.fit_rms_px,
+                r.affine_rms_px, at_plate, held_out);
+    EXPECT_LE(at_plate, 0.05);
+    EXPECT_LE(held_out, 0.1);
+    EXPECT_GE(r.dewarp.degree, 4);  // the distortion is of high order: the CV must see it
+  }
+}
+
+TEST(PlateDewarp, RefusesASmallPatch) {
+  const Centres c = noisy_centres(realistic_intensifier_for_view(0, 0, kSize, kSize), kNoisePx, 2);
+  std::vector<Eigen::Vector2d> xy, img;
+  for (size_t k = 0; k < c.holes.size(); ++k)
+    if ((c.image[k] - Eigen::Vector2d(512, 512)).norm() < 200) {
+      xy.push_back(c.holes[k].xy_mm);
+      img.push_back(c.image[k]);
+    }
+  const PlateDewarpResult r = fit_plate_dewarp(xy, img, kSize, kSize, kNoisePx);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("cover"), std::string::npos) << r.reason;
+}
+
+// Labels one index off over a part of the plate (what a wrong link would give) leave a
+// CV residual far above the centres' noise: refused.
+TEST(PlateDewarp, RefusesWrongLabels) {
+  const Centres c = noisy_centres(realistic_intensifier_for_view(0, 0, kSize, kSize), kNoisePx, 4);
+  std::vector<Eigen::Vector2d> xy, img;
+  for (size_t k = 0; k < c.holes.size(); ++k) {
+    const PlateHoleImage& h = c.holes[k];
+    xy.push_back(lattice_position(LatticeKind::Hexagonal, 6.2, h.i + (h.j > 5 ? 1 : 0), h.j));
+    img.push_back(c.image[k]);
+  }
+  const PlateDewarpResult r = fit_plate_dewarp(xy, img, kSize, kSize, kNoisePx);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("cross-validated"), std::string::npos) << r.reason;
+}
+
+TEST(DewarpPlateFile, RoundTripsAndNamesBadFields) {
+  DewarpPlate p;
+  p.name = "hex 6.2";
+  p.lattice = LatticeKind::Square;
+  const DewarpPlate q = dewarp_plate_from_json(dewarp_plate_to_json(p), "x.json");
+  EXPECT_EQ(q.name, p.name);
+  EXPECT_EQ(q.lattice, LatticeKind::Square);
+  EXPECT_EQ(q.pitch_mm, p.pitch_mm);
+  EXPECT_EQ(q.beads, p.beads);
+  const std::string ok = dewarp_plate_to_json(DewarpPlate());
+  auto error_of = [](const std::string& text) {
+    try {
+      dewarp_plate_from_json(text, "plate.json");
+    } catch (const DewarpPlateError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  std::string bad = ok;
+  bad.replace(bad.find("6.2"), 3, "0.1");
+  EXPECT_NE(error_of(bad).find("plate.json: pitch_mm"), std::string::npos) << error_of(bad);
+  bad = ok;
+  bad.replace(bad.find("\"hexagonal\""), 11, "\"round\"");
+  EXPECT_NE(error_of(bad).find("lattice"), std::string::npos);
+  bad = ok;
+  bad.replace(bad.find("{"), 1, "{\"pitch\": 3, ");
+  EXPECT_NE(error_of(bad).find("pitch: unknown key"), std::string::npos) << error_of(bad);
+  EXPECT_NE(error_of(ok + "x").find("plate.json"), std::string::npos);  // strict JSON
+}
