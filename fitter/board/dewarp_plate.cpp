@@ -7,7 +7,7 @@
 #include <memory>
 #include <set>
 
-#include "json/json_strict.hpp"
+#include "board/json_fields.hpp"
 #include "util/json_write.hpp"
 
 namespace carm::fit {
@@ -16,12 +16,6 @@ namespace {
 
 constexpr const char* kFormat = "carm-dewarp-plate";
 constexpr int kMaxHoles = 200000;
-
-std::string mm(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%g mm", v);
-  return b;
-}
 
 }  // namespace
 
@@ -44,7 +38,8 @@ std::vector<PlateHole> plate_holes(const DewarpPlate& p) {
 }
 
 void validate_dewarp_plate(const DewarpPlate& p, const std::string& src) {
-  auto fail = [&](const std::string& what) { throw DewarpPlateError(src + ": " + what); };
+  using phantom_json::mm;
+  auto fail = [&](const std::string& what) { phantom_json::fail(src, what); };
   if (!(p.pitch_mm >= 0.5 && p.pitch_mm <= 100))
     fail("pitch_mm: " + mm(p.pitch_mm) + " is outside 0.5..100 mm");
   if (!(p.hole_diameter_mm > 0 && p.hole_diameter_mm <= 0.8 * p.pitch_mm))
@@ -64,69 +59,41 @@ void validate_dewarp_plate(const DewarpPlate& p, const std::string& src) {
 }
 
 DewarpPlate dewarp_plate_from_json(const std::string& text, const std::string& src) {
-  auto fail = [&](const std::string& what) { throw DewarpPlateError(src + ": " + what); };
-  try {
-    check_strict_json(text, src, JsonLimits());
-  } catch (const JsonError& e) {
-    throw DewarpPlateError(e.what());
-  }
-  std::unique_ptr<cJSON, decltype(&cJSON_Delete)> root(
-      cJSON_ParseWithLength(text.data(), text.size()), cJSON_Delete);
+  using namespace phantom_json;
+  std::unique_ptr<cJSON, decltype(&cJSON_Delete)> root(parse_phantom(text, src, kFormat),
+                                                        cJSON_Delete);
   const cJSON* o = root.get();
-  if (!o || !cJSON_IsObject(o)) fail("top level: must be a JSON object");
   static const std::set<std::string> known = {"format", "version", "name", "lattice", "pitch_mm",
                                               "hole_diameter_mm", "radius_mm", "thickness_mm",
                                               "mu_per_mm", "features"};
   for (const cJSON* c = o->child; c; c = c->next)
     if (!known.count(c->string))
-      fail(std::string(c->string) + ": unknown key (docs/board.md, \"The dewarp plate\", lists the keys)");
-  auto item = [&](const char* key, bool required) -> const cJSON* {
-    const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
-    if (!v && required) fail(std::string(key) + ": missing; every dewarp-plate file has it (docs/board.md)");
-    return v;
-  };
-  auto text_of = [&](const char* key, bool required) -> std::string {
-    const cJSON* v = item(key, required);
-    if (!v) return "";
-    if (!cJSON_IsString(v)) fail(std::string(key) + ": must be a string");
-    return v->valuestring;
-  };
-  auto number = [&](const char* key) {
-    const cJSON* v = item(key, true);
-    if (!cJSON_IsNumber(v) || !std::isfinite(v->valuedouble))
-      fail(std::string(key) + ": must be a finite number");
-    return v->valuedouble;
-  };
-  if (text_of("format", true) != kFormat) fail("format: must be \"carm-dewarp-plate\"");
-  if (number("version") != 1) fail("version: unsupported (this reader knows 1)");
+      fail(src, std::string(c->string) +
+                    ": unknown key (docs/board.md, \"The dewarp plate\", lists the keys)");
   DewarpPlate p;
-  p.name = text_of("name", false);
-  const std::string lattice = text_of("lattice", true);
+  p.name = cJSON_GetObjectItemCaseSensitive(o, "name") ? phantom_json::text(o, "name", src, "") : "";
+  const std::string lattice = phantom_json::text(o, "lattice", src, "");
   if (lattice == "hexagonal")
     p.lattice = LatticeKind::Hexagonal;
   else if (lattice == "square")
     p.lattice = LatticeKind::Square;
   else
-    fail("lattice: \"" + lattice + "\" is not \"hexagonal\" or \"square\"");
-  p.pitch_mm = number("pitch_mm");
-  p.hole_diameter_mm = number("hole_diameter_mm");
-  p.radius_mm = number("radius_mm");
-  p.thickness_mm = number("thickness_mm");
-  p.mu_per_mm = number("mu_per_mm");
-  const std::string features = text_of("features", true);
+    fail(src, "lattice: \"" + lattice + "\" is not \"hexagonal\" or \"square\"");
+  p.pitch_mm = num(o, "pitch_mm", src, "");
+  p.hole_diameter_mm = num(o, "hole_diameter_mm", src, "");
+  p.radius_mm = num(o, "radius_mm", src, "");
+  p.thickness_mm = num(o, "thickness_mm", src, "");
+  p.mu_per_mm = num(o, "mu_per_mm", src, "");
+  const std::string features = phantom_json::text(o, "features", src, "");
   if (features != "holes" && features != "beads")
-    fail("features: \"" + features + "\" is not \"holes\" or \"beads\"");
+    fail(src, "features: \"" + features + "\" is not \"holes\" or \"beads\"");
   p.beads = features == "beads";
   validate_dewarp_plate(p, src);
   return p;
 }
 
 DewarpPlate read_dewarp_plate(const std::string& path) {
-  try {
-    return dewarp_plate_from_json(read_json_text(path, JsonLimits()), path);
-  } catch (const JsonError& e) {
-    throw DewarpPlateError(e.what());
-  }
+  return dewarp_plate_from_json(phantom_json::read_phantom_text(path), path);
 }
 
 std::string dewarp_plate_to_json(const DewarpPlate& p) {

@@ -6,9 +6,10 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "board/board.hpp"  // BoardError
 
 namespace carm::fit {
 
@@ -25,9 +26,8 @@ struct DewarpPlate {
   bool beads = false;             // false: holes in a plate (bright); true: beads on a thin sheet (dark)
 };
 
-struct DewarpPlateError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+// Errors name the file and the field, as the board's do (board.hpp's BoardError).
+using DewarpPlateError = BoardError;
 
 // The plate-frame position (mm) of lattice index (i, j): square a1 = (p, 0), a2 = (0, p);
 // hexagonal a1 = (p, 0), a2 = (p / 2, p sqrt(3) / 2). The plate's centre is (0, 0).
