@@ -8,3 +8,5 @@ add_custom_target(bench_detect_conditions
   DEPENDS carm-sim carm-xray-sim carm-detect carm-fit carm-board
   USES_TERMINAL
   COMMENT "bench/detect/conditions.py: detection under the conditions of issue 11")
+add_executable(carm_bench_plate_dewarp bench_plate_dewarp.cpp)
+target_link_libraries(carm_bench_plate_dewarp PRIVATE carm_detect carm_xray_sim carm_board)

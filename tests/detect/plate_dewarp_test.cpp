@@ -31,20 +31,6 @@ struct View {
 };
 const View kViews[] = {{0, 0}, {30, 20}, {-40, -25}};
 
-// The best affine map a -> b (least squares) and the rms left: the dewarp's gauge (which
-// affine of the true undistorted frame it returns) is removed before comparing.
-double rms_after_affine(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b,
-                        Eigen::Matrix<double, 2, 3>* T = nullptr) {
-  Eigen::MatrixXd A(a.size(), 3), B(a.size(), 2);
-  for (size_t k = 0; k < a.size(); ++k) {
-    A.row(k) << a[k].x(), a[k].y(), 1;
-    B.row(k) = b[k].transpose();
-  }
-  const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
-  if (T) *T = X.transpose();
-  return std::sqrt((A * X - B).squaredNorm() / double(a.size()));
-}
-
 struct Strength {
   double homography_rms = 0, homography_max = 0, five_term_rms = 0;
 };

@@ -1,5 +1,7 @@
 #include "xray_sim/dewarp_plate_render.hpp"
 
+#include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <opencv2/core/utility.hpp>
 #include <unordered_map>
@@ -30,6 +32,18 @@ std::vector<PlateHoleImage> plate_hole_images(const DewarpPlate& plate, const Pl
     if (inside) out.push_back(o);
   }
   return out;
+}
+
+double rms_after_affine(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b,
+                        Eigen::Matrix<double, 2, 3>* T) {
+  Eigen::MatrixXd A(a.size(), 3), B(a.size(), 2);
+  for (size_t k = 0; k < a.size(); ++k) {
+    A.row(k) << a[k].x(), a[k].y(), 1;
+    B.row(k) = b[k].transpose();
+  }
+  const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
+  if (T) *T = X.transpose();
+  return std::sqrt((A * X - B).squaredNorm() / double(std::max<size_t>(a.size(), 1)));
 }
 
 cv::Mat render_dewarp_plate(const DewarpPlate& plate, const PlateMount& m, const XrayOptions& opt) {

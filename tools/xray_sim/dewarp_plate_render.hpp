@@ -35,6 +35,12 @@ std::vector<PlateHoleImage> plate_hole_images(const DewarpPlate& plate, const Pl
                                               const Intensifier& ii, int width, int height,
                                               double margin_px);
 
+// Comparing a dewarp with this truth: a dewarp returns the undistorted frame only up to
+// an affine map (its gauge), so the rms of b - T(a) over the best affine T (least
+// squares) is what measures it. T may be null.
+double rms_after_affine(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b,
+                        Eigen::Matrix<double, 2, 3>* T);
+
 // One image (CV_16U, or CV_8U when bits == 8). Throws std::invalid_argument for bad options.
 cv::Mat render_dewarp_plate(const DewarpPlate& plate, const PlateMount& mount,
                             const XrayOptions& opt);
