@@ -33,7 +33,10 @@ constexpr const char* kTopKeys[] = {"format", "version",  "image", "phantom",
                                     "device", "dewarped", "views"};
 constexpr const char* kImageKeys[] = {"width", "height", "pixel_spacing_mm"};
 constexpr const char* kPhantomKeys[] = {"name", "points"};
-constexpr const char* kViewKeys[] = {"alpha_deg", "beta_deg", "sid_mm", "setup", "image", "points"};
+constexpr const char* kViewKeys[] = {"alpha_deg", "beta_deg", "sid_mm", "setup",
+                                     "image",     "points",   "dewarp"};
+constexpr const char* kDewarpKeys[] = {"method", "plate", "plate_image", "degree", "cv_rms_px",
+                                       "plate_points"};
 
 template <std::size_t N>
 bool one_of(const char* const (&keys)[N], std::string_view key) {
@@ -306,6 +309,22 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     }
     if (const cJSON* im = cJSON_GetObjectItemCaseSensitive(v, "image"))
       view.image = rd.string(im, where + ".image");
+    if (const cJSON* dw = cJSON_GetObjectItemCaseSensitive(v, "dewarp")) {
+      const std::string at = where + ".dewarp";
+      rd.object(dw, at);
+      ViewDewarp& w = view.dewarp;
+      w.method = rd.string(rd.member(dw, "method", at), at + ".method");
+      if (w.method != "plate") rd.fail(at + ".method", "expected \"plate\", found \"" + w.method + "\"");
+      w.plate = rd.string(rd.member(dw, "plate", at), at + ".plate");
+      w.plate_image = rd.string(rd.member(dw, "plate_image", at), at + ".plate_image");
+      w.degree = rd.integer(rd.member(dw, "degree", at), at + ".degree");
+      if (w.degree < 2 || w.degree > 12) rd.fail(at + ".degree", "expected 2..12");
+      w.cv_rms_px = rd.number_key(dw, "cv_rms_px", at);
+      if (!(w.cv_rms_px >= 0)) rd.fail(at + ".cv_rms_px", "expected a residual >= 0 px");
+      w.plate_points = rd.integer(rd.member(dw, "plate_points", at), at + ".plate_points");
+      if (w.plate_points < 1) rd.fail(at + ".plate_points", "expected a count >= 1");
+      rd.check_keys(dw, at, kDewarpKeys, &d.warnings);
+    }
 
     const std::string pw = where + ".points";
     const cJSON* pts = rd.array(rd.member(v, "points", where), pw);
@@ -423,6 +442,13 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
       << ", \"sid_mm\": " << w.num(v.sid_mm, where + ".sid_mm") << ", \"setup\": \""
       << setup_name(v.setup) << "\"";
     if (!v.image.empty()) o << ", \"image\": " << json_string(v.image);
+    if (!v.dewarp.method.empty())
+      o << ",\n     \"dewarp\": {\"method\": " << json_string(v.dewarp.method)
+        << ", \"plate\": " << json_string(v.dewarp.plate)
+        << ", \"plate_image\": " << json_string(v.dewarp.plate_image)
+        << ", \"degree\": " << v.dewarp.degree
+        << ", \"cv_rms_px\": " << w.num(v.dewarp.cv_rms_px, where + ".dewarp.cv_rms_px")
+        << ", \"plate_points\": " << v.dewarp.plate_points << "}";
     o << ", \"points\": [";
     for (std::size_t k = 0; k < v.points.size(); ++k) {
       const ImagePoint& p = v.points[k];

@@ -21,11 +21,24 @@ struct ImagePoint {
   double u = 0, v = 0;  // px, centre of the top-left pixel at (0, 0)
 };
 
+// How a view's points were undistorted before the fit (docs/dataset-format.md,
+// views[j].dewarp): by the dewarp plate's image of the same position (carm-detect
+// --dewarp-plate). Empty method: not recorded.
+struct ViewDewarp {
+  std::string method;       // "" or "plate"
+  std::string plate;        // the plate file, relative to the dataset file
+  std::string plate_image;  // the plate image of this position, relative to the dataset file
+  int degree = 0;           // the polynomial's degree, chosen by cross-validation (2..12)
+  double cv_rms_px = 0;     // its cross-validated residual over the plate's points
+  int plate_points = 0;     // the plate points it was fitted to
+};
+
 struct DatasetView {
   double alpha_deg = 0, beta_deg = 0, sid_mm = 0;
   Setup setup = Setup::Motion;
   std::vector<ImagePoint> points;
   std::string image;  // optional path of the view's image, relative to the dataset file
+  ViewDewarp dewarp;  // optional record of the view's dewarp
 };
 
 struct Dataset {

@@ -29,6 +29,7 @@ void DetectOptions::validate() const {
   if (!(min_contrast_sigma > 0)) bad("min_contrast_sigma must be > 0");
   if (min_cells < 9) bad("min_cells must be >= 9");
   if (!(max_homography_px > 0)) bad("max_homography_px must be > 0");
+  if (dewarp && plate_dewarp) bad("dewarp and plate_dewarp: one dewarp at a time");
   if (min_points < 4) bad("min_points must be >= 4");
   if (jobs < 0 || jobs > kMaxJobs) bad("jobs must be 0 (one per core) or 1..256");
 }
@@ -62,6 +63,12 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
   if (image.empty() || image.channels() != 1) {
     ViewDetection det;
     det.reason = "not a single-channel image";
+    return det;
+  }
+  if (opt.plate_dewarp && !opt.plate_dewarp->ok) {
+    ViewDetection det;
+    det.reason = "the dewarp plate's image of this position was refused: " +
+                 opt.plate_dewarp->reason;
     return det;
   }
   cv::Mat f;
@@ -210,7 +217,7 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
   std::vector<Node>& nodes = s1.nodes;
   // An image intensifier's distortion (up to about a third of a cell at the edge) stays
   // inside a looser bound; one cell off never does.
-  comp = drop_off_grid(nodes, comp, opt.dewarp ? 0.4 : 0.25);
+  comp = drop_off_grid(nodes, comp, opt.dewarp || opt.plate_dewarp ? 0.4 : 0.25);
   det.n_grid = int(comp.size());
   if (comp.size() < 9) {
     det.reason = "no wire grid found (" + std::to_string(s1.nodes.size()) +
@@ -288,6 +295,26 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
       kept.push_back(p);
       src.emplace_back(float(bxy[k].x()), float(bxy[k].y()));
       dst.emplace_back(float(p.u), float(p.v));
+    }
+    det.points = kept;
+  }
+  if (opt.plate_dewarp) {
+    // The plate's dewarp of this position (plate_image_dewarp.hpp): every labelled point
+    // the plate covered is undistorted, the others are dropped (a polynomial is not to be
+    // trusted beyond its data); the homography check below runs on the undistorted points.
+    std::vector<DetectedPoint> kept;
+    src.clear();
+    dst.clear();
+    for (DetectedPoint p : det.points) {
+      const Eigen::Vector2d q(p.u, p.v);
+      const PolynomialDewarp& U = opt.plate_dewarp->dewarp;
+      if (!U.covers(q, 0)) continue;
+      const Eigen::Vector2d u = U.apply(q);
+      p.u = u.x(), p.v = u.y();
+      const Eigen::Vector3d& X = board.points.at(p.id);
+      src.emplace_back(float(X.x()), float(X.y()));
+      dst.emplace_back(float(p.u), float(p.v));
+      kept.push_back(p);
     }
     det.points = kept;
   }
@@ -381,6 +408,7 @@ FileDetections read_and_detect(const std::string& path, const Board& board,
     }
     require_geometry(&r.meta, path, ov);
     DetectOptions o = opt;
+    if (geometry) o.plate_dewarp = geometry->plate_dewarp;
     // A DICOM photometric tag gives the polarity (MONOCHROME1 stores it inverted); only
     // files without one (PNG, TIFF) have it decided from the image.
     if (opt.auto_polarity && r.meta.photometric == "MONOCHROME1") o.wires_dark = !opt.wires_dark;
@@ -475,6 +503,7 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
   }
   Dataset d;
   d.dewarped = opt.dewarp;
+  for (const DetectGeometry& g : geometry) d.dewarped |= g.plate_dewarp != nullptr;
   d.phantom = board.points;
   d.phantom_name = board.name;
   auto say = [&](const std::string& s) {

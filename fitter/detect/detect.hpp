@@ -15,6 +15,7 @@
 #include "board/board.hpp"
 #include "dataset/dataset.hpp"
 #include "detect/dewarp.hpp"
+#include "detect/plate_dewarp.hpp"
 
 namespace carm::fit {
 
@@ -35,6 +36,11 @@ struct DetectOptions {
   // fitted by D(H(X)) and undistorted; a view whose dewarp is refused is rejected.
   bool dewarp = false;
   DewarpOptions dewarp_options;
+  // The dewarp of this view's position from its dewarp-plate image (plate_dewarp.hpp;
+  // not owned; null = none): the labelled points inside the plate's reach are undistorted
+  // by it, the others dropped; a refused one (ok false) rejects the view with its reason.
+  // detect_dataset sets it per file from DetectGeometry.
+  const PlateDewarpResult* plate_dewarp = nullptr;
   // Threads detect_dataset detects the files on (0 = one per core, resolve_jobs); the
   // dataset is the same whatever the count.
   int jobs = 0;
@@ -78,6 +84,7 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
 // meanwhile); the dataset, warnings, lines and errors do not depend on the count.
 struct DetectGeometry {
   double alpha_deg, beta_deg, sid_mm;  // NaN = from the file
+  const PlateDewarpResult* plate_dewarp = nullptr;  // the file's plate dewarp (not owned), or none
 };
 Dataset detect_dataset(const std::vector<std::string>& images, const Board& board,
                        const DetectOptions& opt);

@@ -206,6 +206,11 @@ TEST(PlateDewarp, RecoversTheTrueUndistortedPoints) {
     for (const Eigen::Vector2d& q : img) corrected.push_back(r.dewarp.apply(q));
     Eigen::Matrix<double, 2, 3> T;
     const double at_plate = rms_after_affine(truth, corrected, &T);
+    // Without the gauge removed: both the dewarp and the renderer's distortion are the
+    // identity to first order at the image centre, so they agree on the frame too.
+    double raw = 0;
+    for (size_t k = 0; k < truth.size(); ++k) raw += (truth[k] - corrected[k]).squaredNorm();
+    raw = std::sqrt(raw / double(truth.size()));
     // Held out: random true points in the plate's reach, through the same distortion.
     std::mt19937_64 rng(5);
     std::uniform_real_distribution<double> U(0, kSize);
@@ -220,10 +225,11 @@ TEST(PlateDewarp, RecoversTheTrueUndistortedPoints) {
     }
     const double held_out = std::sqrt(ss / n);
     std::printf("view (%g, %g): degree %d, CV %.4f px, fit %.4f px, affine-only %.2f px; "
-                "against truth: plate points %.4f px, held-out %.4f px\n",
+                "against truth: plate points %.4f px (%.4f px without the gauge), held-out %.4f px\n",
                 v.alpha, v.beta, r.dewarp.degree, r.cv_rms_px_chosen, r.fit_rms_px,
-                r.affine_rms_px, at_plate, held_out);
+                r.affine_rms_px, at_plate, raw, held_out);
     EXPECT_LE(at_plate, 0.05);
+    EXPECT_LE(raw, 0.1);
     EXPECT_LE(held_out, 0.1);
     EXPECT_GE(r.dewarp.degree, 4);  // the distortion is of high order: the CV must see it
   }

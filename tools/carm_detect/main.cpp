@@ -17,8 +17,10 @@
 #include "dataset/dataset_json.hpp"
 #include "dataset/physical_ranges.hpp"
 #include "detect/detect.hpp"
+#include "detect/plate_image_dewarp.hpp"
 #include "detect_options/detect_options.hpp"
 #include "imageio/imageio.hpp"
+#include "plate_pairing.hpp"
 #include "util/option_range.hpp"
 #include "util/output_set.hpp"
 
@@ -39,7 +41,12 @@ const std::string kUsage = std::string(
     "  --angles-from FILE   take each image's angles/SID from the view of this dataset whose\n"
     "                       \"image\" has the same file name: carm-xray-sim's dataset.json,\n"
     "                       or an image-only dataset (views with \"image\" and angles only)\n"
-    "  --draw DIR           write an overlay PNG per view into DIR\n") +
+    "  --draw DIR           write an overlay PNG per view into DIR\n"
+    "  --dewarp-plate FILE  the dewarp plate (carm-dewarp-plate JSON, docs/board.md): each\n"
+    "                       view is undistorted by the plate image of its position, a\n"
+    "                       polynomial whose degree is chosen by cross-validation\n"
+    "  --dewarp-images DIR  the plate images: DIR/NAME for the image NAME, else the one\n"
+    "                       whose DICOM alpha/beta/SID match (docs/detection.md)\n") +
     detect_options_usage(23) +
     "  -h, --help           this text\n"
     "Exit status: 0 = dataset written, 1 = no view usable, an input error or a failed\n"
@@ -71,7 +78,7 @@ void print_line(const std::string& s, void*) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string out, phantom, draw, angles_from;
+  std::string out, phantom, draw, angles_from, plate_path, plate_dir;
   std::vector<std::string> inputs;
   DetectGeometry geo{std::numeric_limits<double>::quiet_NaN(),
                      std::numeric_limits<double>::quiet_NaN(),
@@ -104,6 +111,10 @@ int main(int argc, char** argv) {
       draw = val();
     else if (a == "--angles-from")
       angles_from = val();
+    else if (a == "--dewarp-plate")
+      plate_path = val();
+    else if (a == "--dewarp-images")
+      plate_dir = val();
     else if (a == "-h" || a == "--help") {
       std::fputs(kUsage.c_str(), stdout);
       return 0;
@@ -123,6 +134,10 @@ int main(int argc, char** argv) {
         given(geo.sid_mm, range_error("--sid", geo.sid_mm, kSidMinMm, kSidMaxMm, "mm"))})
     if (!b.empty()) kCli.usage_error(b);
   if (inputs.empty()) kCli.usage_error("no image given");
+  if (plate_path.empty() != plate_dir.empty())
+    kCli.usage_error("--dewarp-plate FILE and --dewarp-images DIR go together");
+  if (!plate_path.empty() && opt.dewarp)
+    kCli.usage_error("--dewarp and --dewarp-plate: one dewarp at a time (the plate's is the stronger)");
   OutputSet output("carm-detect");
   try {
     opt.validate();
@@ -146,6 +161,10 @@ int main(int argc, char** argv) {
     for (const std::string& f : files) output.input(f, "the image");
     output.input(phantom, "the board file (--phantom)");
     output.input(angles_from, "the dataset (--angles-from)");
+    output.input(plate_path, "the dewarp plate (--dewarp-plate)");
+    if (!plate_dir.empty() && fs::is_directory(plate_dir))
+      for (const std::string& f : list_image_folder(plate_dir).images)
+        output.input(f, "the plate image (--dewarp-images)");
     output.output(out, "the dataset to write", "-o");
     std::vector<std::string> overlays;
     if (!draw.empty()) {
@@ -173,6 +192,34 @@ int main(int argc, char** argv) {
                            " names this image; cannot take its angles");
       }
     }
+    // The plate dewarp of each position, fitted once per plate image (addresses kept:
+    // the geometries point into `plates`).
+    PlatePairing pairing;
+    std::vector<PlateImageDewarp> plates;
+    if (!plate_path.empty()) {
+      const DewarpPlate plate = read_dewarp_plate(plate_path);
+      pairing = pair_plate_images(files, geos, plate_dir);
+      plates.reserve(pairing.plate_images.size());
+      for (size_t k = 0; k < pairing.plate_images.size(); ++k) {
+        const std::string& pi = pairing.plate_images[k];
+        plates.push_back(dewarp_from_plate_image(read_image_frames(pi, nullptr).at(0), plate));
+        const PlateImageDewarp& r = plates.back();
+        char buf[400];
+        if (r.ok)
+          std::snprintf(buf, sizeof buf,
+                        "plate %zu/%zu %s: %zu blobs, %d labelled, degree %d, CV %.3f px "
+                        "(one affine map: %.2f px), %d outliers, field %.0f%%",
+                        k + 1, pairing.plate_images.size(), pi.c_str(), r.blobs.blobs.size(),
+                        r.labels.n_labelled, r.fit.dewarp.degree, r.fit.cv_rms_px_chosen,
+                        r.fit.affine_rms_px, r.fit.n_points - r.fit.n_inliers,
+                        100 * r.fit.field_fraction);
+        else
+          std::snprintf(buf, sizeof buf, "plate %zu/%zu %s: refused: %s", k + 1,
+                        pairing.plate_images.size(), pi.c_str(), r.reason.c_str());
+        print_line(buf, nullptr);
+      }
+      for (size_t i = 0; i < files.size(); ++i) geos[i].plate_dewarp = &plates[pairing.plate_of_file[i]].fit;
+    }
     std::vector<ViewDetection> dets;
     Dataset d = detect_dataset(files, board, opt, geos, print_line, nullptr, &dets);
     if (!angles_from.empty() && d.pixel_spacing_mm == 0)
@@ -194,7 +241,18 @@ int main(int argc, char** argv) {
     }
     // Image paths relative to the dataset's folder, as the format asks.
     const fs::path base = fs::absolute(fs::path(out)).parent_path();
-    for (DatasetView& v : d.views) v.image = fs::relative(fs::absolute(v.image), base).string();
+    auto relative = [&](const std::string& p) { return fs::relative(fs::absolute(p), base).string(); };
+    for (DatasetView& v : d.views) {
+      if (!plate_path.empty())
+        for (size_t i = 0; i < files.size(); ++i)
+          if (files[i] == v.image) {
+            const int k = pairing.plate_of_file[i];
+            const PlateDewarpResult& f = plates[k].fit;
+            v.dewarp = {"plate", relative(plate_path), relative(pairing.plate_images[k]),
+                        f.dewarp.degree, f.cv_rms_px_chosen, f.n_inliers};
+          }
+      v.image = relative(v.image);
+    }
     // Each warning on its own "carm-detect: FILE: ..." line: the views left out and why,
     // and tags the run went on without (an empty pitch tag).
     for (const std::string& w : d.warnings) std::fprintf(stderr, "carm-detect: %s\n", w.c_str());

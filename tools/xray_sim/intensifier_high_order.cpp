@@ -20,9 +20,8 @@ constexpr Mode kModes[HighOrderDistortion::kModes] = {
     {0.60, 4.1, 0.6, -3.1, 0.2},  {0.55, 5.0, -2.2, -2.0, 2.9}, {0.50, 0.9, 1.8, 2.4, 4.0},
     {0.45, 3.5, -2.9, 0.7, 5.1},  {0.40, 2.2, 1.2, -1.6, 3.3}};
 
-}  // namespace
-
-Eigen::Vector2d high_order_displacement(const HighOrderDistortion& h, const Eigen::Vector2d& y) {
+// w(y) and dw/dy(y): the modes before the centre's value and slope are taken out.
+Eigen::Vector2d waves(const HighOrderDistortion& h, const Eigen::Vector2d& y) {
   const double x = (y.x() - h.cx) / h.scale, z = (y.y() - h.cy) / h.scale;
   Eigen::Vector2d d = Eigen::Vector2d::Zero();
   for (int m = 0; m < HighOrderDistortion::kModes; ++m) {
@@ -32,7 +31,7 @@ Eigen::Vector2d high_order_displacement(const HighOrderDistortion& h, const Eige
   return d;
 }
 
-Eigen::Matrix2d high_order_jacobian(const HighOrderDistortion& h, const Eigen::Vector2d& y) {
+Eigen::Matrix2d waves_jacobian(const HighOrderDistortion& h, const Eigen::Vector2d& y) {
   const double x = (y.x() - h.cx) / h.scale, z = (y.y() - h.cy) / h.scale;
   Eigen::Matrix2d J = Eigen::Matrix2d::Zero();
   for (int m = 0; m < HighOrderDistortion::kModes; ++m) {
@@ -42,6 +41,16 @@ Eigen::Matrix2d high_order_jacobian(const HighOrderDistortion& h, const Eigen::V
     J += c * e * Eigen::RowVector2d(h.wu[m], h.wv[m]);
   }
   return J;
+}
+
+}  // namespace
+
+Eigen::Vector2d high_order_displacement(const HighOrderDistortion& h, const Eigen::Vector2d& y) {
+  return waves(h, y) - h.w0 - h.J0 * (y - Eigen::Vector2d(h.ou, h.ov));
+}
+
+Eigen::Matrix2d high_order_jacobian(const HighOrderDistortion& h, const Eigen::Vector2d& y) {
+  return waves_jacobian(h, y) - h.J0;
 }
 
 HighOrderDistortion high_order_for_view(double alpha_deg, double beta_deg, int width, int height) {
@@ -59,6 +68,10 @@ HighOrderDistortion high_order_for_view(double alpha_deg, double beta_deg, int w
     h.wv[m] = k.wv;
     h.phase_rad[m] = k.phi + 0.8 * sa + 0.6 * sb * (m % 2 ? 1 : -1);
   }
+  h.ou = 0.5 * (width - 1);
+  h.ov = 0.5 * (height - 1);
+  h.w0 = waves(h, Eigen::Vector2d(h.ou, h.ov));
+  h.J0 = waves_jacobian(h, Eigen::Vector2d(h.ou, h.ov));
   return h;
 }
 

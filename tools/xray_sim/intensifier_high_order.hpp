@@ -9,10 +9,15 @@
 
 namespace carm::fit {
 
-// The field is a sum of kModes plane waves about a centre c that is off the image centre:
-//   delta(y) = sum_m a_m (cos t_m, sin t_m) sin(w_m . (y - c) / scale + phi_m),
+// The field is a sum of kModes plane waves about a centre c that is off the image centre,
+// less its value and slope at the image centre o:
+//   w(y) = sum_m a_m (cos t_m, sin t_m) sin(w_m . (y - c) / scale + phi_m),
+//   delta(y) = w(y) - w(o) - dw/dy(o) (y - o),
 // with |w_m| <= 3.2 rad per scale (about half a wavelength across the field), so it is
-// smooth at the 15 px pitch of a dewarp plate and of low order over the field.
+// smooth at the 15 px pitch of a dewarp plate and of low order over the field. A shift or
+// a linear map at the centre is the principal point's and the focal length's (no dewarp
+// can tell them apart), so the distortion is the identity to first order there, as the
+// low-order D is at its own centre, 3-4 px away.
 struct HighOrderDistortion {
   static constexpr int kModes = 8;
   bool enabled = false;
@@ -22,6 +27,9 @@ struct HighOrderDistortion {
   double direction_rad[kModes] = {};  // t_m: the displacement's direction
   double wu[kModes] = {}, wv[kModes] = {};  // w_m, rad per scale
   double phase_rad[kModes] = {};
+  double ou = 0, ov = 0;                           // o, px
+  Eigen::Vector2d w0 = Eigen::Vector2d::Zero();     // w(o), px
+  Eigen::Matrix2d J0 = Eigen::Matrix2d::Zero();     // dw/dy(o)
 };
 
 // delta(y) and d delta / dy at an image point y (px).

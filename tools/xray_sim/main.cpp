@@ -17,6 +17,7 @@
 #include "sim/sim.hpp"
 #include "util/option_range.hpp"
 #include "util/output_set.hpp"
+#include "xray_sim/dewarp_plate_render.hpp"
 #include "xray_sim/xray_sim.hpp"
 
 using namespace carm::fit;
@@ -68,6 +69,15 @@ const char* kUsage =
     "                      and S-distortion varying with the orientation (xray_sim.hpp);\n"
     "                      dataset.json keeps the true undistorted projections, truth.json\n"
     "                      gets the per-view distortion under \"intensifier\"\n"
+    "  --intensifier-high-order\n"
+    "                      --intensifier with the high-order part of a real intensifier on\n"
+    "                      top (k1, k2, s at 3/4; one homography leaves about 2 px rms, the\n"
+    "                      5-term model of --dewarp about 0.5 px; intensifier_high_order.hpp)\n"
+    "  --plate-images      also OUTDIR/plates/view_NNN.png: the dewarp plate mounted on the\n"
+    "                      detector at each view, through the same intensifier, for\n"
+    "                      carm-detect --dewarp-plate FILE --dewarp-images OUTDIR/plates\n"
+    "  --plate FILE        the dewarp plate (carm-dewarp-plate JSON; default: the hexagonal\n"
+    "                      6.2 mm plate of docs/board.md); OUTDIR/plate.json gets a copy\n"
     "  --collimate F       collimator: open centred rectangle of fraction F (0.05..1) of\n"
     "                      width and height, 5 % transmission outside, 2 px penumbra\n"
     "                      (dataset.json still lists the points behind the shutters)\n"
@@ -107,6 +117,8 @@ int main(int argc, char** argv) {
   std::string out, board_path;
   std::uint64_t seed = 1;
   bool random = false, intensifier = false, dicom = false, monochrome1 = false;
+  bool high_order = false, plate_images = false;
+  std::string plate_file;
   bool collimate_given = false, no_clutter_bars = false;
   double pixel_mm = -1, wire_mm = -1;  // < 0: the C-arm's pitch, the board file's wires
   long long size_px = 0;             // 0: the C-arm's image size
@@ -157,6 +169,12 @@ int main(int argc, char** argv) {
       no_clutter_bars = true;
     else if (a == "--intensifier")
       intensifier = true;
+    else if (a == "--intensifier-high-order")
+      intensifier = high_order = true;
+    else if (a == "--plate-images")
+      plate_images = true;
+    else if (a == "--plate")
+      plate_file = val();
     else if (a == "--collimate")
       xo.collimate = kCli.number(a, val()), collimate_given = true;
     else if (a == "--clutter")
@@ -177,6 +195,8 @@ int main(int argc, char** argv) {
   if (monochrome1 && !dicom) kCli.usage_error("--monochrome1 needs --dicom");
   if (xo.invert && dicom)
     kCli.usage_error("--invert is for PNG output; with --dicom use --monochrome1");
+  if (!plate_file.empty() && !plate_images) kCli.usage_error("--plate FILE needs --plate-images");
+  if (plate_images && dicom) kCli.usage_error("--plate-images writes PNG; not with --dicom");
   if (no_clutter_bars && xo.clutter <= 0) kCli.usage_error("--no-clutter-bars needs --clutter A");
   xo.clutter_bars = !no_clutter_bars;
   // Each option by name, before any work (the renderer's own checks do not name them).
@@ -201,7 +221,17 @@ int main(int argc, char** argv) {
   // The set's files: dataset, truth, then one image per view.
   auto declare = [&](OutputSet* set, size_t n_views, std::vector<std::string>* names) {
     set->input(board_path, "the board file (--board)");
+    set->input(plate_file, "the dewarp plate (--plate)");
     set->folder(out);  // parents too, like mkdir -p
+    if (plate_images) {
+      set->folder(out + "/plates");
+      set->output(out + "/plate.json", "the dewarp plate", "-o");
+      for (size_t i = 0; i < n_views; ++i) {
+        char name[40];
+        std::snprintf(name, sizeof name, "plates/view_%03zu.png", i);
+        set->output(out + "/" + name, "the plate image", "-o");
+      }
+    }
     set->output(ds_path, "the dataset", "-o");
     set->output(truth_path, "the truth file", "-o");
     for (size_t i = 0; i < n_views; ++i) {
@@ -221,6 +251,7 @@ int main(int argc, char** argv) {
       all.check();
     }
     Board board = board_path.empty() ? default_board() : read_board(board_path);
+    const DewarpPlate plate = plate_file.empty() ? DewarpPlate() : read_dewarp_plate(plate_file);
     if (wire_mm > 0) {
       if (wire_mm >= board.grid.pitch_mm)
         kCli.usage_error(range_error("--wire-mm", wire_mm, kMinWireMm, board.grid.pitch_mm, "mm") +
@@ -258,7 +289,8 @@ int main(int argc, char** argv) {
       xo.seed = seed * 1000003u + i;
       if (intensifier) {
         xo.intensifier =
-            intensifier_for_view(d.views[i].alpha_deg, d.views[i].beta_deg, xo.width, xo.height);
+            (high_order ? realistic_intensifier_for_view : intensifier_for_view)(
+                d.views[i].alpha_deg, d.views[i].beta_deg, xo.width, xo.height);
         const Intensifier& q = xo.intensifier;
         char buf[400];
         std::snprintf(buf, sizeof buf,
@@ -289,6 +321,19 @@ int main(int argc, char** argv) {
         std::vector<unsigned char> png;
         if (!cv::imencode(".png", img, png)) throw ImageError(image_path + ": PNG encoding failed");
         output.write(image_path, png);
+      }
+      if (plate_images) {
+        // The same position's plate image: same intensifier, its own noise stream.
+        XrayOptions po = xo;
+        po.seed = xo.seed ^ 0x5bd1e995u;
+        po.clutter = 0;
+        po.collimate = 0;
+        std::vector<unsigned char> png;
+        if (!cv::imencode(".png", render_dewarp_plate(plate, PlateMount(), po), png))
+          throw ImageError(image_path + ": PNG encoding failed");
+        char pname[40];
+        std::snprintf(pname, sizeof pname, "/plates/view_%03zu.png", i);
+        output.write(out + pname, png);
       }
       const double ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -323,6 +368,11 @@ int main(int argc, char** argv) {
           xo.supersample);
       append_keys(buf);
     }
+    if (high_order)
+      append_keys(
+          "\t\"intensifier_high_order\": \"realistic_intensifier_for_view: k1, k2, s scaled by "
+          "0.75, then the field high_order_for_view(alpha, beta) added to D(p) "
+          "(tools/xray_sim/intensifier_high_order.hpp); the k1, k2, s below are the scaled ones\"");
     if (intensifier) {
       // D(p) = c + (1 + k1 rho^2 + k2 rho^4) Rot(s rho^2) (p - c), rho = |p - c| /
       // scale_px, maps the true projection p to the image.
@@ -332,6 +382,7 @@ int main(int argc, char** argv) {
           "\t\"intensifier\": [" +
           distortions + "]");
     }
+    if (plate_images) output.write(out + "/plate.json", dewarp_plate_to_json(plate));
     output.write(ds_path, dataset_to_json(d, ds_path));
     output.write(truth_path, tj);
     output.commit();
