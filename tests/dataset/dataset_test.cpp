@@ -250,6 +250,42 @@ TEST(DatasetRead, DewarpedFlagDefaultsFalseAndRoundTrips) {
   expect_names(msg, path, {"dewarped", "true or false"});
 }
 
+// The per-view record of a plate dewarp (carm-detect --dewarp-plate) round-trips, and a
+// bad one is refused by field.
+TEST(DatasetRead, PlateDewarpRecordRoundTripsAndIsChecked) {
+  const std::string path = temp_path("plate_dewarp.json");
+  write_file(path, print(base_doc().get()));
+  Dataset d = read_dataset(path);
+  d.dewarped = true;
+  d.views[0].dewarp = {"plate", "plate.json", "plates/view 0.png", 6, 0.04338510046383466, 2882};
+  write_dataset(d, path);
+  const Dataset r = read_dataset(path);
+  const ViewDewarp& w = r.views[0].dewarp;
+  EXPECT_EQ(w.method, "plate");
+  EXPECT_EQ(w.plate, "plate.json");
+  EXPECT_EQ(w.plate_image, "plates/view 0.png");
+  EXPECT_EQ(w.degree, 6);
+  EXPECT_EQ(w.cv_rms_px, 0.04338510046383466);
+  EXPECT_EQ(w.plate_points, 2882);
+  for (const std::string& warning : r.warnings)  // no "unknown key" about the record
+    EXPECT_EQ(warning.find("unknown key"), std::string::npos) << warning;
+  ASSERT_GT(r.views.size(), 1u);
+  EXPECT_TRUE(r.views[1].dewarp.method.empty());
+  std::remove(path.c_str());
+  Json doc = base_doc();
+  cJSON* view = cJSON_GetArrayItem(cJSON_GetObjectItem(doc.get(), "views"), 0);
+  cJSON* dw = cJSON_AddObjectToObject(view, "dewarp");
+  cJSON_AddStringToObject(dw, "method", "plate");
+  cJSON_AddStringToObject(dw, "plate", "p.json");
+  cJSON_AddStringToObject(dw, "plate_image", "p.png");
+  cJSON_AddNumberToObject(dw, "degree", 1);
+  cJSON_AddNumberToObject(dw, "cv_rms_px", 0.05);
+  cJSON_AddNumberToObject(dw, "plate_points", 100);
+  std::string bad_path;
+  const std::string msg = error_of(print(doc.get()), "plate_dewarp_degree", &bad_path);
+  expect_names(msg, bad_path, {"views[0].dewarp.degree", "2..12"});
+}
+
 TEST(DatasetWrite, RoundTripIsExact) {
   SimOptions opt;
   opt.noise_px = 0.3;  // noisy values have all 17 digits
