@@ -9,4 +9,4 @@ add_custom_target(bench_detect_conditions
   USES_TERMINAL
   COMMENT "bench/detect/conditions.py: detection under the conditions of issue 11")
 add_executable(carm_bench_plate_dewarp bench_plate_dewarp.cpp)
-target_link_libraries(carm_bench_plate_dewarp PRIVATE carm_detect carm_xray_sim carm_board)
+target_link_libraries(carm_bench_plate_dewarp PRIVATE carm_detect carm_xray_sim carm_board opencv_calib3d)

@@ -3,8 +3,10 @@
 // the lattice labelled and the polynomial dewarp fitted; the corrected points compared
 // with the renderer's true undistorted positions, at the plate's holes and at held-out
 // points, against the 5-term dewarp (dewarp.hpp) fitted to the same holes and against no
-// dewarp, all in this run. Every figure is after the best affine map to the truth (each
-// dewarp's gauge). Prints a table; not a test.
+// dewarp, all in this run. Every figure is after removing each method's gauge: the best
+// affine map to the truth for the plate dewarp (its gauge), the best homography for the
+// 5-term dewarp and for no dewarp (the 5-term model's undistorted frame is a homography
+// of the plate, and "one homography" is the figure). Prints a table; not a test.
 //   build/bin/carm_bench_plate_dewarp [--views N] [--photons P]
 #include <Eigen/Dense>
 #include <chrono>
@@ -23,11 +25,31 @@
 #include "xray_sim/dewarp_plate_render.hpp"
 #include "xray_sim/xray_sim.hpp"
 
+#include <opencv2/calib3d.hpp>
+
 using namespace carm::fit;
 
 namespace {
 
 constexpr int kSize = 1024;
+
+// The best homography a -> b (least squares, OpenCV) and the rms left.
+double rms_after_homography(const std::vector<Eigen::Vector2d>& a,
+                            const std::vector<Eigen::Vector2d>& b, cv::Mat* H) {
+  std::vector<cv::Point2d> src, dst, mapped;
+  for (size_t k = 0; k < a.size(); ++k) src.emplace_back(a[k].x(), a[k].y()), dst.emplace_back(b[k].x(), b[k].y());
+  *H = cv::findHomography(src, dst, 0);
+  cv::perspectiveTransform(src, mapped, *H);
+  double ss = 0;
+  for (size_t k = 0; k < src.size(); ++k) ss += std::pow(cv::norm(mapped[k] - dst[k]), 2);
+  return std::sqrt(ss / double(src.size()));
+}
+
+Eigen::Vector2d apply_h(const cv::Mat& H, const Eigen::Vector2d& p) {
+  std::vector<cv::Point2d> in{{p.x(), p.y()}}, out;
+  cv::perspectiveTransform(in, out, H);
+  return {out[0].x, out[0].y};
+}
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -130,9 +152,10 @@ Row run_view(double alpha, double beta, double photons, std::uint64_t seed) {
   r.blob_rms_inliers = std::sqrt(r.blob_rms_inliers / double(std::max<size_t>(und_in.size(), 1)));
   r.outliers = pd.n_points - pd.n_inliers;
   und = und_in;
-  Eigen::Matrix<double, 2, 3> T_none, T_five, T_poly;
-  r.plate_none = rms_after_affine(und, c_none, &T_none);
-  r.plate_five = rms_after_affine(und, c_five, &T_five);
+  Eigen::Matrix<double, 2, 3> T_poly;
+  cv::Mat H_none, H_five;
+  r.plate_none = rms_after_homography(und, c_none, &H_none);
+  r.plate_five = rms_after_homography(und, c_five, &H_five);
   r.plate_poly = rms_after_affine(und, c_poly, &T_poly);
   // Held out: random true points inside the plate's reach, through the same distortion.
   std::mt19937_64 rng(seed);
@@ -143,8 +166,8 @@ Row run_view(double alpha, double beta, double photons, std::uint64_t seed) {
     const Eigen::Vector2d p(U(rng), U(rng));
     const Eigen::Vector2d z = intensifier_distort(ii, p);
     if (!pd.dewarp.covers(z, -8)) continue;
-    sn += (T_none * p.homogeneous() - z).squaredNorm();
-    sf += (T_five * p.homogeneous() - undistort(five.distortion, z)).squaredNorm();
+    sn += (apply_h(H_none, p) - z).squaredNorm();
+    sf += (apply_h(H_five, p) - undistort(five.distortion, z)).squaredNorm();
     sp += (T_poly * p.homogeneous() - pd.dewarp.apply(z)).squaredNorm();
     ++n;
   }
