@@ -16,6 +16,7 @@
 #include "board/dewarp_plate.hpp"
 #include "detect/dewarp.hpp"
 #include "detect/lattice_label.hpp"
+#include "detect/plate_image_dewarp.hpp"
 #include "xray_sim/dewarp_plate_render.hpp"
 #include "xray_sim/xray_sim.hpp"
 
@@ -291,4 +292,55 @@ TEST(DewarpPlateFile, RoundTripsAndNamesBadFields) {
   bad.replace(bad.find("{"), 1, "{\"pitch\": 3, ");
   EXPECT_NE(error_of(bad).find("pitch: unknown key"), std::string::npos) << error_of(bad);
   EXPECT_NE(error_of(ok + "x").find("plate.json"), std::string::npos);  // strict JSON
+}
+
+// A rendered plate image in every polarity: holes (bright in the raw image), holes
+// display-inverted, and beads (dark): blobs -> lattice -> dewarp, the labels checked
+// against the renderer's true indices, the corrected points against its true positions.
+TEST(PlateImageDewarp, EveryPolarityIsLabelledAndDewarped) {
+  constexpr int kSmall = 320;
+  for (int variant = 0; variant < 3; ++variant) {
+    DewarpPlate plate;
+    plate.beads = variant == 2;
+    XrayOptions xo;
+    xo.width = xo.height = kSmall;
+    xo.supersample = 2;
+    xo.invert = variant == 1;
+    xo.intensifier = realistic_intensifier_for_view(20, -10, kSmall, kSmall);
+    const cv::Mat img = render_dewarp_plate(plate, PlateMount(), xo);
+    const PlateImageDewarp r = dewarp_from_plate_image(img, plate);
+    ASSERT_TRUE(r.ok) << "variant " << variant << ": " << r.reason;
+    const std::vector<PlateHoleImage> truth =
+        plate_hole_images(plate, PlateMount(), xo.intensifier, kSmall, kSmall, 0.0);
+    // Each blob's true hole (the nearest, within 3 px), the seed's too.
+    std::vector<int> match(r.blobs.blobs.size(), -1);
+    int seed = -1;
+    for (size_t k = 0; k < match.size(); ++k) {
+      const Eigen::Vector2d c(r.blobs.blobs[k].u, r.blobs.blobs[k].v);
+      for (size_t t = 0; t < truth.size(); ++t)
+        if ((truth[t].image_px - c).norm() < 3) match[k] = int(t);
+      if (r.labels.i[k] == 0 && r.labels.j[k] == 0) seed = int(k);
+    }
+    ASSERT_GE(seed, 0);
+    ASSERT_GE(match[seed], 0);
+    int wrong = 0, n = 0, fit_index = -1;
+    std::vector<Eigen::Vector2d> und, corrected;
+    for (size_t k = 0; k < match.size(); ++k) {
+      if (r.labels.i[k] == LatticeLabels::kUnlabelled) continue;
+      ++fit_index;  // the fit's points are the labelled blobs, in blob order
+      ASSERT_GE(match[k], 0) << "a labelled blob that is no hole";
+      const PlateHoleImage& h = truth[match[k]];
+      wrong += r.labels.i[k] != h.i - truth[match[seed]].i || r.labels.j[k] != h.j - truth[match[seed]].j;
+      ++n;
+      if (!r.fit.inlier[fit_index]) continue;  // blobs biased at the field's edge
+      und.push_back(h.undistorted_px);
+      corrected.push_back(r.fit.dewarp.apply(Eigen::Vector2d(r.blobs.blobs[k].u, r.blobs.blobs[k].v)));
+    }
+    EXPECT_EQ(wrong, 0) << "variant " << variant;
+    EXPECT_GT(n, 150) << "variant " << variant;
+    const double e = rms_after_affine(und, corrected, nullptr);
+    std::printf("variant %d: %d labelled, %zu inliers, degree %d, CV %.3f px, %.3f px against "
+                "truth\n", variant, n, und.size(), r.fit.dewarp.degree, r.fit.cv_rms_px_chosen, e);
+    EXPECT_LT(e, 0.08) << "variant " << variant;
+  }
 }
