@@ -10,3 +10,9 @@ add_custom_target(bench_detect_conditions
   COMMENT "bench/detect/conditions.py: detection under the conditions of issue 11")
 add_executable(carm_bench_plate_dewarp bench_plate_dewarp.cpp)
 target_link_libraries(carm_bench_plate_dewarp PRIVATE carm_detect carm_xray_sim carm_board opencv_calib3d)
+# Images behind the realistic intensifier -> M1 against truth, plate dewarp vs 5-term vs
+# none: `cmake --build build --target bench_plate_dewarp_m1` (about 5 minutes).
+add_custom_target(bench_plate_dewarp_m1
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plate_dewarp_m1.sh $<TARGET_FILE_DIR:carm-detect> ${CMAKE_BINARY_DIR}/bench_plate_dewarp_m1
+  DEPENDS carm-xray-sim carm-detect carm-fit
+  USES_TERMINAL)
