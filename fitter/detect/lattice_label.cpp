@@ -50,7 +50,10 @@ class Buckets {
 
  private:
   long long cell_of(double x) const { return (long long)std::floor(x / cell_); }
-  static long long key(long long u, long long v) { return (u << 32) ^ (v & 0xffffffffll); }
+  // Two cell indices in one key (unsigned: a negative index must not be shifted).
+  static long long key(long long u, long long v) {
+    return (long long)((unsigned long long)u << 32 ^ ((unsigned long long)v & 0xffffffffull));
+  }
   const std::vector<Eigen::Vector2d>& c_;
   double cell_;
   std::unordered_map<long long, std::vector<int>> cells_;

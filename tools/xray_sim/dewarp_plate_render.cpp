@@ -54,7 +54,9 @@ cv::Mat render_dewarp_plate(const DewarpPlate& plate, const PlateMount& m, const
   const double cell = plate.pitch_mm * m.px_per_mm;
   const double r2 = std::pow(0.5 * plate.hole_diameter_mm * m.px_per_mm, 2);
   std::unordered_map<long long, std::vector<Eigen::Vector2d>> bins;
-  auto key = [](long long a, long long b) { return (a << 32) ^ (b & 0xffffffffll); };
+  auto key = [](long long a, long long b) {  // unsigned: negative indices are not shifted
+    return (long long)((unsigned long long)a << 32 ^ ((unsigned long long)b & 0xffffffffull));
+  };
   for (const PlateHole& h : plate_holes(plate)) {
     const Eigen::Vector2d p = plate_undistorted_px(m, W, H, h.xy_mm);
     bins[key((long long)std::floor(p.x() / cell), (long long)std::floor(p.y() / cell))].push_back(p);
