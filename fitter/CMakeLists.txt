@@ -18,3 +18,4 @@ add_subdirectory(calib)    # calibrate(): the models, robustness, CV, uncertaint
 add_subdirectory(board)    # the phantom board: JSON, dot code, SVG
 add_subdirectory(detect)   # crossing detection, grid topology, dot-code labels
 add_subdirectory(plot)     # the fit report as one SVG page (residual grid, LM log, axis check)
+add_subdirectory(package)  # carm::fit: the modules above as one installed library

@@ -27,4 +27,5 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(realdata) # the fit against a real C-arm's geometry (CONRAD projTable)
   add_subdirectory(check)    # carm-check and carm-diff: simulator truth, command lines
   add_subdirectory(export)   # carm-export: formats, bad inputs, RTK reading the export
+  add_subdirectory(package)  # carm::fit installed and used by a separate CMake project
 endif()
