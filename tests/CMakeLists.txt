@@ -8,6 +8,7 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(init)     # initialize() and estimate_focal_law()
   add_subdirectory(dataset)  # read_dataset / write_dataset
   add_subdirectory(sim)      # the simulator and carm-sim
+  add_subdirectory(truth)    # the truth file (reader and writer) and the error against truth
 endif()
 add_subdirectory(targets)  # cross builds under qemu, must-fail tests, sanitizer build
 if(CARM_BUILD_FITTER)

@@ -1,6 +1,6 @@
-# The error of a fitted model against a simulated C-arm's truth (tests, carm-fit --truth,
-# bench/fit).
-add_library(carm_truth STATIC truth.cpp truth_match.cpp)
+# The truth file, its reader and its writer, and the error of a fitted model against it
+# (tests, carm-fit --truth, bench/fit).
+add_library(carm_truth STATIC truth.cpp truth_match.cpp truth_write.cpp)
 add_library(carm::truth ALIAS carm_truth)
 target_include_directories(carm_truth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_truth PUBLIC cxx_std_17)

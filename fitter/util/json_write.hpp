@@ -6,6 +6,7 @@
 #include <cjson/cJSON.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
@@ -33,6 +34,15 @@ inline cJSON* exact_number(double v) {
 
 inline void add_exact(cJSON* object, const char* key, double v) {
   cJSON_AddItemToObject(object, key, exact_number(v));
+}
+
+// A 64-bit count or seed: JSON numbers are exact only below 2^53, so larger ones go out as
+// decimal text.
+inline void add_uint64(cJSON* object, const char* key, std::uint64_t v) {
+  if (v < (std::uint64_t{1} << 53))
+    add_exact(object, key, static_cast<double>(v));
+  else
+    cJSON_AddStringToObject(object, key, std::to_string(v).c_str());
 }
 
 // v[0 .. n) as an array of exact numbers.

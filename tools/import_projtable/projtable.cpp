@@ -4,6 +4,10 @@
 
 #include "sim/sim.hpp"
 #include "truth/truth.hpp"
+#include "truth/truth_write.hpp"
+#include "util/json_write.hpp"
+
+#include <cjson/cJSON.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -55,30 +59,10 @@ std::string num(double v) {
   return s.str();
 }
 
-std::string json_matrix(const Eigen::MatrixXd& M) {  // rows of numbers
-  std::string o = "[";
-  for (Eigen::Index r = 0; r < M.rows(); ++r) {
-    o += r ? ", [" : "[";
-    for (Eigen::Index c = 0; c < M.cols(); ++c) o += (c ? ", " : "") + num(M(r, c));
-    o += "]";
-  }
-  return o + "]";
-}
-
 std::string short_num(double v) {  // for messages
   std::ostringstream s;
   s << v;
   return s.str();
-}
-
-std::string json_escaped(const std::string& s) {
-  std::string o;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;  // no control characters in a path
-    o += c;
-  }
-  return o;
 }
 
 // tv->P = P scaled to P(2, 3) = 1 with points in front at w > 0, and its decomposition.
@@ -348,35 +332,47 @@ Imported import_projtable(const ProjTable& table, const ImportOptions& opt) {
 }
 
 std::string imported_truth_json(const Imported& imp, const ProjTable& table) {
-  std::ostringstream o;
-  auto views = [&](const std::vector<ImportTruthView>& vs) {
-    o << "[";
-    for (std::size_t i = 0; i < vs.size(); ++i) {
-      const ImportTruthView& v = vs[i];
-      o << (i ? ",\n" : "\n") << "    {\"table_view\": " << table.views[v.table_index].number
-        << ", \"alpha_deg\": " << num(v.alpha_deg) << ", \"beta_deg\": " << num(v.beta_deg)
-        << ", \"sid_mm\": " << num(v.sid_mm) << ", \"setup\": \"motion\""
-        << ", \"f_px\": " << num(0.5 * (v.dec.fx + v.dec.fy)) << ", \"u0_px\": " << num(v.dec.u0)
-        << ", \"v0_px\": " << num(v.dec.v0) << ", \"P\": " << json_matrix(v.P) << "}";
+  auto file_views = [&table](const std::vector<ImportTruthView>& vs) {
+    std::vector<TruthFileView> out;
+    for (const ImportTruthView& v : vs) {
+      TruthFileView fv;
+      fv.view.alpha_deg = v.alpha_deg;
+      fv.view.beta_deg = v.beta_deg;
+      fv.view.sid_mm = v.sid_mm;
+      fv.view.P = v.P;
+      fv.view.f_px = 0.5 * (v.dec.fx + v.dec.fy);
+      fv.view.u0_px = v.dec.u0;
+      fv.view.v0_px = v.dec.v0;
+      const int number = table.views[v.table_index].number;
+      fv.members = [number](cJSON* o) { json::add_exact(o, "table_view", number); };
+      out.push_back(std::move(fv));
     }
-    o << "\n  ]";
+    return out;
   };
-  o << "{\n  \"source\": \"CONRAD projTable " << json_escaped(table.path)
-    << "\",\n  \"note\": \"P flipped left-right (u' = W - 1 - u), as the dataset\",\n"
-    << "  \"import\": {\"phantom\": \"" << imp.options.phantom << "\", \"stride\": "
-    << imp.options.stride << ", \"offset\": " << imp.options.offset
-    << ", \"noise_px\": " << num(imp.options.noise_px) << ", \"seed\": " << imp.options.seed
-    << ", \"secondary\": \"" << imp.options.secondary << "\""
-    << ", \"primary_range_deg\": [" << num(imp.options.primary_lo_deg) << ", "
-    << num(imp.options.primary_hi_deg) << "], \"world_from_board\": "
-    << json_matrix(imp.world_from_board) << "},\n"
-    << "  \"isocentre_mm\": [" << num(imp.isocentre.x()) << ", " << num(imp.isocentre.y())
-    << ", " << num(imp.isocentre.z()) << "],\n  \"views\": ";
-  views(imp.calibrated);
-  o << ",\n  \"holdout\": {\"views\": ";
-  views(imp.holdout);
-  o << "}\n}\n";
-  return o.str();
+  TruthFile file;  // the format is fitter/truth's (truth_write.hpp)
+  file.format = "carm-projtable-truth";
+  file.head = [&imp, &table](cJSON* r) {
+    cJSON_AddStringToObject(r, "source", ("CONRAD projTable " + table.path).c_str());
+    cJSON_AddStringToObject(r, "note", "P flipped left-right (u' = W - 1 - u), as the dataset");
+    const ImportOptions& o = imp.options;
+    cJSON* in = cJSON_AddObjectToObject(r, "import");
+    cJSON_AddStringToObject(in, "phantom", o.phantom.c_str());
+    json::add_exact(in, "stride", o.stride);
+    json::add_exact(in, "offset", o.offset);
+    json::add_exact(in, "noise_px", o.noise_px);
+    json::add_uint64(in, "seed", o.seed);
+    cJSON_AddStringToObject(in, "secondary", o.secondary.c_str());
+    const double range[2] = {o.primary_lo_deg, o.primary_hi_deg};
+    cJSON_AddItemToObject(in, "primary_range_deg", json::exact_array(range, 2));
+    cJSON* world = cJSON_AddArrayToObject(in, "world_from_board");
+    for (int i = 0; i < 4; ++i)
+      cJSON_AddItemToArray(world, json::exact_array(imp.world_from_board.row(i).eval().data(), 4));
+    cJSON_AddItemToObject(r, "isocentre_mm", json::exact_array(imp.isocentre.data(), 3));
+  };
+  file.views.views = file_views(imp.calibrated);
+  file.holdout = TruthViewSet{};
+  file.holdout->views = file_views(imp.holdout);
+  return truth_file_json(file);
 }
 
 }  // namespace carm::fit

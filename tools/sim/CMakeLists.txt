@@ -7,4 +7,4 @@ add_library(carm::sim ALIAS carm_sim)
 # Users include it as "sim/sim.hpp".
 target_include_directories(carm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_sim PUBLIC cxx_std_17)
-target_link_libraries(carm_sim PUBLIC carm_model carm_dataset Eigen3::Eigen PRIVATE cjson carm_util)
+target_link_libraries(carm_sim PUBLIC carm_model carm_dataset Eigen3::Eigen PRIVATE cjson carm_util carm_truth)

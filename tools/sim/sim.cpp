@@ -4,9 +4,9 @@
 
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <stdexcept>
 
+#include "truth/truth_write.hpp"
 #include "util/json_write.hpp"
 
 namespace carm::fit {
@@ -436,28 +436,19 @@ cJSON* vec3_json(const Vec3& v) {
   return exact_array(v.data(), 3);
 }
 
-// Seeds are 64-bit; JSON numbers are exact only below 2^53, so larger seeds go out as text.
-void add_seed(cJSON* obj, const char* key, std::uint64_t seed) {
-  if (seed < (std::uint64_t{1} << 53))
-    add_exact(obj, key, static_cast<double>(seed));
-  else
-    cJSON_AddStringToObject(obj, key, std::to_string(seed).c_str());
-}
-
-cJSON* views_json(const std::vector<SimViewTruth>& views) {
-  cJSON* arr = cJSON_CreateArray();
-  for (std::size_t j = 0; j < views.size(); ++j) {
-    const SimViewTruth& v = views[j];
-    cJSON* o = cJSON_CreateObject();
-    add_exact(o, "index", static_cast<double>(j));
-    add_exact(o, "alpha_deg", v.alpha_deg);
-    add_exact(o, "beta_deg", v.beta_deg);
-    add_exact(o, "sid_mm", v.sid_mm);
-    cJSON_AddStringToObject(o, "setup", setup_name(v.setup));
-    cJSON_AddItemToObject(o, "P", mat_json(v.P));
-    add_exact(o, "f_px", v.f);
-    add_exact(o, "u0_px", v.u0);
-    add_exact(o, "v0_px", v.v0);
+// A simulated view as the truth file records it: the format's fields, then what only the
+// simulator knows (the bent gantry's state, the outliers, the points lost).
+TruthFileView file_view(const SimViewTruth& v) {
+  TruthFileView fv;
+  fv.view.alpha_deg = v.alpha_deg;
+  fv.view.beta_deg = v.beta_deg;
+  fv.view.sid_mm = v.sid_mm;
+  fv.view.plate_on_detector = v.setup == Setup::PlateOnDetector;
+  fv.view.P = v.P;
+  fv.view.f_px = v.f;
+  fv.view.u0_px = v.u0;
+  fv.view.v0_px = v.v0;
+  fv.members = [&v](cJSON* o) {
     if (v.flexed) {  // provenance: the state of the bent gantry at this view, in `mot`
       cJSON* fl = cJSON_AddObjectToObject(o, "flex");
       const Deflection& d = v.deflection;
@@ -472,9 +463,15 @@ cJSON* views_json(const std::vector<SimViewTruth>& views) {
     add_exact(o, "n_behind", v.n_behind);
     add_exact(o, "n_outside", v.n_outside);
     add_exact(o, "n_dropped", v.n_dropped);
-    cJSON_AddItemToArray(arr, o);
-  }
-  return arr;
+  };
+  return fv;
+}
+
+TruthViewSet file_views(const SimTruth& t) {
+  TruthViewSet set;
+  for (const SimViewTruth& v : t.views) set.views.push_back(file_view(v));
+  for (const SimViewTruth& v : t.omitted) set.omitted.push_back(file_view(v));
+  return set;
 }
 
 // The gravity flex's parameters (written only when it is on: rigid truth files are unchanged).
@@ -499,19 +496,13 @@ void add_flex(cJSON* carm, const GravityFlex& f) {
   add_exact(o, "slide_play_width_g", f.slide_play_width_g);
 }
 
-}  // namespace
-
-std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout) {
+// The file's head: the C-arm and the options that made it.
+void add_head(cJSON* r, const SimTruth& truth) {
   const SimCarm& c = truth.carm;
   const SimOptions& op = truth.options;
-  std::unique_ptr<cJSON, decltype(&cJSON_Delete)> root(cJSON_CreateObject(), &cJSON_Delete);
-  cJSON* r = root.get();
-  cJSON_AddStringToObject(r, "format", "carm-sim-truth");
-  add_exact(r, "version", 1);
-
   cJSON* carm = cJSON_AddObjectToObject(r, "carm");
   cJSON_AddStringToObject(carm, "name", c.name.c_str());
-  add_seed(carm, "seed", c.seed);
+  json::add_uint64(carm, "seed", c.seed);
   cJSON_AddBoolToObject(carm, "randomised", c.randomised);
   cJSON_AddBoolToObject(carm, "roll90", c.roll90);
   add_exact(carm, "width", c.width);
@@ -546,7 +537,7 @@ std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout) {
   add_exact(pl, "beta_deg", c.plate.beta_deg);
 
   cJSON* o = cJSON_AddObjectToObject(r, "options");
-  add_seed(o, "seed", op.seed);
+  json::add_uint64(o, "seed", op.seed);
   cJSON_AddItemToObject(o, "sids_mm",
                         exact_array(op.sids.data(), static_cast<int>(op.sids.size())));
   add_exact(o, "n_orientations", static_cast<double>(op.orientations.size()));
@@ -559,18 +550,24 @@ std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout) {
   cJSON_AddItemToObject(o, "plate_sids_mm",
                         exact_array(op.plate_sids.data(), static_cast<int>(op.plate_sids.size())));
   add_exact(o, "min_view_points", static_cast<double>(op.min_view_points));
-
-  cJSON_AddItemToObject(r, "views", views_json(truth.views));
-  cJSON_AddItemToObject(r, "omitted_views", views_json(truth.omitted));
-  if (holdout) {
-    cJSON* h = cJSON_AddObjectToObject(r, "holdout");
-    add_seed(h, "seed", holdout->options.seed);
-    cJSON_AddItemToObject(h, "views", views_json(holdout->views));
-    cJSON_AddItemToObject(h, "omitted_views", views_json(holdout->omitted));
-  }
-  std::unique_ptr<char, decltype(&cJSON_free)> text(cJSON_Print(r), &cJSON_free);
-  if (!text) throw std::runtime_error("truth_to_json: out of memory");
-  return std::string(text.get()) + "\n";
 }
+
+}  // namespace
+
+std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout,
+                          const std::vector<std::string>& closing_members) {
+  TruthFile file;  // the format is fitter/truth's (truth_write.hpp)
+  file.head = [&truth](cJSON* r) { add_head(r, truth); };
+  file.views = file_views(truth);
+  if (holdout) {
+    file.holdout = file_views(*holdout);
+    file.holdout->members = [holdout](cJSON* h) {
+      json::add_uint64(h, "seed", holdout->options.seed);
+    };
+  }
+  file.tail = closing_members;
+  return truth_file_json(file);
+}
+
 
 }  // namespace carm::fit

@@ -179,8 +179,11 @@ struct SimTruth {
 // Projects the phantom through the truth chain and perturbs it. `truth` may be null.
 Dataset simulate(const SimCarm& carm, const SimOptions& opt, SimTruth* truth = nullptr);
 
-// The truth file (JSON): every parameter of the C-arm, the options, and per view P, f,
-// u0, v0 and the outlier ids. `holdout` (may be null) adds the truth of held-out views.
-std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout = nullptr);
+// The truth file (fitter/truth/truth_write.hpp, read by read_truth_json): every parameter
+// of the C-arm, the options, and per view P, f, u0, v0 and the outlier ids. `holdout` (may
+// be null) adds the truth of held-out views; `closing_members` (JSON object members as
+// text, e.g. carm-xray-sim's rendering conditions) go after the simulator's own.
+std::string truth_to_json(const SimTruth& truth, const SimTruth* holdout = nullptr,
+                          const std::vector<std::string>& closing_members = {});
 
 }  // namespace carm::fit

@@ -298,12 +298,10 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       d.views[i].image = name;
     }
-    std::string tj = truth_to_json(truth);
-    // Top-level keys appended after the simulator's own.
-    auto append_keys = [&tj](const std::string& keys) {
-      const size_t close = tj.rfind('}');
-      if (close == std::string::npos) throw std::runtime_error("truth.json: malformed text");
-      tj = tj.substr(0, close) + ",\n" + keys + "\n}\n";
+    // Top-level members after the simulator's own (the truth writer parses and checks them).
+    std::vector<std::string> closing_members;
+    auto append_keys = [&closing_members](const std::string& keys) {
+      closing_members.push_back(keys);
     };
     {
       // The conditions the images were rendered under, for benchmarks and reports.
@@ -333,7 +331,7 @@ int main(int argc, char** argv) {
           distortions + "]");
     }
     output.write(ds_path, dataset_to_json(d, ds_path));
-    output.write(truth_path, tj);
+    output.write(truth_path, truth_to_json(truth, nullptr, closing_members));
     output.commit();
     std::printf("wrote %s/dataset.json, truth.json and %zu images\n", out.c_str(), names.size());
   } catch (const OutputPathError& e) {
