@@ -1,12 +1,11 @@
-# carm-fit: unit tests of its parts (arguments, report, truth metric) and end-to-end runs
+# carm-fit: unit tests of its parts (arguments, dataset input) and end-to-end runs
 # carm-sim -> carm-fit -> carm-query against the simulator's truth.
 find_package(GTest REQUIRED)
 find_package(Python3 COMPONENTS Interpreter)
 
 if(TARGET carm_fit_cli AND TARGET carm_sim)
   add_executable(carm_fit_unit_test carm_fit_unit_test.cpp)
-  target_link_libraries(carm_fit_unit_test PRIVATE carm_fit_cli carm_truth carm_sim cjson
-                        GTest::gtest_main)
+  target_link_libraries(carm_fit_unit_test PRIVATE carm_fit_cli carm_sim GTest::gtest_main)
   gtest_discover_tests(carm_fit_unit_test PROPERTIES LABELS cli)
   # carm-sim --flex with a 3-D lattice for the flex end-to-end test (carm-sim has no phantom option).
   add_executable(flex_phantom_sim flex_phantom_sim.cpp)

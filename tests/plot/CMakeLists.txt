@@ -1,5 +1,6 @@
-# The SVG fit report: cells, curves, omitted sections and escaping on hand-built results
-# (the paper's Table 1), and XML well-formedness of written files checked by Python's parser.
+# The fit report: the SVG's cells, curves, omitted sections and escaping on hand-built results
+# (the paper's Table 1), XML well-formedness of written files checked by Python's parser, and
+# the JSON's fields.
 include(GoogleTest)
 add_library(carm_plot_samples STATIC plot_samples.cpp)
 target_link_libraries(carm_plot_samples PUBLIC carm_plot)
@@ -10,6 +11,10 @@ gtest_discover_tests(test_fit_report_svg)
 add_executable(test_flex_section_svg test_flex_section_svg.cpp)
 target_link_libraries(test_flex_section_svg PRIVATE carm_plot_samples GTest::gtest_main)
 gtest_discover_tests(test_flex_section_svg)
+
+add_executable(fit_report_json_test fit_report_json_test.cpp)
+target_link_libraries(fit_report_json_test PRIVATE carm_plot cjson GTest::gtest_main)
+gtest_discover_tests(fit_report_json_test)
 
 add_executable(write_plot_samples write_plot_samples.cpp)
 target_link_libraries(write_plot_samples PRIVATE carm_plot_samples)

@@ -2,7 +2,7 @@
 // report. Usage and exit codes: usage_text() in args.cpp, docs/usage.md.
 #include "args.hpp"
 #include "image_input.hpp"
-#include "report.hpp"
+#include "plot/fit_report_json.hpp"
 
 #include "blob/blob.hpp"
 #include "board/board.hpp"

@@ -1,5 +1,6 @@
 // The fit report (MODEL.report.json): every figure of a FitResult, the baselines fitted
-// beside it and, with a truth file, the error against truth. Format: docs/usage.md.
+// beside it and, with a truth file, the error against truth. Format: docs/usage.md. Its SVG
+// twin, MODEL.report.svg, is fit_report_svg.hpp.
 #pragma once
 
 #include "calib/calibrate.hpp"

@@ -1,4 +1,4 @@
-#include "report.hpp"
+#include "plot/fit_report_json.hpp"
 
 #include "plot/flex_terms.hpp"
 #include "util/json_write.hpp"
