@@ -56,7 +56,7 @@ void check_blob_limits(const Dataset& d, ModelKind kind, double sid_main, const 
   auto refuse = [&](const char* name, std::size_t limit, const char* macro) {
     throw FitError("model " + std::string(name) + " stores every calibrated view and the default "
                    "runtime loads at most " + std::to_string(limit) + " (" + macro + "); this "
-                   "dataset has " + std::to_string(n_main) + " views at SID " + fmt(sid_main, 1) +
+                   "dataset has " + std::to_string(n_main) + " views at SID " + decimals(sid_main, 1) +
                    " mm: choose --model m2 (one polynomial for any number of views), calibrate "
                    "from fewer views, or build the runtime with -D" + macro + "=" +
                    std::to_string(n_main) + " and use that build everywhere the blob is read");
@@ -140,7 +140,7 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
   if (sids.size() > 1 && kind != ModelKind::M3 && kind != ModelKind::Dumay)
     ctx.note("motion views at " + std::to_string(sids.size()) + " SIDs: model " +
              model_kind_name(kind) + " uses the " + std::to_string(n_main) +
-             " views at SID " + fmt(sid_main, 1) + " mm only");
+             " views at SID " + decimals(sid_main, 1) + " mm only");
 
   if (!opt.kind && opt.flex_auto && (kind == ModelKind::M2 || kind == ModelKind::M3))
     try_flex = true;

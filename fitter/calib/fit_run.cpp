@@ -28,7 +28,7 @@ void FitContext::hold_r_if_not_estimated(const InitResult& init, Fit* fit) {
   h.index = tmp.block("r").first;
   h.name = "r";
   h.why = "no two views of one alpha have betas 1 deg or more apart: r cannot be estimated; "
-          "held at the initial value " + fmt(fit->state.kin.r, 1) + " mm";
+          "held at the initial value " + decimals(fit->state.kin.r, 1) + " mm";
   fit->held.push_back(h);
 }
 
@@ -151,13 +151,13 @@ FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex) {
           // take k from the plate and delta from M1's f at the calibrated SID.
           double sigma = 0;
           m.state.delta = delta_from_focal(law, m1.state.f, sid_main, &sigma);
-          note("delta " + fmt(m.state.delta, 2) + " mm from M1's f at SID " + fmt(sid_main, 1) +
-               " and the plate's k (sigma " + fmt(sigma, 2) + " mm); (31) alone gave " +
-               fmt(law.delta_mm, 2) + " +- " + fmt(law.sigma_delta_mm, 2) + " mm");
+          note("delta " + decimals(m.state.delta, 2) + " mm from M1's f at SID " + decimals(sid_main, 1) +
+               " and the plate's k (sigma " + decimals(sigma, 2) + " mm); (31) alone gave " +
+               decimals(law.delta_mm, 2) + " +- " + decimals(law.sigma_delta_mm, 2) + " mm");
         }
         have_law = true;
-        note("focal law from the plate series: k " + fmt(law.k_px_per_mm, 5) + " px/mm, delta " +
-             fmt(law.delta_mm, 2) + " mm (" + std::to_string(law.n_sids) + " SIDs)");
+        note("focal law from the plate series: k " + decimals(law.k_px_per_mm, 5) + " px/mm, delta " +
+             decimals(law.delta_mm, 2) + " mm (" + std::to_string(law.n_sids) + " SIDs)");
       } catch (const InitError& e) {
         if (sids.size() < 2)
           throw FitError(std::string("model m3 needs the focal law and the plate series "
@@ -171,7 +171,7 @@ FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex) {
       }
       if (sids.size() < 2) {
         note("motion views at one SID: f = k (sid + delta) there fixes only their product; "
-             "k held at the plate-series value " + fmt(m.state.k, 5) + " px/mm, delta refined");
+             "k held at the plate-series value " + decimals(m.state.k, 5) + " px/mm, delta refined");
         const ChainProblem tmp(&m.data, m.cfg, m.state);
         m.fixed = tmp.mask({"k"});
         HeldParam h;
@@ -265,7 +265,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   res->per_view_rms_px = rms_of_active(r_pv, pv_active);
   if (kind == ModelKind::PerView) {
     note("per-view: each view has its own E (6) and u0, v0; f is held at the M1 value " +
-         fmt(fit.state.f, 2) + " px because a single planar view cannot separate f from "
+         decimals(fit.state.f, 2) + " px because a single planar view cannot separate f from "
          "the distance to the board");
     residual_figures(fit.data, r_pv, pv_active, res);
   } else {
@@ -304,7 +304,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   refuse_implausible(kind, *res);
   if (!res->rejected.empty())
     note(std::to_string(res->rejected.size()) + " points rejected beyond " +
-         fmt(opt_.reject_sigmas, 1) + " robust sigmas (1.4826 MAD)");
+         decimals(opt_.reject_sigmas, 1) + " robust sigmas (1.4826 MAD)");
   if (kind != ModelKind::PerView) {
     const std::string edge = edge_rejection_note(fit.data, fit.active, data_.width, data_.height);
     if (!edge.empty()) note(edge);
@@ -342,9 +342,9 @@ void FitContext::refuse_implausible(ModelKind kind, const FitResult& res) const 
                    "continuous, e.g. not wrapped at +-180 deg, and that the SIDs are right)");
   const Model& m = res.model;
   if (kind != ModelKind::PerView && !(m.kin.r > 0))
-    throw FitError("the fitted source-circle radius r = " + fmt(m.kin.r, 1) +
-                   " mm is not positive: the beta range (" + fmt(m.domain.beta_min_deg, 2) +
-                   " .. " + fmt(m.domain.beta_max_deg, 2) +
+    throw FitError("the fitted source-circle radius r = " + decimals(m.kin.r, 1) +
+                   " mm is not positive: the beta range (" + decimals(m.domain.beta_min_deg, 2) +
+                   " .. " + decimals(m.domain.beta_max_deg, 2) +
                    " deg) is too narrow to place the beta axis; acquire views over a wider "
                    "beta range, or set beta constant so that r is held");
 }
@@ -360,20 +360,20 @@ void FitContext::quality_gate(ModelKind kind, FitResult* res) {
       kind != ModelKind::PerView && kind != ModelKind::Dumay && excess > limit;
   const bool noise = !excess_refused && pv > kGateNoisePx;
   if (excess_refused)
-    why = "model " + std::string(model_kind_name(kind)) + " leaves " + fmt(rms, 2) +
+    why = "model " + std::string(model_kind_name(kind)) + " leaves " + decimals(rms, 2) +
           " px rms where per-view cameras (own pose and principal point, f " +
-          "held) leave " + fmt(pv, 2) + " px on the same points: an excess of " +
-          fmt(excess, 2) + " px, above the limit max(" + fmt(kGateExcessFloorPx, 1) + " px, " +
-          fmt(kGateExcessRatio, 1) + " x per-view) = " + fmt(limit, 2) + " px";
+          "held) leave " + decimals(pv, 2) + " px on the same points: an excess of " +
+          decimals(excess, 2) + " px, above the limit max(" + decimals(kGateExcessFloorPx, 1) + " px, " +
+          decimals(kGateExcessRatio, 1) + " x per-view) = " + decimals(limit, 2) + " px";
   else if (noise)
-    why = "even per-view cameras (own pose and principal point) leave " + fmt(pv, 2) +
-          " px rms, above the " + fmt(kGateNoisePx, 1) + " px a pinhole camera leaves on "
+    why = "even per-view cameras (own pose and principal point) leave " + decimals(pv, 2) +
+          " px rms, above the " + decimals(kGateNoisePx, 1) + " px a pinhole camera leaves on "
           "detected points";
   if (why.empty()) {
     note(std::string(kind == ModelKind::Dumay ? "quality gate (noise test only for the ideal "
                                                 "dumay model) passed"
-                                              : "quality gate passed") + ": rms " + fmt(rms, 3) + " px, per-view cameras " + fmt(pv, 3) +
-         " px, excess " + fmt(excess, 3) + " px (limit " + fmt(limit, 2) + " px)");
+                                              : "quality gate passed") + ": rms " + decimals(rms, 3) + " px, per-view cameras " + decimals(pv, 3) +
+         " px, excess " + decimals(excess, 3) + " px (limit " + decimals(limit, 2) + " px)");
     return;
   }
   // Angles cannot spoil per-view cameras: when even they fail, the phantom or the images do.

@@ -17,14 +17,6 @@
 
 namespace carm::fit {
 
-std::string fmt(double v, int prec) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
-
 namespace {
 
 std::string fmt_e(double v) {
@@ -290,11 +282,11 @@ std::string FitContext::design_words(const ChainData& d) const {
   const double still = opt_.tolerances.min_axis_step_deg;
   std::string s;
   if (bmax - bmin < still)
-    s += "beta never changes (" + fmt(bmin, 1) +
+    s += "beta never changes (" + decimals(bmin, 1) +
          " deg in every view), so r and the split of the fixed rotation between E0 and Eac "
          "are not determined; ";
   if (amax - amin < still)
-    s += "alpha never changes (" + fmt(amin, 1) +
+    s += "alpha never changes (" + decimals(amin, 1) +
          " deg in every view), so the alpha axis (a, p) is not determined; ";
   return s;
 }
@@ -455,7 +447,7 @@ void FitContext::cross_validate(const Fit& m1, int* du_out, int* dv_out,
   } else {
     note("u0/v0 degrees (" + std::to_string(bu) + ", " + std::to_string(bv) +
          ") chosen by " + std::to_string(folds) + "-fold cross-validation over whole "
-         "orientations (held-out mean " + fmt(best) + " px, seed " +
+         "orientations (held-out mean " + decimals(best, 3) + " px, seed " +
          std::to_string(opt_.seed) + ")");
   }
   std::vector<int> all(nv);

@@ -8,14 +8,12 @@
 #include "calib/chain_problem.hpp"
 #include "init/initialize.hpp"
 #include "solve/block_lm.hpp"
+#include "util/decimals.hpp"  // decimals(): the numbers of notes and reasons
 
 #include <string>
 #include <vector>
 
 namespace carm::fit {
-
-// v with `prec` digits after the point: the numbers of notes and reasons.
-std::string fmt(double v, int prec = 3);
 
 // The polynomial normalisation of a set of views: centre and half-range of the angles
 // (half-range 30 deg when an angle never changes, so the basis stays finite).

@@ -262,7 +262,7 @@ bool FitContext::fit_flex(const Fit& base, const std::string& base_name, Fit* ou
     fold_errors(f, fold, &row.heldout_mean_px, &row.heldout_rms_px);
     if (!unexcited.empty() && c.basis.order > 0)
       note("flex " + c.name + ": terms " + unexcited + " held at 0: over the calibrated "
-           "orientations they vary by less than " + fmt(kMinExcitation, 2) + " beyond what the "
+           "orientations they vary by less than " + decimals(kMinExcitation, 2) + " beyond what the "
            "other terms explain, so the data cannot determine them");
     flex_cv_rows_.push_back(row);
     fits.push_back(f);
@@ -279,10 +279,10 @@ bool FitContext::fit_flex(const Fit& base, const std::string& base_name, Fit* ou
   }
   std::string table;
   for (const FlexCvRow& r : flex_cv_rows_)
-    table += (table.empty() ? "" : "; ") + r.candidate + " " + fmt(r.heldout_mean_px, 4) + " px";
+    table += (table.empty() ? "" : "; ") + r.candidate + " " + decimals(r.heldout_mean_px, 4) + " px";
   if (best < 0) {
     flex_cv_rows_.front().chosen = true;
-    note("flex: no candidate beats " + base_name + " by " + fmt(100 * (1 - kFlexGain), 0) +
+    note("flex: no candidate beats " + base_name + " by " + decimals(100 * (1 - kFlexGain), 0) +
          "% at held-out orientations (" + std::to_string(folds) + "-fold, whole orientations: " +
          table + "); model " + base_name + " kept");
     return false;

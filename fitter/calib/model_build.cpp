@@ -38,7 +38,7 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
     m.pixel_pitch_mm = data.pixel_spacing_mm > 0 ? data.pixel_spacing_mm : sid_main / s.f;
     if (!(data.pixel_spacing_mm > 0))
       notes->push_back("the dataset gives no pixel spacing: pixel_pitch_mm set to sid / f = " +
-                       fmt(m.pixel_pitch_mm, 5) + " mm");
+                       decimals(m.pixel_pitch_mm, 5) + " mm");
   } else {
     m.focal_kind = FocalKind::LinearSid;
     m.k_px_per_mm = s.k;

@@ -1,6 +1,7 @@
 #include "plot/fit_report_json.hpp"
 
 #include "plot/flex_terms.hpp"
+#include "util/decimals.hpp"
 #include "util/json_write.hpp"
 
 #include <cjson/cJSON.h>
@@ -90,12 +91,6 @@ void flex_json(cJSON* parent, const FitResult& fit) {
       cJSON_AddNullToObject(t, "held");
     }
   }
-}
-
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
 }
 
 }  // namespace
@@ -251,41 +246,41 @@ std::string summary_text(const FitResult& fit, const ReportContext& ctx) {
      << " parameters)\n";
   os << "views      " << fit.views.size() << ", points " << fit.n_points << ", rejected "
      << fit.rejected.size() << "\n";
-  os << "residual   rms " << fmt("%.3f", fit.rms_px) << " px, mean " << fmt("%.3f", fit.mean_px)
-     << " px, max " << fmt("%.3f", fit.max_px) << " px\n";
+  os << "residual   rms " << decimals(fit.rms_px, 3) << " px, mean " << decimals(fit.mean_px, 3)
+     << " px, max " << decimals(fit.max_px, 3) << " px\n";
   os << "held       " << (n_held ? held : std::string("none")) << "\n";
   if (!fit.flex_cv.empty()) {
     // The cross-validation that chose between the rigid chain and the flex bases.
     os << "flex cv    ";
     for (std::size_t i = 0; i < fit.flex_cv.size(); ++i) {
       const FlexCvRow& r = fit.flex_cv[i];
-      os << (i ? ", " : "") << r.candidate << " " << fmt("%.3f", r.heldout_mean_px) << (r.chosen ? "*" : "");
+      os << (i ? ", " : "") << r.candidate << " " << decimals(r.heldout_mean_px, 3) << (r.chosen ? "*" : "");
     }
     os << " px held-out mean (* chosen)\n";
   }
   os << "gate       " << (fit.gate_passed ? "passed" : "REFUSED, written by --accept-poor-fit")
-     << ": per-view cameras leave " << fmt("%.3f", fit.per_view_rms_px) << " px rms\n";
+     << ": per-view cameras leave " << decimals(fit.per_view_rms_px, 3) << " px rms\n";
   for (const Baseline& b : ctx.baselines) {
     os << (b.name == "dumay" ? "dumay      " : "per-view   ");
     if (!b.ran) {
       os << "not fitted: " << b.error << "\n";
       continue;
     }
-    os << "rms " << fmt("%.3f", b.rms_px) << " px, mean " << fmt("%.3f", b.mean_px) << " px";
+    os << "rms " << decimals(b.rms_px, 3) << " px, mean " << decimals(b.mean_px, 3) << " px";
     if (b.name == "dumay" && fit.mean_px > 0)
-      os << " (" << fmt("%.1f", b.mean_px / fit.mean_px) << "x the " << model_kind_name(fit.model.kind)
+      os << " (" << decimals(b.mean_px / fit.mean_px, 1) << "x the " << model_kind_name(fit.model.kind)
          << " mean)";
-    if (b.truth) os << "; vs truth mean " << fmt("%.3f", b.truth->mean_px) << " px";
+    if (b.truth) os << "; vs truth mean " << decimals(b.truth->mean_px, 3) << " px";
     os << "\n";
   }
   if (ctx.truth)
-    os << "truth      mean " << fmt("%.4f", ctx.truth->mean_px) << " px, worst view mean "
-       << fmt("%.4f", ctx.truth->worst_view_mean_px) << " px, max "
-       << fmt("%.4f", ctx.truth->max_px) << " px over " << ctx.truth->views.size()
+    os << "truth      mean " << decimals(ctx.truth->mean_px, 4) << " px, worst view mean "
+       << decimals(ctx.truth->worst_view_mean_px, 4) << " px, max "
+       << decimals(ctx.truth->max_px, 4) << " px over " << ctx.truth->views.size()
        << " calibrated views (200 mm lattice at the isocentre)\n";
   if (ctx.truth_holdout && !ctx.truth_holdout->views.empty())
-    os << "held out   mean " << fmt("%.4f", ctx.truth_holdout->mean_px) << " px, worst view mean "
-       << fmt("%.4f", ctx.truth_holdout->worst_view_mean_px) << " px over "
+    os << "held out   mean " << decimals(ctx.truth_holdout->mean_px, 4) << " px, worst view mean "
+       << decimals(ctx.truth_holdout->worst_view_mean_px, 4) << " px over "
        << ctx.truth_holdout->views.size() << " held-out views of the truth file\n";
   return os.str();  // main() adds the plots and what OutputSet actually wrote
 }

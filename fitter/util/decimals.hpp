@@ -1,5 +1,6 @@
 // A number with a fixed count of decimals for messages and notes ("%.*f"): the one
-// formatter of the input checks, the read-out checks and the truth matching.
+// formatter of the input checks, the read-out checks, the truth matching, calibrate()'s
+// notes and reasons, and the report's summary.
 #pragma once
 
 #include <cstdio>
