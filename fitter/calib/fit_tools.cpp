@@ -183,13 +183,18 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in
         for (int t = n - 1; t >= 0; --t) pref.push_back(off + t);  // highest order first
       }
   }
-  for (const char* n : {"r", "Eac.rot.x", "Eac.rot.y", "Eac.rot.z", "a.d1", "a.d2", "p.x",
-                        "p.z", "delta", "k"}) {
-    const auto it = std::find(names.begin(), names.end(), n);
-    if (it != names.end()) pref.push_back(static_cast<int>(it - names.begin()));
+  // r, Eac's rotation, a's two directions, p's two offsets, delta, k: each block's first
+  // `count` indices in the layout (a block the model lacks has none).
+  const std::pair<const char*, int> singles[] = {{"r", 1}, {"Eac", 3}, {"a", 2}, {"p", 2},
+                                                 {"delta", 1}, {"k", 1}};
+  for (const auto& [name, count] : singles) {
+    const auto [off, n] = p.block(name);
+    for (int t = 0; t < std::min(count, n); ++t) pref.push_back(off + t);
   }
+  const auto [off_u, nu] = p.block("u0");
+  const auto [off_v, nv] = p.block("v0");
   for (int i = ng - 1; i >= 0; --i)  // polynomial terms, highest order first
-    if (names[i][0] == 'u' || names[i][0] == 'v') pref.push_back(i);
+    if ((i >= off_u && i < off_u + nu) || (i >= off_v && i < off_v + nv)) pref.push_back(i);
   solve::SolveOptions so = so_in;
   so.global_fixed = *fixed;
   const solve::NormalEquations ne = solve::accumulate(p, so);

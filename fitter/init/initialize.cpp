@@ -255,9 +255,11 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   if (used.size() < 3)
     throw InitError("initialize: " + std::to_string(used.size()) + " usable motion views " +
                     (sid_mm > 0 ? fmt("at SID %.1f mm", sid_mm) : std::string("(any SID)")) +
-                    "; Zhang's method needs at least 3 views with 8 or more points each" +
-                    skipped);
-  if (sid_max - sid_min > 1.0)
+                    "; Zhang's method needs at least 3 views with " +
+                    std::to_string(opt.tolerances.min_points_per_view) +
+                    " or more points each" + skipped);
+  // One SID: every view within same_sid_mm of the middle of their range.
+  if (sid_max - sid_min > 2.0 * opt.tolerances.same_sid_mm)
     throw InitError("initialize: the motion views span SIDs " +
                     fmt("%.1f to %.1f mm", sid_min, sid_max) +
                     "; constant intrinsics need one SID: pass sid_mm");
