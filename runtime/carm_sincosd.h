@@ -22,7 +22,7 @@
  *   3. The quadrant n = q mod 4 (from q in floating point, so that vector lanes stay
  *      double or float wide) rotates the two results by n quarter turns, with factors
  *      that are exactly 0 or +-1: arithmetic instead of selects.
- * Accuracy: tests/runtime/test_sincosd.c measures it against libm (sin(x * pi / 180)) over
+ * Accuracy: tests/runtime/sincosd_test.c measures it against libm (sin(x * pi / 180)) over
  * a dense sweep; figures in docs/runtime.md. NaN in gives NaN out; +-Inf gives NaN (fmod).
  * carm_eval checks its inputs before, so neither reaches it from there. */
 #ifndef CARM_SINCOSD_H

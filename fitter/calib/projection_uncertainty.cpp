@@ -1,6 +1,6 @@
 // Projection uncertainty: the parameter covariance propagated to pixels through the
 // chain's analytic Jacobian, on a lattice of points around the isocentre, inside and beyond
-// the calibrated orientations. tests/calib/test_uncertainty.cpp checks it against refits.
+// the calibrated orientations. tests/calib/uncertainty_test.cpp checks it against refits.
 #include "calib/fit_finish.hpp"
 
 #include <algorithm>

@@ -23,7 +23,7 @@ if(CARM_BUILD_FITTER)
     # with the golden vectors of reference_eval, rejects corrupt files with exit 1, and gives
     # the same verdict (and offset) as the C++ reader on thousands of re-CRC'd bit flips.
     add_test(NAME blob_dump_py
-             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_blob_dump.py
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blob_dump_test.py
                      ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR}
                      ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1.c
                      $<TARGET_FILE:blob_verdicts>
@@ -36,12 +36,12 @@ if(CARM_BUILD_FITTER)
     # substitutions, every value of every tag byte and META string byte), and the writer
     # refuses exactly the META strings the readers refuse.
     add_test(NAME blob_reader_verdicts
-             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_reader_verdicts.py
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reader_verdicts_test.py
                      ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR} $<TARGET_FILE:blob_verdicts>)
     set_tests_properties(blob_reader_verdicts PROPERTIES SKIP_RETURN_CODE 77)
     # The same for the 1.1 golden blobs (FLEX).
     add_test(NAME blob_reader_verdicts_v1_1
-             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_reader_verdicts.py
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reader_verdicts_test.py
                      ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR_V1_1} $<TARGET_FILE:blob_verdicts>)
     set_tests_properties(blob_reader_verdicts_v1_1 PROPERTIES SKIP_RETURN_CODE 77)
   else()

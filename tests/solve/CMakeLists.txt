@@ -2,6 +2,6 @@
 # covariance, fixed blocks, Huber, and the finite-difference checker itself.
 find_package(GTest REQUIRED)
 include(GoogleTest)
-add_executable(test_block_lm test_block_lm.cpp)
-target_link_libraries(test_block_lm PRIVATE carm_solve GTest::gtest_main)
-gtest_discover_tests(test_block_lm)
+add_executable(block_lm_test block_lm_test.cpp)
+target_link_libraries(block_lm_test PRIVATE carm_solve GTest::gtest_main)
+gtest_discover_tests(block_lm_test)

@@ -12,7 +12,7 @@
 #include "dual.h"
 
 #ifdef CARM_SINGLE_PRECISION
-#error "test_dual.c is the double half"
+#error "dual_test.c is the double half"
 #endif
 
 static uint8_t buf[TB_CAPACITY];

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Tests of tools/carm_blob_dump.py, the independent decoder.
 
-    test_blob_dump.py TOOL GOLDEN_DIR GOLDEN_C VERDICTS_EXE [GOLDEN_DIR GOLDEN_C]...
+    blob_dump_test.py TOOL GOLDEN_DIR GOLDEN_C VERDICTS_EXE [GOLDEN_DIR GOLDEN_C]...
 
 Against truth its code did not produce: the golden blobs and JSON twins of the C++ writer,
 and the golden vectors of the Eigen reference_eval (parsed from golden_v1.c, hex floats).

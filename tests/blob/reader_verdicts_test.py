@@ -3,7 +3,7 @@
 the Python decoder (tools/carm_blob_dump.py) give the same accept / reject verdict on the
 same files, and the writer (encode_blob) refuses exactly the META strings they refuse.
 
-    test_reader_verdicts.py TOOL GOLDEN_DIR VERDICTS_EXE
+    reader_verdicts_test.py TOOL GOLDEN_DIR VERDICTS_EXE
 
 The files are CRC-fixed corruptions of every golden blob (file_size and CRC recomputed, so
 that each corruption reaches the field checks of docs/blob-format.md section 4):
