@@ -3,7 +3,8 @@
 // mrcal's poseutils).
 //
 // Conventions (docs/conventions.md gives the frames):
-// - Units: mm and radians. Degrees only at the edges (read-outs), converted with kDegToRad.
+// - Units: mm and radians. Degrees only at the edges (read-outs), converted with kDegToRad
+//   (and back, for reports, with kRadToDeg).
 // - A rotation vector w is axis * angle (rad), right-handed; exp_so3(w) is the matrix that
 //   turns by |w| about w / |w|.
 // - A rigid transform is a 4 x 4 matrix T_a_b that maps points of frame b into frame a:
@@ -26,6 +27,7 @@ using Mat4 = Eigen::Matrix4d;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
+constexpr double kRadToDeg = 180.0 / kPi;
 
 // [v]x: skew(v) u = v x u.
 Mat3 skew(const Vec3& v);

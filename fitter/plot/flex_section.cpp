@@ -28,7 +28,7 @@ struct Shown {
   const char* unit;
 };
 Shown shown(int channel) {
-  if (channel <= kFlexRotZ) return {180.0 / M_PI, "deg"};
+  if (channel <= kFlexRotZ) return {kRadToDeg, "deg"};
   if (channel == kFlexFocal || channel == kFlexAspect) return {1e3, "1e-3"};
   return {1.0, flex_channel_unit(channel)};
 }

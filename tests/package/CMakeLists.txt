@@ -18,7 +18,8 @@ add_test(NAME fit_package_consumer
                  -DC=${CMAKE_C_COMPILER}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/run_fit_consumer.cmake)
 # Installs the whole build: every target must be built first (ctest after a full build).
-set_tests_properties(fit_package_consumer PROPERTIES LABELS "package" TIMEOUT 600)
+set_tests_properties(fit_package_consumer PROPERTIES LABELS "package" TIMEOUT 600
+                     RESOURCE_LOCK carm_install)  # with carm_runtime_consumer_package
 # The header check must fail on a header that includes outside the installed tree.
 add_test(NAME fit_package_header_check_catches
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_installed_headers.py

@@ -55,7 +55,7 @@ foreach(kind IN ITEMS double f32)
   endif()
   target_link_libraries(carm_rt_testlib${sfx} PUBLIC ${lib})
 
-  add_executable(carm_runtime_unit${sfx} test_runtime.c)
+  add_executable(carm_runtime_unit${sfx} runtime_test.c)
   carm_rt_strict(carm_runtime_unit${sfx})
   # test_version compares the header and the library with the CMake project version
   target_compile_definitions(carm_runtime_unit${sfx} PRIVATE
@@ -67,7 +67,7 @@ foreach(kind IN ITEMS double f32)
   carm_rt_add_harness_test(carm_runtime_unit${sfx} carm_runtime_unit${sfx})
 
   # the degree sine / cosine of runtime/carm_sincosd.h (internal) against libm
-  add_executable(carm_runtime_sincosd${sfx} test_sincosd.c)
+  add_executable(carm_runtime_sincosd${sfx} sincosd_test.c)
   carm_rt_strict(carm_runtime_sincosd${sfx})
   target_include_directories(carm_runtime_sincosd${sfx} PRIVATE ${CARM_RT_DIR}/../../runtime)
   target_link_libraries(carm_runtime_sincosd${sfx} PRIVATE ${lib})
@@ -79,7 +79,7 @@ endforeach()
 add_library(carm_dual_f32 STATIC dual_f32.c)
 carm_rt_strict(carm_dual_f32)
 target_link_libraries(carm_dual_f32 PRIVATE carm::runtime_f32)
-add_executable(carm_runtime_dual test_dual.c)
+add_executable(carm_runtime_dual dual_test.c)
 carm_rt_strict(carm_runtime_dual)
 target_link_libraries(carm_runtime_dual PRIVATE carm_dual_f32 carm_rt_testlib)
 carm_rt_add_harness_test(carm_runtime_dual carm_runtime_dual)
@@ -90,15 +90,15 @@ if(EXISTS ${CARM_RT_DIR}/golden/golden_v1.c AND EXISTS ${CARM_RT_DIR}/golden/gol
   set_target_properties(carm_golden_v1 PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_include_directories(carm_golden_v1 PUBLIC ${CARM_RT_DIR} ${CARM_RT_DIR}/golden)
   foreach(sfx IN ITEMS "" _f32)
-    add_executable(carm_runtime_golden${sfx} test_golden.c)
+    add_executable(carm_runtime_golden${sfx} golden_test.c)
     carm_rt_strict(carm_runtime_golden${sfx})
     target_link_libraries(carm_runtime_golden${sfx} PRIVATE carm_rt_testlib${sfx} carm_golden_v1)
     carm_rt_add_harness_test(carm_runtime_golden${sfx} carm_runtime_golden${sfx})
-    add_executable(carm_runtime_flex_exp${sfx} test_flex_exp.c)
+    add_executable(carm_runtime_flex_exp${sfx} flex_exp_test.c)
     carm_rt_strict(carm_runtime_flex_exp${sfx})
     target_link_libraries(carm_runtime_flex_exp${sfx} PRIVATE carm_rt_testlib${sfx} carm_golden_v1)
     carm_rt_add_harness_test(carm_runtime_flex_exp${sfx} carm_runtime_flex_exp${sfx})
-    add_executable(carm_runtime_flex_fused${sfx} test_flex_fused.c)
+    add_executable(carm_runtime_flex_fused${sfx} flex_fused_test.c)
     carm_rt_strict(carm_runtime_flex_fused${sfx})
     target_link_libraries(carm_runtime_flex_fused${sfx} PRIVATE carm_rt_testlib${sfx} carm_golden_v1)
     carm_rt_add_harness_test(carm_runtime_flex_fused${sfx} carm_runtime_flex_fused${sfx})
@@ -224,6 +224,9 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT CARM_SANITIZE)
                      -P ${CARM_RT_DIR}/consumer/run_consumer.cmake)
     set_tests_properties(carm_runtime_consumer_${mode} PROPERTIES LABELS runtime TIMEOUT 300)
   endforeach()
+  # cmake --install writes the build's install_manifest.txt: one install at a time (the
+  # fitter's consumer, tests/package, installs the same build).
+  set_tests_properties(carm_runtime_consumer_package PROPERTIES RESOURCE_LOCK carm_install)
   if(CARM_BUILD_FITTER)  # from the full build: the C-only build must stand on its own
     add_test(NAME carm_runtime_only_build
              COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} "-DGENERATOR=${CMAKE_GENERATOR}"
@@ -236,7 +239,7 @@ endif()
 
 # The renderer helpers and the batch evaluation (carm_render.h, carm_batch.h), both precisions.
 foreach(sfx IN ITEMS "" _f32)
-  add_executable(carm_runtime_render${sfx} test_render.c)
+  add_executable(carm_runtime_render${sfx} render_test.c)
   carm_rt_strict(carm_runtime_render${sfx})
   target_link_libraries(carm_runtime_render${sfx} PRIVATE carm_rt_testlib${sfx})
   carm_rt_add_harness_test(carm_runtime_render${sfx} carm_runtime_render${sfx})
