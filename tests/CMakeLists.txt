@@ -8,6 +8,7 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(init)     # initialize() and estimate_focal_law()
   add_subdirectory(dataset)  # read_dataset / write_dataset
   add_subdirectory(sim)      # the simulator and carm-sim
+  add_subdirectory(truth)    # the truth file (reader and writer) and the error against truth
 endif()
 add_subdirectory(targets)  # cross builds under qemu, must-fail tests, sanitizer build
 if(CARM_BUILD_FITTER)
@@ -27,4 +28,5 @@ if(CARM_BUILD_FITTER)
   add_subdirectory(realdata) # the fit against a real C-arm's geometry (CONRAD projTable)
   add_subdirectory(check)    # carm-check and carm-diff: simulator truth, command lines
   add_subdirectory(export)   # carm-export: formats, bad inputs, RTK reading the export
+  add_subdirectory(package)  # carm::fit installed and used by a separate CMake project
 endif()

@@ -17,14 +17,6 @@
 
 namespace carm::fit {
 
-std::string fmt(double v, int prec) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
-
 namespace {
 
 std::string fmt_e(double v) {
@@ -191,13 +183,18 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in
         for (int t = n - 1; t >= 0; --t) pref.push_back(off + t);  // highest order first
       }
   }
-  for (const char* n : {"r", "Eac.rot.x", "Eac.rot.y", "Eac.rot.z", "a.d1", "a.d2", "p.x",
-                        "p.z", "delta", "k"}) {
-    const auto it = std::find(names.begin(), names.end(), n);
-    if (it != names.end()) pref.push_back(static_cast<int>(it - names.begin()));
+  // r, Eac's rotation, a's two directions, p's two offsets, delta, k: each block's first
+  // `count` indices in the layout (a block the model lacks has none).
+  const std::pair<const char*, int> singles[] = {{"r", 1}, {"Eac", 3}, {"a", 2}, {"p", 2},
+                                                 {"delta", 1}, {"k", 1}};
+  for (const auto& [name, count] : singles) {
+    const auto [off, n] = p.block(name);
+    for (int t = 0; t < std::min(count, n); ++t) pref.push_back(off + t);
   }
+  const auto [off_u, nu] = p.block("u0");
+  const auto [off_v, nv] = p.block("v0");
   for (int i = ng - 1; i >= 0; --i)  // polynomial terms, highest order first
-    if (names[i][0] == 'u' || names[i][0] == 'v') pref.push_back(i);
+    if ((i >= off_u && i < off_u + nu) || (i >= off_v && i < off_v + nv)) pref.push_back(i);
   solve::SolveOptions so = so_in;
   so.global_fixed = *fixed;
   const solve::NormalEquations ne = solve::accumulate(p, so);
@@ -290,11 +287,11 @@ std::string FitContext::design_words(const ChainData& d) const {
   const double still = opt_.tolerances.min_axis_step_deg;
   std::string s;
   if (bmax - bmin < still)
-    s += "beta never changes (" + fmt(bmin, 1) +
+    s += "beta never changes (" + decimals(bmin, 1) +
          " deg in every view), so r and the split of the fixed rotation between E0 and Eac "
          "are not determined; ";
   if (amax - amin < still)
-    s += "alpha never changes (" + fmt(amin, 1) +
+    s += "alpha never changes (" + decimals(amin, 1) +
          " deg in every view), so the alpha axis (a, p) is not determined; ";
   return s;
 }
@@ -455,7 +452,7 @@ void FitContext::cross_validate(const Fit& m1, int* du_out, int* dv_out,
   } else {
     note("u0/v0 degrees (" + std::to_string(bu) + ", " + std::to_string(bv) +
          ") chosen by " + std::to_string(folds) + "-fold cross-validation over whole "
-         "orientations (held-out mean " + fmt(best) + " px, seed " +
+         "orientations (held-out mean " + decimals(best, 3) + " px, seed " +
          std::to_string(opt_.seed) + ")");
   }
   std::vector<int> all(nv);
