@@ -61,6 +61,22 @@ Score score(const ViewDetection& d, const Board& b, const Mat34& P) {
   return s;
 }
 
+// conditions.py's renderer settings (blur 0.8 px, 3000 quanta, 12 bits) for its view
+// `view_index` (the noise seed carm-xray-sim --seed 1 gives that view).
+XrayOptions conditions_options(const SimCarm& carm, int view_index, WireProfile profile) {
+  XrayOptions o;
+  o.width = carm.width;
+  o.height = carm.height;
+  o.supersample = 2;
+  o.photons = 3000;
+  o.focal_blur_px = 0;
+  o.detector_blur_px = 0.8;
+  o.bits = 12;
+  o.seed = 1 * 1000003u + std::uint64_t(view_index);
+  o.wire_profile = profile;
+  return o;
+}
+
 class FitWidth : public ::testing::TestWithParam<Condition> {};
 
 TEST_P(FitWidth, NoPointOffAndSmallBias) {
@@ -70,16 +86,7 @@ TEST_P(FitWidth, NoPointOffAndSmallBias) {
   const Mat34 P = carm.P(c.alpha, c.beta, 1000);
   Board b = default_board();
   for (BoardWire& w : b.wires) w.width_mm = c.wire_mm;
-  XrayOptions o;
-  o.width = carm.width;
-  o.height = carm.height;
-  o.supersample = 2;
-  o.photons = 3000;
-  o.focal_blur_px = 0;
-  o.detector_blur_px = 0.8;
-  o.bits = 12;
-  o.seed = 1 * 1000003u + std::uint64_t(c.view_index);  // carm-xray-sim --seed 1
-  o.wire_profile = c.profile;
+  XrayOptions o = conditions_options(carm, c.view_index, c.profile);
   o.clutter = c.clutter;
   o.clutter_bars = false;
   const ViewDetection d = detect_view(render_xray(b, P, o), b, DetectOptions());
@@ -117,16 +124,7 @@ TEST(FitWidth, ThinRoundWiresKeepTheGridTheWiderFilterFound) {
   const Mat34 P = carm.P(0, 0, 1000);
   Board b = default_board();
   for (BoardWire& w : b.wires) w.width_mm = 0.58;
-  XrayOptions o;
-  o.width = carm.width;
-  o.height = carm.height;
-  o.supersample = 2;
-  o.photons = 3000;
-  o.focal_blur_px = 0;
-  o.detector_blur_px = 0.8;
-  o.bits = 12;
-  o.seed = 1 * 1000003u;  // carm-xray-sim --seed 1, view 0
-  o.wire_profile = WireProfile::Round;
+  const XrayOptions o = conditions_options(carm, 0, WireProfile::Round);
   const ViewDetection d = detect_view(render_xray(b, P, o), b, DetectOptions());
   ASSERT_TRUE(d.ok) << d.reason;
   const Score s = score(d, b, P);
