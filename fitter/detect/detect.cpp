@@ -309,24 +309,16 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
     }
   }
   if (opt.plate_dewarp) {
-    // The plate's dewarp of this position (plate_image_dewarp.hpp): every labelled point
-    // the plate covered is undistorted, the others are dropped (a polynomial is not to be
-    // trusted beyond its data); the homography check below runs on the undistorted points.
-    std::vector<DetectedPoint> kept;
+    // The plate's dewarp of this position (plate_image_dewarp.hpp); the homography check
+    // below runs on the undistorted points.
+    detail::apply_plate_dewarp(&det, opt.plate_dewarp->dewarp);
     src.clear();
     dst.clear();
-    for (DetectedPoint p : det.points) {
-      const Eigen::Vector2d q(p.u, p.v);
-      const PolynomialDewarp& U = opt.plate_dewarp->dewarp;
-      if (!U.covers(q, 0)) continue;
-      const Eigen::Vector2d u = U.apply(q);
-      p.u = u.x(), p.v = u.y();
+    for (const DetectedPoint& p : det.points) {
       const Eigen::Vector3d& X = board.points.at(p.id);
       src.emplace_back(float(X.x()), float(X.y()));
       dst.emplace_back(float(p.u), float(p.v));
-      kept.push_back(p);
     }
-    det.points = kept;
   }
   // One homography must carry the board onto every labelled point (a planar board, no
   // distortion assumed, or dewarped above): points beyond max_homography_px are dropped.

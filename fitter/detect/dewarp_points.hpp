@@ -1,5 +1,6 @@
-// The dewarp step shared by the wire board's and the bead plate's detection: fit
-// D(H(X)) to a view's labelled points (dewarp.hpp), keep its inliers, undistort them.
+// The dewarp steps shared by the wire board's and the bead plate's detection: fit D(H(X))
+// to a view's labelled points (dewarp.hpp), or apply the dewarp plate's polynomial of the
+// view's position (plate_dewarp.hpp).
 #pragma once
 
 #include <Eigen/Core>
@@ -14,5 +15,9 @@ namespace carm::fit::detail {
 // are cleared.
 bool dewarp_labelled_points(ViewDetection* det, const std::map<int, Eigen::Vector3d>& points,
                             int width, int height, const DewarpOptions& opt);
+
+// det->points undistorted by the plate's dewarp; a point outside the plate's data is
+// dropped (a polynomial is not to be trusted beyond it).
+void apply_plate_dewarp(ViewDetection* det, const PolynomialDewarp& dewarp);
 
 }  // namespace carm::fit::detail
