@@ -1,7 +1,7 @@
 # The phantom: board description (JSON), its dot code, the default paper board, SVG.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(cJSON REQUIRED)
-add_library(carm_board STATIC board.cpp cell_code.cpp)
+add_library(carm_board STATIC board.cpp cell_code.cpp bead_volume.cpp)
 add_library(carm::board ALIAS carm_board)
 target_include_directories(carm_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_board PUBLIC cxx_std_17)

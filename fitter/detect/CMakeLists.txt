@@ -1,8 +1,9 @@
 # Control-point detection: wire crossings, grid topology, dot-code labels.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
-add_library(carm_detect STATIC detect.cpp flatten.cpp crossings.cpp grid.cpp code.cpp dewarp.cpp border.cpp scale.cpp search.cpp)
+add_library(carm_detect STATIC detect.cpp flatten.cpp crossings.cpp grid.cpp code.cpp dewarp.cpp border.cpp scale.cpp search.cpp
+            bead_match3d.cpp)
 add_library(carm::detect ALIAS carm_detect)
 target_include_directories(carm_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_detect PUBLIC cxx_std_17)
-target_link_libraries(carm_detect PUBLIC carm_board carm_dataset carm_imageio opencv_core
+target_link_libraries(carm_detect PUBLIC carm_board carm_dataset carm_geometry carm_imageio opencv_core
                       PRIVATE opencv_imgproc opencv_calib3d)
