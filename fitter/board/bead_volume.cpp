@@ -31,6 +31,10 @@ BeadPhantom default_volume_phantom() {
   BeadPhantom ph;
   ph.name = "carm-volume-18";
   ph.layout = BeadLayout::Volume;
+  // The beads sit in an acrylic block 170 x 170 x 50 mm (Z -28.5 .. 21.5) that holds them all.
+  ph.material.substrate_thickness_mm = 50;
+  ph.material.substrate_width_mm = ph.material.substrate_height_mm = 170;
+  ph.material.substrate_z_mm = -3.5;
   int id = 0;
   for (const Row& r : kRows) {
     Bead b;

@@ -44,6 +44,7 @@ TEST(BeadPhantom3d, DefaultDesignHasAnchorsDepthAndNoOverlaps) {
   for (const Bead& b : ph.beads) anchors += b.anchor, ++sizes[b.diameter_mm];
   EXPECT_EQ(anchors, 2);
   EXPECT_EQ(sizes.size(), 3u) << "anchors told apart by size: 2, 4 and 6 mm";
+  EXPECT_NO_THROW(validate_beads(ph, "default_volume_phantom"));
   // Depth spread: the read-out check needs the smallest principal spread >= 0.1 of the largest.
   Vec3 c = Vec3::Zero();
   for (const Bead& b : ph.beads) c += b.position_mm;
