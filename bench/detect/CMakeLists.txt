@@ -8,3 +8,7 @@ add_custom_target(bench_detect_conditions
   DEPENDS carm-sim carm-xray-sim carm-detect carm-fit carm-board
   USES_TERMINAL
   COMMENT "bench/detect/conditions.py: detection under the conditions of issue 11")
+# The 3-D bead phantom's labelling and its M1 (bench/RESULTS.md, "3-D bead phantoms").
+add_executable(carm-bench-beads3d bench_beads3d.cpp)
+target_include_directories(carm-bench-beads3d PRIVATE ${PROJECT_SOURCE_DIR}/tests/detect)
+target_link_libraries(carm-bench-beads3d PRIVATE carm_detect carm_board carm_sim carm_calib carm_truth carm_xray_sim)

@@ -1,7 +1,7 @@
 # Control-point detection: wire crossings, grid topology, dot-code labels.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 add_library(carm_detect STATIC detect.cpp blobs.cpp flatten.cpp crossings.cpp grid.cpp code.cpp dewarp.cpp border.cpp scale.cpp search.cpp
-            bead_match3d.cpp)
+            bead_match3d.cpp volume_view.cpp)
 add_library(carm::detect ALIAS carm_detect)
 target_include_directories(carm_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_detect PUBLIC cxx_std_17)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "board/beads.hpp"
+#include "detect/bead_match3d.hpp"
 #include "detect/blob.hpp"
 #include "sim/sim.hpp"
 
@@ -22,6 +23,14 @@ struct BeadPerturb {
   bool mirror = false;         // the read-out mirrored in u
   double blur_fwhm_px = 2.0;   // added in quadrature to the projected diameter
 };
+
+// The hint a view of `carm` at `sid` gives the labeller: the acquisition's SID, the
+// detector's pitch and size.
+inline BeadViewHint hint_of(const SimCarm& c, double sid) {
+  BeadViewHint h;
+  h.sid_mm = sid, h.pixel_pitch_mm = c.pixel_pitch_mm, h.width = c.width, h.height = c.height;
+  return h;
+}
 
 // Truth per blob: the bead id, kSpurious or kMerged.
 constexpr int kSpurious = -1, kMerged = -2;

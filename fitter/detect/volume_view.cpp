@@ -1,0 +1,45 @@
+#include "detect/volume_view.hpp"
+
+#include <algorithm>
+
+namespace carm::fit {
+
+BlobOptions volume_blob_options(const BeadPhantom& phantom, const BeadViewHint& hint,
+                                const BlobOptions& given) {
+  BlobOptions o = given;
+  if (!(hint.pixel_pitch_mm > 0) || phantom.beads.empty()) return o;
+  double dmin = 1e300, dmax = 0;
+  for (const Bead& b : phantom.beads) dmin = std::min(dmin, b.diameter_mm), dmax = std::max(dmax, b.diameter_mm);
+  if (o.min_diameter_px == 0) o.min_diameter_px = std::max(2.5, dmin * 1.05 / hint.pixel_pitch_mm / 1.5);
+  if (o.max_diameter_px == 0) o.max_diameter_px = std::max(o.min_diameter_px, 1.5 * dmax * 2.5 / hint.pixel_pitch_mm);
+  return o;
+}
+
+VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& phantom,
+                                       const BeadViewHint& hint, const VolumeViewOptions& opt) {
+  VolumeViewDetection out;
+  out.blobs = detect_blobs(image, volume_blob_options(phantom, hint, opt.blobs));
+  out.match = match_beads_3d(out.blobs.blobs, phantom, hint, opt.match);
+  ViewDetection& v = out.view;
+  v.n_candidates = int(out.blobs.blobs.size());
+  v.wires_dark = out.blobs.dark;
+  if (!out.match.ok) {
+    v.reason = out.match.reason;
+    if (out.blobs.n_overlapping > 0)
+      v.reason += " [" + std::to_string(out.blobs.n_overlapping) + " touching blobs refused by the detector]";
+    return out;
+  }
+  for (const BeadLabel& l : out.match.labels) {
+    DetectedPoint p;
+    p.id = l.bead_id;
+    p.u = out.blobs.blobs[l.blob].u;
+    p.v = out.blobs.blobs[l.blob].v;
+    p.fit_rms_px = out.blobs.blobs[l.blob].quality;
+    v.points.push_back(p);
+  }
+  v.ok = true;
+  v.coverage = double(v.points.size()) / double(phantom.beads.size());
+  return out;
+}
+
+}  // namespace carm::fit

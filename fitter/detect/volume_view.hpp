@@ -1,0 +1,38 @@
+// One X-ray image of a 3-D bead phantom (BeadLayout::Volume) -> labelled bead centres:
+// the blob detector (blobs.hpp) and the labeller from the anchors (bead_match3d.hpp), in
+// the wire board's ViewDetection form so detect_dataset's callers take either.
+// docs/detection.md, "3-D bead phantoms".
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "board/beads.hpp"
+#include "detect/bead_match3d.hpp"
+#include "detect/blobs.hpp"
+#include "detect/detect.hpp"
+
+namespace carm::fit {
+
+struct VolumeViewOptions {
+  BlobOptions blobs;          // diameters 0 = from the phantom and the hint (below)
+  BeadMatch3dOptions match;
+};
+
+struct VolumeViewDetection {
+  ViewDetection view;   // ok, reason, points (id = bead id), n_candidates = blobs, coverage
+  BlobDetection blobs;  // what the blob detector found and refused
+  BeadMatch3d match;    // the labeller's figures (inliers, margin, rms, mirrored)
+};
+
+// The blob diameter range, when not given: every bead between magnification 1.05 (on the
+// detector) and 2.5, at the hint's pitch, with a factor 1.5 either way for blur and
+// perspective; the automatic range when the pitch is unknown (0).
+BlobOptions volume_blob_options(const BeadPhantom& phantom, const BeadViewHint& hint,
+                                const BlobOptions& given);
+
+// image: one grey frame (as detect_blobs). Throws std::invalid_argument for a phantom that
+// is not a volume one, bad options or a bad hint (match_beads_3d's rules).
+VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& phantom,
+                                       const BeadViewHint& hint, const VolumeViewOptions& opt);
+
+}  // namespace carm::fit
