@@ -41,6 +41,17 @@ double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// A refusal's reason with its numbers as N, cut at 70 characters: one row per kind.
+std::string reason_kind(const std::string& reason) {
+  std::string k;
+  for (char c : reason.substr(0, 70)) {
+    const bool digit = c >= '0' && c <= '9';
+    if (!digit) k += c;
+    else if (k.empty() || k.back() != 'N') k += 'N';
+  }
+  return k;
+}
+
 void labels(int n_views) {
   const BeadPhantom ph = default_volume_phantom();
   struct Case {
@@ -84,7 +95,7 @@ void labels(int n_views) {
       with_anchors += v.anchors_in;
       if (!m.ok) {
         ++refused;
-        ++why[m.reason.substr(0, m.reason.find_first_of(":(0123456789"))];
+        ++why[reason_kind(m.reason)];
         continue;
       }
       ++labelled;
@@ -194,7 +205,7 @@ void images(double base) {
     const VolumeViewDetection det = detect_volume_view(img, ph, hint, vo);
     t_detect += now_s() - t0;
     if (!det.view.ok) {
-      ++why[det.view.reason];
+      ++why[reason_kind(det.view.reason)];
       continue;
     }
     ++labelled;

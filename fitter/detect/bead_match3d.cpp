@@ -339,17 +339,37 @@ BeadMatch3d match_beads_3d(const std::vector<Blob>& blobs, const BeadPhantom& ph
     return out;
   }
 
-  // Anchor candidates by size, relative to the median blob (most blobs are small beads).
+  // The image scale (px of blob diameter per mm of bead) by vote: every blob taken for
+  // every anchor, and the median blob taken for a small bead, propose one; a scale's support
+  // is the blobs that fit a small bead at it, plus the anchors some blob fits. (The median
+  // alone fails when clutter outnumbers the beads.) Anchor candidates and the small blobs
+  // that seed hypotheses are those that fit at the best scale.
+  const double small_mm = median(small_d);
+  auto fits = [&](const Blob& b, double scale, double d_mm) {
+    return std::abs(b.diameter_px / (scale * d_mm) - 1) <= opt.size_tolerance;
+  };
   std::vector<double> diam;
   for (const Blob& b : blobs) diam.push_back(b.diameter_px);
-  const double px_per_mm = median(diam) / median(small_d);
+  std::vector<double> scales = {median(diam) / small_mm};
+  for (const Blob& b : blobs)
+    for (int a : anchors) scales.push_back(b.diameter_px / phantom.beads[a].diameter_mm);
+  double px_per_mm = scales[0];
+  int best_support = -1;
+  for (double sc : scales) {
+    int support = 0;
+    for (const Blob& b : blobs) support += fits(b, sc, small_mm);
+    for (int a : anchors)
+      support += std::any_of(blobs.begin(), blobs.end(),
+                             [&](const Blob& b) { return fits(b, sc, phantom.beads[a].diameter_mm); });
+    if (support > best_support) best_support = support, px_per_mm = sc;
+  }
   std::vector<std::vector<int>> cand(anchors.size());
-  std::vector<bool> anchor_blob(blobs.size(), false);
-  for (std::size_t a = 0; a < anchors.size(); ++a) {
-    const double want = px_per_mm * phantom.beads[anchors[a]].diameter_mm;
-    for (std::size_t j = 0; j < blobs.size(); ++j)
-      if (std::abs(blobs[j].diameter_px / want - 1) <= opt.size_tolerance)
+  std::vector<bool> anchor_blob(blobs.size(), false), seed_blob(blobs.size(), false);
+  for (std::size_t j = 0; j < blobs.size(); ++j) {
+    for (std::size_t a = 0; a < anchors.size(); ++a)
+      if (fits(blobs[j], px_per_mm, phantom.beads[anchors[a]].diameter_mm))
         cand[a].push_back(int(j)), anchor_blob[j] = true;
+    seed_blob[j] = !anchor_blob[j] && fits(blobs[j], px_per_mm, small_mm);
   }
 
   Camera nominal;
@@ -371,7 +391,7 @@ BeadMatch3d match_beads_3d(const std::vector<Blob>& blobs, const BeadPhantom& ph
           for (int jb : cand[b]) {
             if (ja == jb) continue;
             for (std::size_t js = 0; js < blobs.size(); ++js) {
-              if (anchor_blob[js]) continue;
+              if (!seed_blob[js]) continue;
               for (std::size_t k = 0; k < phantom.beads.size(); ++k) {
                 if (phantom.beads[k].anchor) continue;
                 const Vec3 X[3] = {phantom.beads[anchors[a]].position_mm,
