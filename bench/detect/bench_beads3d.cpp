@@ -195,9 +195,10 @@ void images(double base) {
   int labelled = 0, wrong = 0, n_points = 0;
   double sum_u = 0, sum_v = 0, ss = 0, worst_bias = 0, t_render = 0, t_detect = 0;
   std::map<std::string, int> why;
+  std::uint64_t seed = 1000;
   for (const Orientation& o : paper_grid()) {
     const Mat34 P = carm.P(o.alpha_deg, o.beta_deg, sid);
-    xo.seed = std::uint64_t(1000 + labelled + int(why.size()) * 100);
+    xo.seed = seed++;
     double t0 = now_s();
     const cv::Mat img = render_beads(ph, P, xo);
     t_render += now_s() - t0;

@@ -17,9 +17,23 @@ BlobOptions volume_blob_options(const BeadPhantom& phantom, const BeadViewHint& 
 
 VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& phantom,
                                        const BeadViewHint& hint, const VolumeViewOptions& opt) {
+  // Auto polarity is decided by the labels, not by the blob counts: with 18 beads, the
+  // wrong polarity's noise specks can outnumber them. Dark (raw X-ray) first; bright only
+  // when dark labels nothing.
   VolumeViewDetection out;
-  out.blobs = detect_blobs(image, volume_blob_options(phantom, hint, opt.blobs));
-  out.match = match_beads_3d(out.blobs.blobs, phantom, hint, opt.match);
+  BlobOptions bo = volume_blob_options(phantom, hint, opt.blobs);
+  const bool both = bo.polarity == BlobPolarity::Auto;
+  for (BlobPolarity pol : {BlobPolarity::Dark, BlobPolarity::Bright}) {
+    if (!both && pol != bo.polarity) continue;
+    BlobOptions o = bo;
+    o.polarity = pol;
+    VolumeViewDetection d;
+    d.blobs = detect_blobs(image, o);
+    d.match = match_beads_3d(d.blobs.blobs, phantom, hint, opt.match);
+    const bool first = pol == BlobPolarity::Dark || !both;
+    if (first || d.match.ok) out = std::move(d);
+    if (out.match.ok) break;
+  }
   ViewDetection& v = out.view;
   v.n_candidates = int(out.blobs.blobs.size());
   v.wires_dark = out.blobs.dark;

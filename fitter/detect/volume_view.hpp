@@ -14,7 +14,9 @@
 namespace carm::fit {
 
 struct VolumeViewOptions {
-  BlobOptions blobs;          // diameters 0 = from the phantom and the hint (below)
+  // Diameters 0 = from the phantom and the hint (below). Polarity Auto: dark beads first,
+  // bright when dark labels nothing (decided by the labels, not by the blob counts).
+  BlobOptions blobs;
   BeadMatch3dOptions match;
 };
 
