@@ -134,7 +134,7 @@ double fit_m1(const char* name, const Dataset& d, const SimCarm& carm, double ba
   if (base > 0) std::printf("  ratio %.3f", s.mean_px / base);
   std::printf("\n");
   for (const std::string& n : r.notes)
-    if (n.rfind("read-out", 0) == 0) std::printf("    %s\n", n.c_str());
+    if (n.rfind("init: read-out", 0) == 0) std::printf("    %s\n", n.c_str());
   return s.mean_px;
 }
 
@@ -180,6 +180,31 @@ double m1() {
               labelled.views.size(), refused, wrong);
   const double base = fit_m1("M1, true ids (baseline)", truth_ids, carm, 0);
   fit_m1("M1, match_beads_3d labels", labelled, carm, base);
+  // The same views read out mirrored: labelled (and flagged), and the fit's read-out check
+  // must refuse them (fitter/init/readout_checks.hpp).
+  Dataset mirrored = empty_dataset(carm, ph);
+  int flagged = 0;
+  pp.mirror = true;
+  for (const Orientation& o : paper_grid()) {
+    const BeadView v = synth_bead_view(carm, o.alpha_deg, o.beta_deg, sid, ph, pp, rng);
+    const BeadMatch3d m = match_beads_3d(v.blobs, ph, hint_of(carm, sid));
+    if (!m.ok) continue;
+    flagged += m.mirrored;
+    DatasetView dv;
+    dv.alpha_deg = o.alpha_deg, dv.beta_deg = o.beta_deg, dv.sid_mm = sid;
+    for (const BeadLabel& l : m.labels) dv.points.push_back({l.bead_id, v.blobs[l.blob].u, v.blobs[l.blob].v});
+    mirrored.views.push_back(dv);
+  }
+  std::printf("mirrored read-out: %zu of 56 views labelled, %d flagged mirrored; carm M1: ",
+              mirrored.views.size(), flagged);
+  try {
+    FitOptions fo;
+    fo.kind = ModelKind::M1;
+    calibrate(mirrored, fo);
+    std::printf("fitted (NOT refused)\n");
+  } catch (const std::exception& e) {
+    std::printf("refused: %.160s...\n", e.what());
+  }
   std::printf("\n");
   return base;
 }
