@@ -21,6 +21,7 @@
 #include "detect/flatten.hpp"
 #include "detect/grid.hpp"
 #include "detect/search.hpp"
+#include "detect/volume_view.hpp"
 #include "imageio/imageio.hpp"
 
 namespace carm::fit {
@@ -33,6 +34,7 @@ void DetectOptions::validate() const {
   if (!(max_homography_px > 0)) bad("max_homography_px must be > 0");
   if (min_points < 4) bad("min_points must be >= 4");
   if (jobs < 0 || jobs > kMaxJobs) bad("jobs must be 0 (one per core) or 1..256");
+  if (!(pixel_pitch_mm >= 0 && pixel_pitch_mm <= 2)) bad("pixel_pitch_mm must be 0 (none) or up to 2 mm");
 }
 
 using namespace detail;
@@ -374,7 +376,11 @@ FileDetections read_and_detect(const std::string& path, const Phantom& phantom,
     if (opt.auto_polarity &&
         (r.meta.photometric == "MONOCHROME1" || r.meta.photometric == "MONOCHROME2"))
       o.polarity_from_image = false;
-    for (const cv::Mat& frame : frames) r.frames.push_back(detect_phantom_view(frame, phantom, o));
+    const BeadPhantom* beads = std::get_if<BeadPhantom>(&phantom);
+    const bool volume = beads && beads->layout == BeadLayout::Volume;
+    for (const cv::Mat& frame : frames)
+      r.frames.push_back(volume ? detect_volume_frame(frame, *beads, o, r.meta)
+                                : detect_phantom_view(frame, phantom, o));
   } catch (...) {
     r.error = std::current_exception();
   }
@@ -460,9 +466,11 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& ph
                        std::vector<ViewDetection>* detections) {
   opt.validate();
   const BeadPhantom* beads = std::get_if<BeadPhantom>(&phantom);
-  if (beads && beads->layout == BeadLayout::Volume)
-    throw std::invalid_argument(beads->name + ": a 3-D bead phantom; this build detects wire "
-                                "boards and bead plates only");
+  const bool volume = beads && beads->layout == BeadLayout::Volume;
+  if (volume && opt.dewarp)
+    throw std::invalid_argument(beads->name + ": --dewarp fits one homography to a view's "
+                                "points, which a 3-D bead phantom's do not follow; give "
+                                "points that are already undistorted, or leave --dewarp out");
   {
     // Every file's geometry judged from its header first: one message for the run.
     std::vector<GeometryOverride> ov(geometry.size());
@@ -529,7 +537,9 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& ph
       ViewDetection& det = file.frames[fr];
       if (detections) detections->push_back(det);
       if (!det.ok) {
-        const std::string msg = name + (beads ? ": no usable plate: " : ": no usable board: ") + det.reason;
+        const std::string msg =
+            name + (volume ? ": no usable 3-D phantom view: " : beads ? ": no usable plate: " : ": no usable board: ") +
+            det.reason;
         d.warnings.push_back(msg);
         say("[" + std::to_string(i + 1) + "/" + std::to_string(images.size()) + "] " + msg);
         continue;
@@ -546,9 +556,10 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& ph
       char buf[256];
       if (beads)
         std::snprintf(buf, sizeof buf,
-                      "[%zu/%zu] %s: %zu beads, centre sigma %.3f px, homography rms %.3f px, "
+                      "[%zu/%zu] %s: %zu beads, centre sigma %.3f px, %s rms %.3f px, "
                       "coverage %.0f%%, bead %.1f px (beads %s)",
                       i + 1, images.size(), name.c_str(), det.points.size(), det.local_fit_rms_px,
+                      volume ? "camera refit" : "homography",
                       det.homography_rms_px, 100 * det.coverage, det.wire_diameter_px,
                       det.wires_dark ? "dark" : "bright");
       else

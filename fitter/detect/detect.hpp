@@ -39,6 +39,10 @@ struct DetectOptions {
   // Threads detect_dataset detects the files on (0 = one per core, resolve_jobs); the
   // dataset is the same whatever the count.
   int jobs = 0;
+  // 3-D bead phantoms: the detector's pixel pitch (mm) for files that do not give one
+  // (a PNG; a DICOM file without (0018,1164)); 0 = none. The labeller needs it with the SID
+  // for its nominal camera (volume_view.hpp).
+  double pixel_pitch_mm = 0;
   // Throws std::invalid_argument naming the bad option.
   void validate() const;
 };
@@ -97,8 +101,10 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Board& boar
                        const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
                        void (*progress)(const std::string& line, void* user), void* user,
                        std::vector<ViewDetection>* detections);
-// The same for a phantom of either kind (read_phantom). A 3-D bead phantom (layout
-// "volume") is refused: its labelling is fitter/detect/bead_match3d's, not this one's.
+// The same for a phantom of any kind (read_phantom): a wire board, a bead plate, or a 3-D
+// bead phantom (layout "volume": detect_volume_frame, volume_view.hpp; needs each view's
+// SID and the pixel pitch, from the file or DetectOptions::pixel_pitch_mm; --dewarp is
+// refused for it, the dewarp being a homography fit).
 Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& phantom,
                        const DetectOptions& opt, const std::vector<DetectGeometry>& geometry,
                        void (*progress)(const std::string& line, void* user), void* user,

@@ -43,17 +43,49 @@ VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& 
       v.reason += " [" + std::to_string(out.blobs.n_overlapping) + " touching blobs refused by the detector]";
     return out;
   }
+  std::vector<double> fwhm;
+  double sigma = 0;
   for (const BeadLabel& l : out.match.labels) {
+    const Blob& b = out.blobs.blobs[l.blob];
     DetectedPoint p;
     p.id = l.bead_id;
-    p.u = out.blobs.blobs[l.blob].u;
-    p.v = out.blobs.blobs[l.blob].v;
-    p.fit_rms_px = out.blobs.blobs[l.blob].quality;
+    p.u = b.u, p.v = b.v;
+    p.fit_rms_px = b.quality;
     v.points.push_back(p);
+    sigma += b.quality / double(out.match.labels.size());
+    fwhm.push_back(b.diameter_px);
   }
+  std::nth_element(fwhm.begin(), fwhm.begin() + fwhm.size() / 2, fwhm.end());
   v.ok = true;
+  v.local_fit_rms_px = sigma;
+  v.homography_rms_px = out.match.rms_px;
+  v.wire_diameter_px = fwhm[fwhm.size() / 2];
   v.coverage = double(v.points.size()) / double(phantom.beads.size());
   return out;
+}
+
+ViewDetection detect_volume_frame(const cv::Mat& frame, const BeadPhantom& phantom,
+                                  const DetectOptions& opt, const ImageMeta& meta) {
+  ViewDetection v;
+  BeadViewHint hint;
+  hint.sid_mm = meta.sid_mm;
+  hint.pixel_pitch_mm = meta.has_spacing ? meta.pixel_spacing_mm : opt.pixel_pitch_mm;
+  hint.width = frame.cols, hint.height = frame.rows;
+  if (!(hint.sid_mm > 0)) {
+    v.reason = "no SID: a 3-D phantom's labeller needs the view's SID (DICOM (0018,1110), --sid or --angles-from)";
+    return v;
+  }
+  if (!(hint.pixel_pitch_mm > 0)) {
+    v.reason = "no pixel pitch: a 3-D phantom's labeller needs it with the SID (DICOM (0018,1164), "
+               "or --angles-from a dataset with pixel_spacing_mm)";
+    return v;
+  }
+  VolumeViewOptions vo;
+  // The wire options mean the same here: the beads attenuate.
+  vo.blobs.polarity = opt.polarity_from_image ? BlobPolarity::Auto
+                      : opt.wires_dark        ? BlobPolarity::Dark
+                                              : BlobPolarity::Bright;
+  return detect_volume_view(frame, phantom, hint, vo).view;
 }
 
 }  // namespace carm::fit

@@ -10,6 +10,7 @@
 #include "detect/bead_match3d.hpp"
 #include "detect/blobs.hpp"
 #include "detect/detect.hpp"
+#include "imageio/imageio.hpp"
 
 namespace carm::fit {
 
@@ -33,8 +34,18 @@ BlobOptions volume_blob_options(const BeadPhantom& phantom, const BeadViewHint& 
                                 const BlobOptions& given);
 
 // image: one grey frame (as detect_blobs). Throws std::invalid_argument for a phantom that
-// is not a volume one, bad options or a bad hint (match_beads_3d's rules).
+// is not a volume one, bad options or a bad hint (match_beads_3d's rules). In `view`,
+// local_fit_rms_px is the labelled blobs' mean centre sigma, homography_rms_px the
+// labeller's camera refit rms (a 3-D phantom follows no homography), wire_diameter_px the
+// median labelled blob's FWHM.
 VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& phantom,
                                        const BeadViewHint& hint, const VolumeViewOptions& opt);
+
+// detect_dataset's frame of a 3-D phantom: the hint from the file's header (the SID, after
+// any override; the pitch, else opt.pixel_pitch_mm; the frame's size), the polarity from
+// the wire options (a DICOM photometric tag decides, else dark first), the view refused
+// with the reason when the SID or the pitch is unknown.
+ViewDetection detect_volume_frame(const cv::Mat& frame, const BeadPhantom& phantom,
+                                  const DetectOptions& opt, const ImageMeta& meta);
 
 }  // namespace carm::fit

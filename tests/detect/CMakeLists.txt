@@ -48,3 +48,4 @@ add_test(NAME detect_cli_plate COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_plat
 add_executable(volume_view_test volume_view_test.cpp)
 target_link_libraries(volume_view_test PRIVATE carm_detect carm_board carm_sim carm_xray_sim opencv_imgproc GTest::gtest_main)
 gtest_discover_tests(volume_view_test DISCOVERY_TIMEOUT 30)
+add_test(NAME detect_cli_volume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_volume_test.sh $<TARGET_FILE_DIR:carm-detect>)

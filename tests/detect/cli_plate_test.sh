@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A bead plate end to end, as a wire board: carm-board --plate -> carm-xray-sim --board ->
 # carm-detect --phantom, the detected centres against the renderer's true projections; a
-# symmetric plate, a display-inverted one, and the refusals (a 3-D phantom, --wire-mm).
+# symmetric plate, a display-inverted one, and the refusals (the plate's images read as a
+# 3-D phantom, --wire-mm).
 set -euo pipefail
 bin="$1"
 tmp="$(mktemp -d)"
@@ -15,28 +16,14 @@ out="$("$bin/carm-detect" "$tmp/sim" --phantom "$tmp/plate.json" --angles-from "
 echo "$out"
 grep -q "view_000.png: 25 beads" <<<"$out" || { echo "FAIL: view 0 not labelled with 25 beads"; exit 1; }
 # Every detected bead within 0.2 px of its true projection (same id), every view kept.
-python3 - "$tmp/sim/dataset.json" "$tmp/det.json" <<'PY'
-import json, math, sys
-truth, det = (json.load(open(p)) for p in sys.argv[1:3])
-def points(v):
-    return {p[0]: (p[1], p[2]) for p in v["points"]} if v["points"] and isinstance(v["points"][0], list) \
-        else {p["id"]: (p["u"], p["v"]) for p in v["points"]}
-assert len(det["views"]) == 3, "expected 3 views, got %d" % len(det["views"])
-worst = 0
-for t, d in zip(truth["views"], det["views"]):
-    tp, dp = points(t), points(d)
-    assert len(dp) == 25, "a view has %d beads" % len(dp)
-    for i, (u, v) in dp.items():
-        worst = max(worst, math.hypot(u - tp[i][0], v - tp[i][1]))
-print("worst bead %.3f px from its true projection" % worst)
-assert worst < 0.2, "a bead %.3f px off: wrong label or bad centre" % worst
-PY
+python3 "$(dirname "$0")/points_near_truth.py" "$tmp/sim/dataset.json" "$tmp/det.json" 3 25 0.2
 # The symmetric plate, display-inverted (bright beads), labelled from its hint.
 "$bin/carm-xray-sim" -o "$tmp/sym" --board "$tmp/sym.json" --views 0:0 --invert --supersample 2 >/dev/null
 out="$("$bin/carm-detect" "$tmp/sym" --phantom "$tmp/sym.json" --angles-from "$tmp/sym/dataset.json" \
         -o "$tmp/sym.det.json" 2>&1)"
 grep -q "view_000.png: 25 beads.*(beads bright)" <<<"$out" || { echo "FAIL: inverted symmetric plate: $out"; exit 1; }
-# A 3-D bead phantom is refused by name (its labelling is not in this detector), exit 1.
+# The plate's images against a 3-D phantom made from it (no beads at its depths): every
+# view refused by name as a 3-D phantom view, exit 1, nothing written.
 python3 - "$tmp/plate.json" "$tmp/vol.json" <<'PY'
 import json, sys
 p = json.load(open(sys.argv[1]))
@@ -47,9 +34,9 @@ json.dump(p, open(sys.argv[2], "w"))
 PY
 if "$bin/carm-detect" "$tmp/sim" --phantom "$tmp/vol.json" --angles-from "$tmp/sim/dataset.json" \
      -o "$tmp/vol.det.json" 2>"$tmp/err"; then
-  echo "FAIL: a 3-D phantom was detected as a plate"; exit 1
+  echo "FAIL: the plate's images labelled as a 3-D phantom"; exit 1
 fi
-grep -q "a 3-D bead phantom" "$tmp/err" || { cat "$tmp/err"; echo "FAIL: no reason given"; exit 1; }
+grep -q "no usable 3-D phantom view" "$tmp/err" || { cat "$tmp/err"; echo "FAIL: no reason given"; exit 1; }
 [ ! -e "$tmp/vol.det.json" ] || { echo "FAIL: output written on refusal"; exit 1; }
 # --wire-mm means nothing for beads: a usage error, exit 2.
 set +e

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "board/bead_volume.hpp"
 #include "board/beads.hpp"
 #include "board/board.hpp"
 #include "util/output_set.hpp"
@@ -16,13 +17,15 @@ void usage() {
   std::puts(
       "usage: carm-board [--in BOARD.json] [--json OUT.json] [--svg OUT.svg]\n"
       "       carm-board --plate symmetric|marker --json OUT.json\n"
+      "       carm-board --volume --json OUT.json\n"
       "  Without --in, uses the default board (docs/board.md: 266 mm, 27 x 27 wire\n"
       "  crossings at 10 mm, 1 mm wires, a 3 mm centre dot, 1 mm code dots).\n"
       "  --json writes the board file, --svg its drawing (1 unit = 1 mm); both appear\n"
       "  together or not at all, and neither may replace --in (docs/usage.md, Outputs).\n"
       "  --plate writes a built-in bead plate instead (docs/board.md, Bead phantoms: 25\n"
       "  steel spheres of 3 mm, 5 x 5 at 20 mm on acrylic; symmetric, labelled from a hint,\n"
-      "  or with a 5 mm marker sphere); it has no drawing.\n"
+      "  or with a 5 mm marker sphere); it has no drawing. --volume writes the default 3-D\n"
+      "  bead phantom (18 steel beads, anchors of 6 and 4 mm, in an acrylic block).\n"
       "Exit status: 0 written, 1 bad board file or a failed write, 2 usage or a refused\n"
       "output path.");
 }
@@ -31,6 +34,7 @@ void usage() {
 
 int main(int argc, char** argv) {
   std::string in, json, svg, plate;
+  bool volume = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](std::string* out) {
@@ -48,6 +52,8 @@ int main(int argc, char** argv) {
       value(&svg);
     else if (a == "--plate")
       value(&plate);
+    else if (a == "--volume")
+      volume = true;
     else if (a == "-h" || a == "--help") {
       usage();
       return 0;
@@ -66,6 +72,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "carm-board: --plate: expected symmetric or marker, got \"%s\"\nNothing was written.\n", plate.c_str());
     return 2;
   }
+  if (volume && !plate.empty()) {
+    std::fprintf(stderr, "carm-board: --volume and --plate: give one\nNothing was written.\n");
+    return 2;
+  }
+  if (volume) plate = "volume";
   if (!plate.empty() && (!in.empty() || !svg.empty() || json.empty())) {
     std::fprintf(stderr, "carm-board: --plate goes with --json only (a bead plate has no --in and no drawing)\nNothing was written.\n");
     return 2;
@@ -73,7 +84,7 @@ int main(int argc, char** argv) {
   OutputSet out("carm-board");
   try {
     if (!plate.empty()) {
-      const BeadPhantom p = builtin_sphere_plate(plate == "marker");
+      const BeadPhantom p = volume ? default_volume_phantom() : builtin_sphere_plate(plate == "marker");
       out.output(json, "the new bead phantom file", "--json");
       out.lock();
       validate_beads(p, json);

@@ -33,8 +33,8 @@ const std::string kUsage = std::string(
     "frame of a multi-frame DICOM is one view) and writes a dataset. The dataset and the\n"
     "overlays appear together or not at all, and none may replace an input (docs/usage.md).\n"
     "  -o, --out FILE       the dataset to write (required)\n"
-    "  --phantom FILE       board JSON, or a bead plate (carm-beads; default: the default\n"
-    "                       board, docs/board.md)\n"
+    "  --phantom FILE       board JSON, or a bead plate or 3-D bead phantom (carm-beads;\n"
+    "                       default: the default board, docs/board.md)\n"
     "  --alpha DEG, --beta DEG, --sid MM\n"
     "                       angles/SID for files that lack the DICOM tags (all such files)\n"
     "  --angles-from FILE   take each image's angles/SID from the view of this dataset whose\n"
@@ -174,6 +174,8 @@ int main(int argc, char** argv) {
                            " names this image; cannot take its angles");
       }
     }
+    // A 3-D bead phantom's labeller needs the pitch of files that do not carry it (PNG).
+    if (!angles_from.empty() && opt.pixel_pitch_mm == 0) opt.pixel_pitch_mm = ref.pixel_spacing_mm;
     std::vector<ViewDetection> dets;
     Dataset d = detect_dataset(files, board, opt, geos, print_line, nullptr, &dets);
     if (!angles_from.empty() && d.pixel_spacing_mm == 0)
