@@ -1,9 +1,9 @@
 // Labelling the blobs of one view of a 3-D bead phantom (BeadLayout::Volume) with bead ids,
 // by model-based matching from the anchor beads (docs/detection.md, "3-D bead phantoms").
 //
-// 1. The anchors are found by size: a blob is a candidate for an anchor when its diameter,
-//    over the median blob's, is the anchor's diameter over the small beads' within
-//    `size_tolerance`.
+// 1. The anchors are found by size: the image scale (px of blob per mm of bead) is voted
+//    for by every blob taken for every anchor; a blob is an anchor's candidate when its
+//    diameter is that anchor's at the scale most blobs fit, within `size_tolerance`.
 // 2. Hypotheses: the nominal camera of the view (f = SID / pitch, principal point at the
 //    image centre, square pixels) and P3P on the two anchors plus one small bead, over every
 //    (small blob, small bead) pair; each pose scored by the predicted projections of every
@@ -14,7 +14,7 @@
 //    a 9-parameter refit (pose, f, principal point), the gate shrunk to `gate_px`, repeated.
 // 4. Never a wrong label. Refused, with one line saying why: no anchor pair; no hypothesis
 //    with `min_labels` beads; the runner-up labelling (another bead-to-blob assignment)
-//    within `min_margin` inliers of the best; a refit rms above `max_rms_px`. A bead whose
+//    within `min_margin` (or 20 %) inliers of the best; a refit rms above `max_rms_px`. A bead whose
 //    prediction comes near another bead's, whose blob has a second blob near it, or whose
 //    blob is too large for one bead (a merged pair), or whose blob lies off the refit's
 //    prediction by 4.5 robust sigmas (and `outlier_floor_px`) is left unlabelled
