@@ -254,7 +254,9 @@ TEST(BeadMatch3d, TooFewBeadsOrNoAnchorsAreRefusedWithAReason) {
   // A wrong SID (by a factor 1.6): a phantom this small against its distance lets depth
   // trade against f, so the view may still be labelled; if it is, every label is right.
   m = match_beads_3d(full.blobs, ph, hint_of(carm, 1600));
-  if (m.ok) EXPECT_EQ(wrong_labels(m, full), 0);
+  if (m.ok) {
+    EXPECT_EQ(wrong_labels(m, full), 0);
+  }
   // Bad options and phantoms are errors, not refusals.
   BeadMatch3dOptions bad;
   bad.gate_px = -1;
