@@ -24,3 +24,7 @@ add_custom_target(bench_plate_dewarp_m1
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plate_dewarp_m1.sh $<TARGET_FILE_DIR:carm-detect> ${CMAKE_BINARY_DIR}/bench_plate_dewarp_m1
   DEPENDS carm-xray-sim carm-detect carm-fit
   USES_TERMINAL)
+# The 3-D bead phantom's labelling and its M1 (bench/RESULTS.md, "3-D bead phantoms").
+add_executable(carm-bench-beads3d bench_beads3d.cpp)
+target_include_directories(carm-bench-beads3d PRIVATE ${PROJECT_SOURCE_DIR}/tests/detect)
+target_link_libraries(carm-bench-beads3d PRIVATE carm_detect carm_board carm_sim carm_calib carm_truth carm_xray_sim)
