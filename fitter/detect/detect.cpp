@@ -511,9 +511,12 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& ph
   const BeadPhantom* beads = std::get_if<BeadPhantom>(&phantom);
   const bool volume = beads && beads->layout == BeadLayout::Volume;
   if (volume && opt.dewarp)
-    throw std::invalid_argument(beads->name + ": --dewarp fits one homography to a view's "
-                                "points, which a 3-D bead phantom's do not follow; give "
-                                "points that are already undistorted, or leave --dewarp out");
+    throw std::invalid_argument(beads->name +
+                                ": --dewarp fits one homography to a view's "
+                                "points, which a 3-D bead phantom's do not follow; behind an "
+                                "intensifier use a dewarp plate (--dewarp-plate FILE "
+                                "--dewarp-images DIR), give points that are already "
+                                "undistorted, or leave --dewarp out");
   {
     // Every file's geometry judged from its header first: one message for the run.
     std::vector<GeometryOverride> ov(geometry.size());

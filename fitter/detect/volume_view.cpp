@@ -29,6 +29,17 @@ VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& 
     o.polarity = pol;
     VolumeViewDetection d;
     d.blobs = detect_blobs(image, o);
+    if (opt.dewarp) {
+      std::vector<Blob> kept;
+      for (Blob b : d.blobs.blobs) {
+        const Eigen::Vector2d q(b.u, b.v);
+        if (!opt.dewarp->covers(q, 0)) continue;
+        const Eigen::Vector2d u = opt.dewarp->apply(q);
+        b.u = u.x(), b.v = u.y();
+        kept.push_back(b);
+      }
+      d.blobs.blobs = kept;
+    }
     d.match = match_beads_3d(d.blobs.blobs, phantom, hint, opt.match);
     const bool first = pol == BlobPolarity::Dark || !both;
     if (first || d.match.ok) out = std::move(d);
@@ -81,6 +92,14 @@ ViewDetection detect_volume_frame(const cv::Mat& frame, const BeadPhantom& phant
     return v;
   }
   VolumeViewOptions vo;
+  if (opt.plate_dewarp) {
+    if (!opt.plate_dewarp->ok) {
+      v.reason =
+          "the dewarp plate's image of this position was refused: " + opt.plate_dewarp->reason;
+      return v;
+    }
+    vo.dewarp = &opt.plate_dewarp->dewarp;
+  }
   // The wire options mean the same here: the beads attenuate.
   vo.blobs.polarity = opt.polarity_from_image ? BlobPolarity::Auto
                       : opt.wires_dark        ? BlobPolarity::Dark

@@ -19,6 +19,10 @@ struct VolumeViewOptions {
   // bright when dark labels nothing (decided by the labels, not by the blob counts).
   BlobOptions blobs;
   BeadMatch3dOptions match;
+  // The dewarp plate's polynomial of this position (not owned), or none: the blob centres
+  // are undistorted before the labeller fits its pinhole camera; blobs outside the plate's
+  // data are left out.
+  const PolynomialDewarp* dewarp = nullptr;
 };
 
 struct VolumeViewDetection {

@@ -32,6 +32,24 @@ for v in json.load(open(sys.argv[2]))["views"]:
     if len(e) < 100 or mean > 0.1 or max(e) > 0.6:
         sys.exit("FAIL: dewarped points off the truth")
 PY
+# The bead phantoms behind the same intensifier: the plate dewarp undistorts the sphere
+# plate's labelled beads and the 3-D phantom's blobs before its camera fit (1024 px: the
+# 3-D phantom's block fills the field).
+here="$(cd "$(dirname "$0")" && pwd)"
+"$bin/carm-board" --plate marker --json "$tmp/sphere_plate.json" >/dev/null
+"$bin/carm-board" --volume --json "$tmp/volume.json" >/dev/null
+for phantom in sphere_plate volume; do
+  "$bin/carm-xray-sim" -o "$tmp/$phantom" --board "$tmp/$phantom.json" --views 30:20 \
+    --supersample 1 --intensifier-high-order --plate-images >/dev/null
+  "$bin/carm-detect" "$tmp/$phantom/view_000.png" --phantom "$tmp/$phantom.json" \
+    --angles-from "$tmp/$phantom/dataset.json" --dewarp-plate "$tmp/$phantom/plate.json" \
+    --dewarp-images "$tmp/$phantom/plates" -o "$tmp/${phantom}_det.json" >/dev/null
+  # Undistorted beads within 0.25 px of their true projections (without the dewarp they
+  # are 1-6 px off); at least 15 of the plate's 25 and 12 of the volume's 18.
+  min=15; [ $phantom = volume ] && min=12
+  python3 "$here/points_near_truth.py" "$tmp/$phantom/dataset.json" "$tmp/${phantom}_det.json" \
+    1 $min 0.25 || { echo "FAIL: $phantom behind the intensifier"; exit 1; }
+done
 # Paired by tags when the names differ: DICOM plate images carry alpha/beta/SID.
 "$bin/carm-xray-sim" -o "$tmp/dcm" --views 0:0 --size 512 --supersample 1 --dicom \
   --intensifier-high-order >/dev/null
