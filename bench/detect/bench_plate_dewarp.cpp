@@ -8,6 +8,7 @@
 // 5-term dewarp and for no dewarp (the 5-term model's undistorted frame is a homography
 // of the plate, and "one homography" is the figure). Prints a table; not a test.
 //   build/bin/carm_bench_plate_dewarp [--views N] [--photons P]
+#include <array>
 #include <Eigen/Dense>
 #include <chrono>
 #include <cmath>
@@ -59,6 +60,7 @@ struct Row {
   double alpha, beta;
   int holes = 0, blobs = 0, labelled = 0, wrong = 0, degree = 0, outliers = 0;
   double blob_rms = 0, blob_rms_inliers = 0, cv = 0;
+  double blob_bias = 0;  // |mean error vector| of the matched blob centres against truth
   double plate_none = 0, plate_five = 0, plate_poly = 0;  // rms at the plate points
   double held_none = 0, held_five = 0, held_poly = 0;     // rms at held-out points
   double ms_render = 0, ms_blobs = 0, ms_label = 0, ms_fit = 0;
@@ -93,6 +95,7 @@ Row run_view(double alpha, double beta, double photons, std::uint64_t seed) {
   // Each blob's true hole: the nearest true image position (holes are 15 px apart).
   std::vector<int> match(centres.size(), -1);
   double ss = 0;
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
   int nm = 0;
   for (size_t k = 0; k < centres.size(); ++k) {
     double best = 3.0;
@@ -100,9 +103,10 @@ Row run_view(double alpha, double beta, double photons, std::uint64_t seed) {
       const double d = (truth[t].image_px - centres[k]).norm();
       if (d < best) best = d, match[k] = int(t);
     }
-    if (match[k] >= 0) ss += best * best, ++nm;
+    if (match[k] >= 0) ss += best * best, sum += centres[k] - truth[size_t(match[k])].image_px, ++nm;
   }
   r.blob_rms = nm ? std::sqrt(ss / nm) : 0;
+  r.blob_bias = nm ? sum.norm() / nm : 0;
   t0 = std::chrono::steady_clock::now();
   const LatticeLabels L = label_lattice(centres, plate.lattice);
   r.ms_label = ms_since(t0);
@@ -191,17 +195,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const double views[][2] = {{0, 0}, {30, 20}, {-40, -25}, {60, -10}, {-15, 35},
-                             {90, 0}, {-90, 10}, {45, 30}, {-60, -35}, {10, -30}};
-  n_views = std::max(1, std::min(n_views, 10));
+  // The first ten by hand (the lock-like +-90 among them), then a grid: alpha -75..75 by 15
+  // crossed with beta -30, -10, 10, 30 (44 more), for the issue's >= 50 views.
+  std::vector<std::array<double, 2>> views = {{0, 0},   {30, 20}, {-40, -25}, {60, -10},
+                                              {-15, 35}, {90, 0},  {-90, 10},  {45, 30},
+                                              {-60, -35}, {10, -30}};
+  for (double b : {-30.0, -10.0, 10.0, 30.0})
+    for (double a = -75; a <= 75; a += 15) views.push_back({a, b});
+  n_views = std::max(1, std::min(n_views, int(views.size())));
   std::printf("dewarp plate: hexagonal, 6.2 mm pitch (15.5 px), 3 mm holes, 1024 x 1024, %g photons,"
               " realistic intensifier (xray_sim.hpp)\n\n", photons);
   std::printf("| view (a, b) | holes / blobs / labelled / wrong / outliers | blob rms px: all / inliers | degree | CV px |"
               " plate pts: none / 5-term / plate px | held-out: none / 5-term / plate px |"
               " ms render / blobs / label / fit |\n");
   std::printf("| --- | --- | --- | --- | --- | --- | --- | --- |\n");
-  double worst_plate = 0, worst_held = 0;
-  int wrong = 0;
+  double worst_plate = 0, worst_held = 0, worst_bias = 0, worst_blob_rms = 0;
+  int wrong = 0, refused = 0;
   for (int v = 0; v < n_views; ++v) {
     const Row r = run_view(views[v][0], views[v][1], photons, 100 + v);
     if (!r.refused.empty()) std::printf("(view %g, %g: %s)\n", r.alpha, r.beta, r.refused.c_str());
@@ -214,8 +223,14 @@ int main(int argc, char** argv) {
     worst_plate = std::max(worst_plate, r.plate_poly);
     worst_held = std::max(worst_held, r.held_poly);
     wrong += r.wrong;
+    refused += !r.refused.empty();
+    worst_bias = std::max(worst_bias, r.blob_bias);
+    worst_blob_rms = std::max(worst_blob_rms, r.blob_rms);
   }
-  std::printf("\nworst plate-point rms %.4f px (target <= 0.05), worst held-out rms %.4f px (target"
-              " <= 0.1), wrong labels %d\n", worst_plate, worst_held, wrong);
+  std::printf("\n%d views, %d refused; worst plate-point rms %.4f px (target <= 0.05), worst"
+              " held-out rms %.4f px (target <= 0.1), wrong labels %d; hole centres against"
+              " truth: worst per-view bias %.4f px (target <= 0.05), worst per-view rms %.4f px"
+              " (target <= 0.1)\n",
+              n_views, refused, worst_plate, worst_held, wrong, worst_bias, worst_blob_rms);
   return 0;
 }

@@ -15,6 +15,11 @@ constexpr int kMaxIterations = 20;
 constexpr double kConvergedPx = 1e-4;
 constexpr double kPlaneMovePx = 0.05;  // refit the background plane past this move
 constexpr double kRingWidthPx = 3;  // the background ring outside the window, px
+// A ring whose residual about its plane exceeds this many pixel-noise sigmas, plus this
+// fraction of the blob's own peak (a noise-free image, the blur's tail in the ring), is not
+// a flat background: the soft edge of an intensifier's field (or a plate's) crosses it and
+// pulls the centroid (holes within ~10 px of the field's edge: 0.62 px rms, the rest 0.04).
+constexpr double kMaxRingRmsOverNoise = 2.5, kMaxRingRmsOverPeak = 0.1;
 
 double median_value(const cv::Mat& f) {
   std::vector<float> v;
@@ -132,7 +137,9 @@ RingPlane fit_ring_plane(const cv::Mat& f, const cv::Mat& labels, int label, dou
 struct Refined {
   bool ok = false;
   bool crowded = false, at_border = false;
-  double snr = 0;  // the central value over its noise
+  double snr = 0;       // the central value over its noise
+  double ring_rms = 0;  // the background ring's residual about its plane (image units)
+  double peak = 0;      // the blob's central value against the plane (image units)
   Blob blob;
 };
 
@@ -212,6 +219,8 @@ Refined refine_centre(const cv::Mat& f, const cv::Mat& labels, int label, double
   // by the mask's own margin: a speck of noise or an edge's corner that passed the mask on
   // the smoothed copy does not.
   out.snr = peak_n && pl.rms > 0 ? peak / (pl.rms * scale / std::sqrt(double(peak_n))) : 0;
+  out.ring_rms = pl.rms;
+  out.peak = peak / scale;
   out.ok = peak > 0;
   return out;
 }
@@ -225,7 +234,8 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& fs, double smooth
   // median, over a background that covers most of the image, is that bias.
   rs -= median_value(rs);
   // White noise through a Gaussian of sigma s keeps 1 / (2 sqrt(pi) s) of its sigma.
-  out.noise_sigma = pixel_noise_sigma(f) / (2 * std::sqrt(kPi) * smooth_sigma);
+  const double pixel_noise = pixel_noise_sigma(f);
+  out.noise_sigma = pixel_noise / (2 * std::sqrt(kPi) * smooth_sigma);
   const double threshold = opt.min_contrast_sigma * std::max(out.noise_sigma, 1e-12);
   cv::Mat mask = rs > threshold;
   cv::Mat labels, stats, centroids;
@@ -293,6 +303,11 @@ BlobDetection detect_polarity(const cv::Mat& f, const cv::Mat& fs, double smooth
     }
     if (ref.at_border) {
       ++out.n_at_border;
+      continue;
+    }
+    if (ref.ok &&
+        ref.ring_rms > kMaxRingRmsOverNoise * pixel_noise + kMaxRingRmsOverPeak * ref.peak) {
+      ++out.n_uneven;
       continue;
     }
     if (ref.crowded) {

@@ -52,6 +52,7 @@ struct BlobDetection {
   int n_overlapping = 0;    // refused: touching another blob (one elongated component, or
                             // another blob inside the window)
   int n_at_border = 0;      // refused: the window or its background ring leaves the image
+  int n_uneven = 0;         // refused: the background ring is not a plane (an edge crosses it)
   int n_faint = 0;          // refused: the refined central value is within min_contrast_sigma
                             // of the ring's noise (a speck or an edge's corner)
   // Per-view quality: the median of the blobs' estimated centre sigmas, px (0 when none).
