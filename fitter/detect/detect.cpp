@@ -69,10 +69,9 @@ ViewDetection detect_view(const cv::Mat& image, const Board& board, const Detect
     det.reason = "not a single-channel image";
     return det;
   }
-  if (opt.plate_dewarp && !opt.plate_dewarp->ok) {
+  if (const std::string why = detail::refused_plate_dewarp(opt); !why.empty()) {
     ViewDetection det;
-    det.reason = "the dewarp plate's image of this position was refused: " +
-                 opt.plate_dewarp->reason;
+    det.reason = why;
     return det;
   }
   cv::Mat f;
@@ -313,7 +312,7 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
   if (opt.plate_dewarp) {
     // The plate's dewarp of this position (plate_image_dewarp.hpp); the homography check
     // below runs on the undistorted points.
-    detail::apply_plate_dewarp(&det, opt.plate_dewarp->dewarp);
+    detail::apply_plate_dewarp(&det.points, opt.plate_dewarp->dewarp);
     src.clear();
     dst.clear();
     for (const DetectedPoint& p : det.points) {

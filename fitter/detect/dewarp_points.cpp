@@ -30,16 +30,9 @@ bool dewarp_labelled_points(ViewDetection* det, const std::map<int, Eigen::Vecto
   return true;
 }
 
-void apply_plate_dewarp(ViewDetection* det, const PolynomialDewarp& dewarp) {
-  std::vector<DetectedPoint> kept;
-  for (DetectedPoint p : det->points) {
-    const Eigen::Vector2d q(p.u, p.v);
-    if (!dewarp.covers(q, 0)) continue;
-    const Eigen::Vector2d u = dewarp.apply(q);
-    p.u = u.x(), p.v = u.y();
-    kept.push_back(p);
-  }
-  det->points = kept;
+std::string refused_plate_dewarp(const DetectOptions& opt) {
+  if (!opt.plate_dewarp || opt.plate_dewarp->ok) return "";
+  return "the dewarp plate's image of this position was refused: " + opt.plate_dewarp->reason;
 }
 
 }  // namespace carm::fit::detail

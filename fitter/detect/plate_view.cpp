@@ -17,11 +17,8 @@ ViewDetection detect_plate_view(const cv::Mat& image, const BeadPhantom& plate,
     det.reason = "not a single-channel image";
     return det;
   }
-  if (opt.plate_dewarp && !opt.plate_dewarp->ok) {
-    det.reason = "the dewarp plate's image of this position was refused: " +
-                 opt.plate_dewarp->reason;
-    return det;
-  }
+  det.reason = detail::refused_plate_dewarp(opt);
+  if (!det.reason.empty()) return det;
   BlobOptions bo;
   // The wire board's polarity options mean the same here: the beads attenuate.
   bo.polarity = opt.polarity_from_image ? BlobPolarity::Auto
@@ -55,7 +52,7 @@ ViewDetection detect_plate_view(const cv::Mat& image, const BeadPhantom& plate,
   det.wire_diameter_px = diameters[diameters.size() / 2];  // for plates: the median blob's FWHM
   if (opt.dewarp && !detail::dewarp_labelled_points(&det, X, image.cols, image.rows, opt.dewarp_options))
     return det;
-  if (opt.plate_dewarp) detail::apply_plate_dewarp(&det, opt.plate_dewarp->dewarp);
+  if (opt.plate_dewarp) detail::apply_plate_dewarp(&det.points, opt.plate_dewarp->dewarp);
   double q = 0;
   for (const DetectedPoint& p : det.points) q += p.fit_rms_px / double(det.points.size());
   det.local_fit_rms_px = q;

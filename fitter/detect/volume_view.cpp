@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "detect/dewarp_points.hpp"
+
 namespace carm::fit {
 
 BlobOptions volume_blob_options(const BeadPhantom& phantom, const BeadViewHint& hint,
@@ -29,17 +31,7 @@ VolumeViewDetection detect_volume_view(const cv::Mat& image, const BeadPhantom& 
     o.polarity = pol;
     VolumeViewDetection d;
     d.blobs = detect_blobs(image, o);
-    if (opt.dewarp) {
-      std::vector<Blob> kept;
-      for (Blob b : d.blobs.blobs) {
-        const Eigen::Vector2d q(b.u, b.v);
-        if (!opt.dewarp->covers(q, 0)) continue;
-        const Eigen::Vector2d u = opt.dewarp->apply(q);
-        b.u = u.x(), b.v = u.y();
-        kept.push_back(b);
-      }
-      d.blobs.blobs = kept;
-    }
+    if (opt.dewarp) detail::apply_plate_dewarp(&d.blobs.blobs, *opt.dewarp);
     d.match = match_beads_3d(d.blobs.blobs, phantom, hint, opt.match);
     const bool first = pol == BlobPolarity::Dark || !both;
     if (first || d.match.ok) out = std::move(d);
@@ -92,14 +84,9 @@ ViewDetection detect_volume_frame(const cv::Mat& frame, const BeadPhantom& phant
     return v;
   }
   VolumeViewOptions vo;
-  if (opt.plate_dewarp) {
-    if (!opt.plate_dewarp->ok) {
-      v.reason =
-          "the dewarp plate's image of this position was refused: " + opt.plate_dewarp->reason;
-      return v;
-    }
-    vo.dewarp = &opt.plate_dewarp->dewarp;
-  }
+  v.reason = detail::refused_plate_dewarp(opt);
+  if (!v.reason.empty()) return v;
+  if (opt.plate_dewarp) vo.dewarp = &opt.plate_dewarp->dewarp;
   // The wire options mean the same here: the beads attenuate.
   vo.blobs.polarity = opt.polarity_from_image ? BlobPolarity::Auto
                       : opt.wires_dark        ? BlobPolarity::Dark
