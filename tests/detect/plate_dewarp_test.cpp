@@ -13,10 +13,15 @@
 #include <opencv2/calib3d.hpp>
 #include <random>
 
+#include "board/bead_volume.hpp"
+#include "board/beads.hpp"
+#include "board/board.hpp"
 #include "board/dewarp_plate.hpp"
+#include "detect/detect.hpp"
 #include "detect/dewarp.hpp"
 #include "detect/lattice_label.hpp"
 #include "detect/plate_image_dewarp.hpp"
+#include "detect/volume_view.hpp"
 #include "xray_sim/dewarp_plate_render.hpp"
 #include "xray_sim/xray_sim.hpp"
 
@@ -342,5 +347,27 @@ TEST(PlateImageDewarp, EveryPolarityIsLabelledAndDewarped) {
     std::printf("variant %d: %d labelled, %zu inliers, degree %d, CV %.3f px, %.3f px against "
                 "truth\n", variant, n, und.size(), r.fit.dewarp.degree, r.fit.cv_rms_px_chosen, e);
     EXPECT_LT(e, 0.08) << "variant " << variant;
+  }
+}
+
+// A position whose plate image was refused refuses its view, whatever the phantom, and
+// says so with the plate's own reason (the wire board, a sphere plate, a 3-D phantom).
+TEST(PlateDewarp, RefusedPlateImageRefusesTheViewByName) {
+  PlateDewarpResult refused;
+  refused.reason = "plate dewarp refused: 12 labelled plate points, at least 60";
+  DetectOptions opt;
+  opt.plate_dewarp = &refused;
+  const cv::Mat image(256, 256, CV_16U, cv::Scalar(1000));
+  const std::string want =
+      "the dewarp plate's image of this position was refused: " + refused.reason;
+  ImageMeta meta;
+  meta.sid_mm = 1000;
+  meta.has_spacing = true;
+  meta.pixel_spacing_mm = 0.4;
+  for (const ViewDetection& d : {detect_view(image, default_board(), opt),
+                                 detect_plate_view(image, builtin_sphere_plate(true), opt),
+                                 detect_volume_frame(image, default_volume_phantom(), opt, meta)}) {
+    EXPECT_FALSE(d.ok);
+    EXPECT_EQ(d.reason, want);
   }
 }
