@@ -8,9 +8,13 @@ target_include_directories(carm-bench-fit PRIVATE ${OpenCV_INCLUDE_DIRS})
 # Images to model on every core (issue 14): --jobs 1 against the default, baselines one
 # after the other against concurrently. Not a test: `cmake --build build --target bench_pipeline`.
 find_package(Python3 COMPONENTS Interpreter)
+# CARM_SCIPY_PYTHON: an interpreter with numpy and scipy adds the scipy M1 refinement
+# (bench/fit/scipy_m1.py) and the ratios to it; empty, it is skipped.
+set(CARM_SCIPY_PYTHON "" CACHE FILEPATH "a Python with numpy and scipy for bench_pipeline's scipy baseline")
 add_custom_target(bench_pipeline
   COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/pipeline.py
           --bin $<TARGET_FILE_DIR:carm-fit> --work ${CMAKE_BINARY_DIR}/bench_pipeline
+          $<$<BOOL:${CARM_SCIPY_PYTHON}>:--scipy-python=${CARM_SCIPY_PYTHON}>
   DEPENDS carm-fit carm-detect carm-xray-sim
   USES_TERMINAL
   COMMENT "bench/fit/pipeline.py: images to model, --jobs 1 vs the default")

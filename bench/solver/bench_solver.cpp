@@ -20,11 +20,13 @@
 #include <opencv2/core.hpp>
 #include <unsupported/Eigen/NonLinearOptimization>
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <vector>
 
 using namespace carm::fit;
 
@@ -168,6 +170,82 @@ int main(int argc, char** argv) {
   std::printf("%-28s %9s %6s %14s\n", "solver", "time s", "iter", "final cost");
   std::printf("%-28s %9.4f %6d %14.6f   (start cost %.3f)\n", "block LM (fitter/solve)", t_block,
               s.iterations, s.final_cost, c0);
+
+  // One iteration's parts at the solution, median of 15 runs each, against what the sparsity
+  // allows: the same normal equations accumulated from a Jacobian already stored (the
+  // products J^T J of its non-zeros and nothing else), measured in this run.
+  {
+    auto median_of = [](auto&& work) {
+      std::vector<double> t;
+      for (int k = 0; k < 15; ++k) {
+        const double a = now();
+        work();
+        t.push_back(now() - a);
+      }
+      std::sort(t.begin(), t.end());
+      return t[t.size() / 2];
+    };
+    struct Stored final : solve::ResidualSink {
+      std::vector<double> r, g, l;
+      std::vector<int> group;
+      int ng = 0, nl = 0;
+      void add(int, int grp, const double* res, const double* Jg, const double* Jl) override {
+        r.insert(r.end(), res, res + 2);
+        g.insert(g.end(), Jg, Jg + 2 * ng);
+        l.insert(l.end(), Jl, Jl + 2 * nl);
+        group.push_back(grp);
+      }
+    } st;
+    st.ng = bp.global_dim();
+    st.nl = bp.local_dim();
+    bp.evaluate(true, st);
+    struct Discard final : solve::ResidualSink {
+      double sum = 0;
+      void add(int, int, const double* res, const double*, const double*) override { sum += res[0]; }
+    } discard;
+    const int ng = st.ng, nl = st.nl, n = static_cast<int>(st.group.size());
+    std::vector<double> U(ng * ng), W(static_cast<std::size_t>(bp.group_count()) * ng * nl),
+        V(static_cast<std::size_t>(bp.group_count()) * nl * nl), gg(ng), gl(bp.group_count() * nl);
+    const double t_ref = median_of([&] {
+      std::fill(U.begin(), U.end(), 0.0);
+      std::fill(W.begin(), W.end(), 0.0);
+      std::fill(V.begin(), V.end(), 0.0);
+      std::fill(gg.begin(), gg.end(), 0.0);
+      std::fill(gl.begin(), gl.end(), 0.0);
+      for (int i = 0; i < n; ++i) {
+        const double* g0 = &st.g[static_cast<std::size_t>(i) * 2 * ng];
+        const double* g1 = g0 + ng;
+        const double* l0 = &st.l[static_cast<std::size_t>(i) * 2 * nl];
+        const double* l1 = l0 + nl;
+        const double r0 = st.r[2 * i], r1 = st.r[2 * i + 1];
+        for (int c = 0; c < ng; ++c) {
+          for (int k = 0; k <= c; ++k) U[c * ng + k] += g0[c] * g0[k] + g1[c] * g1[k];
+          gg[c] += g0[c] * r0 + g1[c] * r1;
+        }
+        double* w = &W[static_cast<std::size_t>(st.group[i]) * ng * nl];
+        double* v = &V[static_cast<std::size_t>(st.group[i]) * nl * nl];
+        for (int k = 0; k < nl; ++k) {
+          for (int c = 0; c < ng; ++c) w[k * ng + c] += l0[k] * g0[c] + l1[k] * g1[c];
+          for (int k2 = 0; k2 < nl; ++k2) v[k * nl + k2] += l0[k] * l0[k2] + l1[k] * l1[k2];
+          gl[st.group[i] * nl + k] += l0[k] * r0 + l1[k] * r1;
+        }
+      }
+    });
+    solve::NormalEquations ne;
+    const double t_acc = median_of([&] { ne = solve::accumulate(bp, o); });
+    const double t_jac = median_of([&] { bp.evaluate(true, discard); });
+    const double t_val = median_of([&] { bp.evaluate(false, discard); });
+    const double t_schur = median_of([&] { solve::schur_complement(ne, o); });
+    std::printf("one iteration of the block LM at the solution (median of 15; %d points, %d + %d x %d "
+                "parameters):\n", n, ng, bp.group_count(), nl);
+    std::printf("  accumulate (r, J, normal equations) %8.3f ms  = %.2fx the stored-J reference\n",
+                1e3 * t_acc, t_acc / t_ref);
+    std::printf("    of which evaluate with J         %8.3f ms\n", 1e3 * t_jac);
+    std::printf("  evaluate, values only (the trial)  %8.3f ms\n", 1e3 * t_val);
+    std::printf("  Schur complement (reduced system)  %8.3f ms\n", 1e3 * t_schur);
+    std::printf("  reference: J^T J from a stored J   %8.3f ms (%.1f ns per point; U(0,0) %.6g)\n",
+                1e3 * t_ref, 1e9 * t_ref / n, U[0]);
+  }
 
   // 2. Eigen dense LM (MINPACK).
   {

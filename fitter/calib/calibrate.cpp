@@ -84,6 +84,7 @@ void FitOptions::validate() const {
   if (!(reject_sigmas > 0) || !std::isfinite(reject_sigmas))
     bad("FitOptions::reject_sigmas must be > 0 (use a large value to keep every point)");
   if (max_iterations < 1) bad("FitOptions::max_iterations must be >= 1");
+  if (jobs < 1) bad("FitOptions::jobs must be >= 1");
   try {
     tolerances.validate();
   } catch (const std::invalid_argument& e) {
@@ -92,6 +93,16 @@ void FitOptions::validate() const {
 }
 
 FitResult calibrate(const Dataset& data, const FitOptions& opt) {
+  return calibrate(data, opt, {}, nullptr);
+}
+
+FitResult calibrate(const Dataset& data, const FitOptions& opt, const std::vector<ModelKind>& kinds,
+                    std::vector<BaselineFit>* baselines) {
+  for (ModelKind k : kinds)
+    if (k != ModelKind::Dumay && k != ModelKind::PerView)
+      throw std::invalid_argument("calibrate: a baseline is dumay or per-view, not " +
+                                  std::string(model_kind_name(k)));
+  if (!kinds.empty() && !baselines) throw std::invalid_argument("calibrate: baselines is null");
   const auto t_start = std::chrono::steady_clock::now();
   opt.validate();
   if (data.phantom.empty()) throw FitError("the dataset has no phantom control points");
@@ -147,8 +158,20 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
 
   check_blob_limits(data, kind, sid_main, opt.tolerances);
 
-  FitResult res = ctx.run(kind, sid_main, try_flex);
-  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  // A baseline's own kind has its own blob limits (its calibrate() would have refused).
+  std::vector<BaselineRequest> requests;
+  for (ModelKind k : kinds) {
+    BaselineRequest r{k, {}};
+    try {
+      check_blob_limits(data, k, sid_main, opt.tolerances);
+    } catch (const FitError& e) {
+      r.refused = e.what();
+    }
+    requests.push_back(r);
+  }
+  FitResult res = ctx.run(kind, sid_main, try_flex, requests, baselines);
+  // The main fit's own time: the baselines after it have theirs.
+  res.seconds = std::chrono::duration<double>(ctx.main_done() - t_start).count();
   return res;
 }
 

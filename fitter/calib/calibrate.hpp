@@ -41,6 +41,9 @@ struct FitOptions {
   // Provenance the blob's META records (the fitter cannot compute it from the Dataset): the
   // SHA-256 of the input the dataset came from (all zero: unknown).
   std::array<std::uint8_t, 32> dataset_sha256{};
+  // Threads for the baselines of calibrate(data, opt, kinds, out): >= 2 fits the Dumay
+  // baseline beside the main fit. The figures do not depend on it.
+  int jobs = 1;
   // Progress: a stage name and a fraction in [0, 1]; may be empty.
   std::function<void(const std::string& stage, double fraction)> progress;
 
@@ -137,6 +140,23 @@ struct QualityGateError : FitError {
 // Throws FitError with a reason a service engineer can act on, and QualityGateError when
 // the fit fails the quality gate (unless opt.accept_poor_fit).
 FitResult calibrate(const Dataset& data, const FitOptions& opt = {});
+
+// A comparison fit beside the main one (carm-fit's report): Dumay or PerView with the
+// figures calibrate() gives for that kind with accept_poor_fit, but started from the main
+// fit's initialisation and M1 stage instead of redoing them, and the per-view baseline
+// taken from the main fit's own per-view cameras when that fit is M1 (the same solves).
+struct BaselineFit {
+  ModelKind kind = ModelKind::Dumay;
+  bool ran = false;
+  std::string error;  // why it could not be fitted (when !ran)
+  FitResult result;   // when ran; its seconds, log and notes cover the baseline's own stages
+};
+
+// calibrate(), and the baselines `kinds` (Dumay, PerView) into *baselines in that order. A
+// baseline that fails is reported in its entry, never thrown; the main fit throws as
+// calibrate() does.
+FitResult calibrate(const Dataset& data, const FitOptions& opt, const std::vector<ModelKind>& kinds,
+                    std::vector<BaselineFit>* baselines);
 
 // Quality-gate thresholds (docs/model.md, "Quality gate", with the measured margins).
 constexpr double kGateExcessFloorPx = 3.0;   // excess rms never refused below this

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <future>
 #include <numeric>
 #include <sstream>
 
@@ -82,7 +83,9 @@ void FitContext::check_other_sids(const InitResult& init, double sid_main) {
   for (const std::string& n : found) note("init: " + n);
 }
 
-FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex) {
+FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex,
+                          const std::vector<BaselineRequest>& baselines,
+                          std::vector<BaselineFit>* baselines_out) {
   auto progress = [&](const std::string& s, double f) {
     if (opt_.progress) opt_.progress(s, f);
   };
@@ -117,6 +120,15 @@ FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex) {
   m1.state.pp = init.pp;
   hold_r_if_not_estimated(init, &m1);
   robust_fit(&m1, {{"r", "a", "p", "Eac"}, {}}, {}, "m1", true);
+
+  // The Dumay baseline needs only m1: with a second thread it runs beside the rest.
+  std::vector<BaselineFit> done(baselines.size());
+  std::vector<std::future<BaselineFit>> beside(baselines.size());
+  for (std::size_t b = 0; b < baselines.size(); ++b)
+    if (opt_.jobs >= 2 && baselines[b].kind == ModelKind::Dumay)
+      beside[b] = std::async(std::launch::async, [&, b] {
+        return baseline(baselines[b], m1, init.views, frame1, sid_main, nullptr);
+      });
 
   Fit final_fit;
   if (kind == ModelKind::M1 || kind == ModelKind::PerView) {
@@ -209,36 +221,54 @@ FitResult FitContext::run(ModelKind kind, double sid_main, bool try_flex) {
     }
   } else if (kind == ModelKind::Dumay) {
     progress("dumay", 0.5);
-    Fit d;
-    d.data = build_chain_data(data_, init.views, frame1, 0, 0);
-    d.cfg.focal = FocalKind::Fixed;
-    d.cfg.pp_per_view = false;
-    d.cfg.tie_p_to_r = true;
-    d.state.kin = m1.state.kin;
-    d.state.kin.a = Vec3(0, m1.state.kin.a.y() >= 0 ? 1.0 : -1.0, 0);
-    d.state.kin.E0_R = m1.state.kin.E0_R * m1.state.kin.Eac;
-    d.state.kin.Eac = Mat3::Identity();
-    d.state.f = m1.state.f;
-    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (const auto& pp : m1.state.pp) mean += pp;
-    mean /= std::max<std::size_t>(1, m1.state.pp.size());
-    d.state.cu = {mean.x()};
-    d.state.cv = {mean.y()};
-    // No hold of r here: with p = (0, 0, r) the alpha rotation places O, beta or not.
-    robust_fit(&d, {{"r", "f", "u0", "v0"}, {}}, {"a", "Eac"}, "dumay", true);
-    note("dumay: the ideal model (alpha axis = ref y with the sense of the data, through "
-         "O = (0, 0, r); Eac = I; constant f, u0, v0); only E0, r, f, u0, v0 fitted");
-    final_fit = d;
+    final_fit = dumay_from_m1(m1, init.views, frame1);
   }
 
   FitResult res;
   progress("report", 0.8);
-  finish(final_fit, kind, sid_main, &res);
+  PerViewSet cams;
+  finish(final_fit, kind, sid_main, &res, nullptr, &cams);
+  main_done_ = std::chrono::steady_clock::now();
+  if (!baselines.empty()) {
+    progress("baselines", 0.9);
+    // The main fit's per-view cameras are m1's when the main fit is m1 itself.
+    const bool same = kind == ModelKind::M1 || kind == ModelKind::PerView;
+    for (std::size_t b = 0; b < baselines.size(); ++b)
+      done[b] = beside[b].valid() ? beside[b].get()
+                                  : baseline(baselines[b], m1, init.views, frame1, sid_main,
+                                             same ? &cams : nullptr);
+    *baselines_out = std::move(done);
+  }
   progress("done", 1.0);
   return res;
 }
 
-void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitResult* res) {
+FitContext::Fit FitContext::dumay_from_m1(const Fit& m1, const std::vector<int>& views,
+                                        const AnglePoly& frame1) {
+  Fit d;
+  d.data = build_chain_data(data_, views, frame1, 0, 0);
+  d.cfg.focal = FocalKind::Fixed;
+  d.cfg.pp_per_view = false;
+  d.cfg.tie_p_to_r = true;
+  d.state.kin = m1.state.kin;
+  d.state.kin.a = Vec3(0, m1.state.kin.a.y() >= 0 ? 1.0 : -1.0, 0);
+  d.state.kin.E0_R = m1.state.kin.E0_R * m1.state.kin.Eac;
+  d.state.kin.Eac = Mat3::Identity();
+  d.state.f = m1.state.f;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& pp : m1.state.pp) mean += pp;
+  mean /= std::max<std::size_t>(1, m1.state.pp.size());
+  d.state.cu = {mean.x()};
+  d.state.cv = {mean.y()};
+  // No hold of r here: with p = (0, 0, r) the alpha rotation places O, beta or not.
+  robust_fit(&d, {{"r", "f", "u0", "v0"}, {}}, {"a", "Eac"}, "dumay", true);
+  note("dumay: the ideal model (alpha axis = ref y with the sense of the data, through "
+       "O = (0, 0, r); Eac = I; constant f, u0, v0); only E0, r, f, u0, v0 fitted");
+  return d;
+}
+
+void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitResult* res,
+                        const PerViewSet* known, PerViewSet* used) {
   Fit fit = fit_in;
   ChainProblem prob(&fit.data, fit.cfg, fit.state);
   recheck_identifiability(kind, &fit, &prob);
@@ -286,8 +316,13 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
 
   // Per-view cameras: the model for PerView, the quality gate's baseline and the axis
   // check's input for all.
-  std::vector<bool> pv_active;
-  const std::vector<PerViewCamera> cams = per_view_fits(fit, &pv_active);
+  PerViewSet pv;
+  if (known)
+    pv = *known;
+  else
+    pv.cams = per_view_fits(fit, &pv.active);
+  const std::vector<PerViewCamera>& cams = pv.cams;
+  const std::vector<bool>& pv_active = pv.active;
   const std::vector<Eigen::Vector2d> r_pv = per_view_residuals(fit.data, cams);
   res->per_view_rms_px = rms_of_active(r_pv, pv_active);
   if (kind == ModelKind::PerView) {
@@ -341,6 +376,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
   res->cv = cv_rows_;
   res->flex_cv = flex_cv_rows_;
   res->notes = notes_;
+  if (used) *used = std::move(pv);
 }
 
 // After the fit: the same identifiability check at the solution; a new undetermined

@@ -10,6 +10,7 @@
 #include "solve/block_lm.hpp"
 #include "util/decimals.hpp"  // decimals(): the numbers of notes and reasons
 
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -74,13 +75,25 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so,
                          const std::string& design,
                          double threshold = kIdentifiabilityThreshold, bool flex_first = false);
 
+// A baseline calibrate() was asked for, and why its own kind is refused (empty: not).
+struct BaselineRequest {
+  ModelKind kind;
+  std::string refused;
+};
+
 class FitContext {
  public:
   FitContext(const Dataset& data, const FitOptions& opt) : data_(data), opt_(opt) {}
   void note(const std::string& s) { notes_.push_back(s); }
+  // When run() finished the main fit's report (before the baselines it waits for).
+  std::chrono::steady_clock::time_point main_done() const { return main_done_; }
   // kind: M1, M2, M3, Dumay or PerView; try_flex (M2 / M3 only): flex terms over it when
   // cross-validation prefers them (the result's model kind is then Flex).
-  FitResult run(ModelKind kind, double sid_main, bool try_flex = false);
+  // baselines: fitted from this run's initialisation and M1 stage into *baselines_out
+  // (fit_baselines.cpp).
+  FitResult run(ModelKind kind, double sid_main, bool try_flex = false,
+                const std::vector<BaselineRequest>& baselines = {},
+                std::vector<BaselineFit>* baselines_out = nullptr);
 
  private:
   struct Fit {
@@ -91,6 +104,12 @@ class FitContext {
     std::vector<bool> fixed;  // global mask (held + chosen fixed)
     std::vector<HeldParam> held;
     solve::SolveSummary summary;
+  };
+
+  // One camera per view and each point's inlier flag (per_view_fits).
+  struct PerViewSet {
+    std::vector<PerViewCamera> cams;
+    std::vector<bool> active;
   };
 
   // Staged robust solve: `stages` are lists of blocks to hold in each stage (the last
@@ -110,7 +129,17 @@ class FitContext {
   // point's inlier flag from its view's own robust fit.
   std::vector<PerViewCamera> per_view_fits(const Fit& base, std::vector<bool>* active);
   // The report and the Model of a fitted chain (fit_finish.hpp has the jobs it calls).
-  void finish(const Fit& fit, ModelKind kind, double sid_main, FitResult* res);
+  // known: the per-view cameras of this same fit, already computed (not solved again).
+  // The per-view cameras it used go to *used when not null.
+  void finish(const Fit& fit, ModelKind kind, double sid_main, FitResult* res,
+              const PerViewSet* known = nullptr, PerViewSet* used = nullptr);
+  // The Dumay model (the ideal chain, MODEL.md) started from the M1 fit over `views`.
+  Fit dumay_from_m1(const Fit& m1, const std::vector<int>& views, const AnglePoly& frame1);
+  // fit_baselines.cpp. One baseline from the M1 fit, on a context of its own (options of
+  // calibrate() for that kind with accept_poor_fit); m1_cams: the per-view cameras of m1
+  // when the main fit computed them. Catches what the fit throws into the entry.
+  BaselineFit baseline(const BaselineRequest& req, const Fit& m1, const std::vector<int>& views,
+                       const AnglePoly& frame1, double sid_main, const PerViewSet* m1_cams) const;
   void recheck_identifiability(ModelKind kind, Fit* fit, ChainProblem* prob);
   void refuse_implausible(ModelKind kind, const FitResult& res) const;
   // flex_fit.cpp. The base fit (M2 or M3) with flex terms; the basis, its order and the
@@ -128,6 +157,7 @@ class FitContext {
   std::vector<CvRow> cv_rows_;
   std::vector<FlexCvRow> flex_cv_rows_;
   std::string stage_;
+  std::chrono::steady_clock::time_point main_done_{};
   bool quiet_ = false;  // per-view fits, cross-validation folds: no iteration log
   // Sets quiet_ for a scope; restores it also when the work throws.
   class QuietScope {

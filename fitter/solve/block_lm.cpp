@@ -28,13 +28,9 @@ inline void huber(double e2, double delta, double* w, double* rho) {
 class NormalSink final : public ResidualSink {
  public:
   NormalSink(const BlockProblem& p, const SolveOptions& opt, NormalEquations* ne, bool jac)
-      : opt_(opt), ne_(ne), jac_(jac), ng_(p.global_dim()), nl_(p.local_dim()) {
+      : opt_(opt), ne_(ne), jac_(jac), ng_(p.global_dim()), nl_(p.local_dim()),
+        groups_(p.group_count()) {
     if (!jac_) return;
-    ne_->U.setZero(ng_, ng_);
-    ne_->gg.setZero(ng_);
-    ne_->W.assign(p.group_count(), Eigen::MatrixXd::Zero(ng_, nl_));
-    ne_->V.assign(p.group_count(), Eigen::MatrixXd::Zero(nl_, nl_));
-    ne_->gl.assign(p.group_count(), Eigen::VectorXd::Zero(nl_));
     // Only the free global columns are accumulated, packed: a staged solve that frees 6 of
     // 15 parameters then costs a sixth of the full update.
     for (int i = 0; i < ng_; ++i)
@@ -42,6 +38,11 @@ class NormalSink final : public ResidualSink {
     nf_ = static_cast<int>(free_.size());
     Uc_.assign(static_cast<std::size_t>(nf_) * nf_, 0.0);
     gc_.assign(2 * static_cast<std::size_t>(nf_), 0.0);
+    ggc_.assign(nf_, 0.0);
+    // Each group's W, V, gl in one packed row of plain doubles (unpacked by finish()):
+    // the per-point update then touches contiguous memory, not three Eigen objects.
+    stride_ = static_cast<std::size_t>(nf_ + nl_ + 1) * nl_;
+    local_.assign(stride_ * groups_, 0.0);
   }
   void add(int point, int group, const double* r, const double* Jg,
            const double* Jl) override {
@@ -63,41 +64,73 @@ class NormalSink final : public ResidualSink {
       g1[k] = Jg[ng_ + free_[k]];
     }
     double* U = Uc_.data();  // packed, column-major, upper triangle (row <= col)
+    double* gg = ggc_.data();
     for (int c = 0; c < nf_; ++c) {
       const double a0 = w * g0[c], a1 = w * g1[c];
       double* col = U + static_cast<std::ptrdiff_t>(c) * nf_;
       for (int i = 0; i <= c; ++i) col[i] += a0 * g0[i] + a1 * g1[i];
-      ne_->gg[free_[c]] += a0 * r[0] + a1 * r[1];
+      gg[c] += a0 * r[0] + a1 * r[1];
     }
-    if (nl_ > 0) {
-      const double* l0 = Jl;
-      const double* l1 = Jl + nl_;
-      Eigen::MatrixXd& W = ne_->W[group];
-      Eigen::MatrixXd& V = ne_->V[group];
-      Eigen::VectorXd& gl = ne_->gl[group];
-      for (int k = 0; k < nl_; ++k) {
-        const double b0 = w * l0[k], b1 = w * l1[k];
-        for (int c = 0; c < nf_; ++c) W(free_[c], k) += b0 * g0[c] + b1 * g1[c];
-        for (int k2 = 0; k2 < nl_; ++k2) V(k2, k) += b0 * l0[k2] + b1 * l1[k2];
-        gl[k] += b0 * r[0] + b1 * r[1];
-      }
-    }
+    if (nl_ == 2)  // per-view principal points: the local loops unrolled
+      add_local<2>(group, w, r, Jl);
+    else if (nl_ > 0)
+      add_local<0>(group, w, r, Jl);
   }
-  // Unpacks the free block into U (upper triangle).
+  // Unpacks the free block into U (upper triangle), gg and the groups' W, V, gl.
   void finish() {
     if (!jac_) return;
-    for (int c = 0; c < nf_; ++c)
+    ne_->U.setZero(ng_, ng_);
+    ne_->gg.setZero(ng_);
+    for (int c = 0; c < nf_; ++c) {
+      ne_->gg[free_[c]] = ggc_[c];
       for (int i = 0; i <= c; ++i) ne_->U(free_[i], free_[c]) = Uc_[static_cast<std::size_t>(c) * nf_ + i];
+    }
+    ne_->W.assign(groups_, Eigen::MatrixXd::Zero(ng_, nl_));
+    ne_->V.assign(groups_, Eigen::MatrixXd::Zero(nl_, nl_));
+    ne_->gl.assign(groups_, Eigen::VectorXd::Zero(nl_));
+    if (nl_ == 0) return;
+    for (int j = 0; j < groups_; ++j) {
+      const double* Wp = local_.data() + stride_ * j;
+      const double* Vp = Wp + static_cast<std::size_t>(nf_) * nl_;
+      const double* gp = Vp + static_cast<std::size_t>(nl_) * nl_;
+      for (int k = 0; k < nl_; ++k) {
+        for (int c = 0; c < nf_; ++c) ne_->W[j](free_[c], k) = Wp[k * nf_ + c];
+        for (int k2 = 0; k2 < nl_; ++k2) ne_->V[j](k2, k) = Vp[k * nl_ + k2];
+        ne_->gl[j][k] = gp[k];
+      }
+    }
   }
   double unweighted_ssr = 0;
 
  private:
+  // One point's share of its group's W (free globals x local), V and gl; NL > 0 fixes the
+  // local dimension at compile time (0: nl_). The same sums in the same order either way.
+  template <int NL>
+  void add_local(int group, double w, const double* r, const double* Jl) {
+    const int nl = NL > 0 ? NL : nl_;
+    const double* g0 = gc_.data();
+    const double* g1 = g0 + nf_;
+    const double* l0 = Jl;
+    const double* l1 = Jl + nl;
+    double* Wp = local_.data() + stride_ * group;
+    double* Vp = Wp + static_cast<std::size_t>(nf_) * nl;
+    double* gp = Vp + static_cast<std::size_t>(nl) * nl;
+    for (int k = 0; k < nl; ++k) {
+      const double b0 = w * l0[k], b1 = w * l1[k];
+      double* Wk = Wp + static_cast<std::ptrdiff_t>(k) * nf_;
+      for (int c = 0; c < nf_; ++c) Wk[c] += b0 * g0[c] + b1 * g1[c];
+      for (int k2 = 0; k2 < nl; ++k2) Vp[k * nl + k2] += b0 * l0[k2] + b1 * l1[k2];
+      gp[k] += b0 * r[0] + b1 * r[1];
+    }
+  }
+
   const SolveOptions& opt_;
   NormalEquations* ne_;
   bool jac_;
-  int ng_, nl_, nf_ = 0;
+  int ng_, nl_, groups_, nf_ = 0;
+  std::size_t stride_ = 0;
   std::vector<int> free_;
-  std::vector<double> Uc_, gc_;
+  std::vector<double> Uc_, gc_, ggc_, local_;
 };
 
 bool is_fixed(const std::vector<bool>& mask, int i) {

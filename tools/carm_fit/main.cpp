@@ -26,7 +26,6 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
-#include <thread>
 #include <utility>
 #include <vector>
 
@@ -79,57 +78,22 @@ class Progress {
   int last_pct_ = -100;
 };
 
-Baseline fit_baseline(const Dataset& data, const FitOptions& base, ModelKind kind,
-                      const std::string& name, const Truth* truth, bool quiet) {
+// The report's entry of a baseline calibrate() fitted beside the model.
+Baseline report_baseline(const BaselineFit& fit, const char* name, const Truth* truth) {
   Baseline b;
   b.name = name;
-  FitOptions opt = base;
-  opt.kind = kind;
-  opt.deg_u = opt.deg_v = -1;
-  Progress progress(!quiet, "carm-fit: baseline ");
-  opt.progress = [&progress](const std::string& s, double f) { progress(s, f); };
-  try {
-    const FitResult r = calibrate(data, opt);
-    b.ran = true;
-    b.rms_px = r.rms_px;
-    b.mean_px = r.mean_px;
-    b.max_px = r.max_px;
-    b.n_points = r.n_points;
-    b.n_params = r.n_params;
-    b.seconds = r.seconds;
-    if (truth) b.truth = model_truth_error(r.model, *truth);
-  } catch (const std::exception& e) {
-    b.ran = false;
-    b.error = e.what();
-  }
+  b.ran = fit.ran;
+  b.error = fit.error;
+  if (!fit.ran) return b;
+  const FitResult& r = fit.result;
+  b.rms_px = r.rms_px;
+  b.mean_px = r.mean_px;
+  b.max_px = r.max_px;
+  b.n_points = r.n_points;
+  b.n_params = r.n_params;
+  b.seconds = r.seconds;
+  if (truth) b.truth = model_truth_error(r.model, *truth);
   return b;
-}
-
-// The baselines in `kinds` order. On more than one thread each runs on its own (calibrate
-// shares no mutable state between calls; the figures are the same as one after the other)
-// and their stage lines are replaced by one line, since two would interleave.
-std::vector<Baseline> fit_baselines(const Dataset& data, const FitOptions& base,
-                                    const std::vector<std::pair<ModelKind, const char*>>& kinds,
-                                    const Truth* truth, bool quiet, int jobs) {
-  std::vector<Baseline> out(kinds.size());
-  if (jobs < 2 || kinds.size() < 2) {
-    for (size_t k = 0; k < kinds.size(); ++k)
-      out[k] = fit_baseline(data, base, kinds[k].first, kinds[k].second, truth, quiet);
-    return out;
-  }
-  if (!quiet) {
-    std::fprintf(stderr, "carm-fit: baselines");
-    for (const auto& [kind, name] : kinds) std::fprintf(stderr, " %s", name);
-    std::fprintf(stderr, " in parallel\n");
-  }
-  std::vector<std::thread> threads;
-  for (size_t k = 1; k < kinds.size(); ++k)  // fit_baseline catches what calibrate throws
-    threads.emplace_back([&, k] {
-      out[k] = fit_baseline(data, base, kinds[k].first, kinds[k].second, truth, true);
-    });
-  out[0] = fit_baseline(data, base, kinds[0].first, kinds[0].second, truth, true);
-  for (std::thread& t : threads) t.join();
-  return out;
 }
 
 // "R.json" -> "R.svg"; any other name gets ".svg" appended.
@@ -209,9 +173,20 @@ int run(const CliOptions& cli, OutputSet& out) {
   Progress progress(!cli.quiet, "carm-fit: ");
   opt.progress = [&progress](const std::string& s, double f) { progress(s, f); };
 
+  // The baselines start from the fit's initialisation and M1 stage (one calibrate() call);
+  // with --jobs >= 2 the Dumay fit runs on a thread of its own.
+  opt.jobs = resolve_jobs(cli.detect.jobs);
+  std::vector<std::pair<ModelKind, const char*>> baseline_kinds;
+  if (cli.baselines) {
+    if (cli.kind != ModelKind::Dumay) baseline_kinds.emplace_back(ModelKind::Dumay, "dumay");
+    if (cli.kind != ModelKind::PerView) baseline_kinds.emplace_back(ModelKind::PerView, "per_view");
+  }
+  std::vector<ModelKind> kinds;
+  for (const auto& k : baseline_kinds) kinds.push_back(k.first);
+  std::vector<BaselineFit> baselines;
   // The quality gate (fit_run.cpp) throws QualityGateError here, before any temp file
   // exists; main() maps it to exit 4.
-  FitResult fit = calibrate(data, opt);
+  FitResult fit = calibrate(data, opt, kinds, &baselines);
   progress.end_line();
   if (!fit.gate_passed)
     std::cerr << "carm-fit: warning: " << fit.gate_reason
@@ -237,16 +212,9 @@ int run(const CliOptions& cli, OutputSet& out) {
     ctx.truth = model_truth_error(fit.model, *truth);
     ctx.truth_holdout = model_holdout_error(fit.model, *truth);
   }
-  if (cli.baselines) {
-    FitOptions base = opt;
-    base.progress = nullptr;
-    base.accept_poor_fit = true;  // baselines are comparisons; the gate judges the model
-    std::vector<std::pair<ModelKind, const char*>> kinds;
-    if (fit.model.kind != ModelKind::Dumay) kinds.emplace_back(ModelKind::Dumay, "dumay");
-    if (fit.model.kind != ModelKind::PerView) kinds.emplace_back(ModelKind::PerView, "per_view");
-    ctx.baselines = fit_baselines(data, base, kinds, truth ? &*truth : nullptr, cli.quiet,
-                                  resolve_jobs(cli.detect.jobs));
-  }
+  for (std::size_t k = 0; k < baselines.size(); ++k)
+    ctx.baselines.push_back(
+        report_baseline(baselines[k], baseline_kinds[k].second, truth ? &*truth : nullptr));
 
   // calibrate() wrote the flags and the provenance (FitOptions::dataset_sha256 included).
   const Model& m = fit.model;
