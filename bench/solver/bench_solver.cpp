@@ -7,7 +7,9 @@
 // The dense solvers see the parameters as one tangent vector x around the start
 // (state = start [+] x) and get the analytic Jacobian of the tangent at the current state,
 // which equals d r / d x up to O(|x_rot|) for the rotation and axis blocks (|x_rot| ~ 1e-3).
-// Usage: bench_solver [--seeds N]   (N > 0 also runs the automatic init on N random C-arms)
+// Usage: bench_solver [--seeds N] [--iteration]   (N > 0 also runs the automatic init on N
+// random C-arms; --iteration: the block LM and its iteration's parts only, e.g. under
+// valgrind --tool=callgrind for instruction counts that do not depend on the machine's load)
 #include "calib/calibrate.hpp"
 #include "calib/chain_problem.hpp"
 #include "calib/fit_tools.hpp"
@@ -137,8 +139,10 @@ double cost_at(const Tangent& t, const Eigen::VectorXd& x) {
 
 int main(int argc, char** argv) {
   int seeds = 0;
+  bool iteration_only = false;
   for (int i = 1; i < argc; ++i)
     if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc) seeds = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--iteration")) iteration_only = true;
 
   const SimCarm carm = default_carm();
   SimOptions so;
@@ -246,6 +250,8 @@ int main(int argc, char** argv) {
     std::printf("  reference: J^T J from a stored J   %8.3f ms (%.1f ns per point; U(0,0) %.6g)\n",
                 1e3 * t_ref, 1e9 * t_ref / n, U[0]);
   }
+
+  if (iteration_only) return 0;
 
   // 2. Eigen dense LM (MINPACK).
   {

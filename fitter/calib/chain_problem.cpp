@@ -14,6 +14,30 @@ Mat3 rot_x(double b) {
   R << 1, 0, 0, 0, c, -s, 0, s, c;
   return R;
 }
+
+// M skew(v) for a 2 x 3 M: row i is m_i x v. Each entry of the full product is a sum of
+// three terms one of which is 0 (skew's diagonal), so these two-term sums are the same
+// numbers, bit for bit, at a third fewer products and no call into Eigen's product loop.
+Eigen::Matrix<double, 2, 3> times_skew(const Eigen::Matrix<double, 2, 3>& M, const Vec3& v) {
+  Eigen::Matrix<double, 2, 3> out;
+  for (int i = 0; i < 2; ++i) {
+    out(i, 0) = M(i, 1) * v.z() - M(i, 2) * v.y();
+    out(i, 1) = M(i, 2) * v.x() - M(i, 0) * v.z();
+    out(i, 2) = M(i, 0) * v.y() - M(i, 1) * v.x();
+  }
+  return out;
+}
+
+// skew(q) G for a 3 x 2 G: column j is q x g_j (the same two-term sums as above).
+Eigen::Matrix<double, 3, 2> skew_times(const Vec3& q, const Eigen::Matrix<double, 3, 2>& G) {
+  Eigen::Matrix<double, 3, 2> out;
+  for (int j = 0; j < 2; ++j) {
+    out(0, j) = q.y() * G(2, j) - q.z() * G(1, j);
+    out(1, j) = q.z() * G(0, j) - q.x() * G(2, j);
+    out(2, j) = q.x() * G(1, j) - q.y() * G(0, j);
+  }
+  return out;
+}
 }  // namespace
 
 Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& a) {
@@ -179,17 +203,17 @@ void ChainProblem::evaluate(bool with_jacobian, solve::ResidualSink& sink) const
       }
       Eigen::Map<Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> J(Jg.data(), 2, ng);
       const Eigen::Matrix<double, 2, 3> PA1 = P * A1;
-      J.block<2, 3>(0, 0) = PA1 * skew(Xref);
+      J.block<2, 3>(0, 0) = times_skew(PA1, Xref);
       J.block<2, 3>(0, 3) = P * dXc_dt0;
       J.col(6) = P * dXc_dr;
-      J.block<2, 2>(0, 7) = (P * A2) * (skew(q) * Ga);
+      J.block<2, 2>(0, 7) = (P * A2) * skew_times(q, Ga);
       if (cfg_.tie_p_to_r) {
         J.block<2, 2>(0, 9).setZero();
       } else {
         J.col(9) = P * IRa.col(0);
         J.col(10) = P * IRa.col(2);
       }
-      J.block<2, 3>(0, 11) = P * skew(Xc);
+      J.block<2, 3>(0, 11) = times_skew(P, Xc);
       if (cfg_.focal == FocalKind::Fixed) {
         J.col(off_focal_) = dfv;
       } else {

@@ -25,6 +25,23 @@ inline void huber(double e2, double delta, double* w, double* rho) {
   }
 }
 
+// One point's rank-2 update of the packed upper triangle of the free block (column-major,
+// row <= col) and of its gradient: g0, g1 the two Jacobian rows over the nf free columns.
+// On x86-64 it is also built for AVX2 and chosen at load time where the CPU has it: wider
+// lanes over the same per-entry sums (no FMA, so the same bits as the baseline build).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void rank2_update(double* U, double* gg, const double* g0, const double* g1, int nf, double w,
+                  double r0, double r1) {
+  for (int c = 0; c < nf; ++c) {
+    const double a0 = w * g0[c], a1 = w * g1[c];
+    double* col = U + static_cast<std::ptrdiff_t>(c) * nf;
+    for (int i = 0; i <= c; ++i) col[i] += a0 * g0[i] + a1 * g1[i];
+    gg[c] += a0 * r0 + a1 * r1;
+  }
+}
+
 class NormalSink final : public ResidualSink {
  public:
   NormalSink(const BlockProblem& p, const SolveOptions& opt, NormalEquations* ne, bool jac)
@@ -63,14 +80,7 @@ class NormalSink final : public ResidualSink {
       g0[k] = Jg[free_[k]];
       g1[k] = Jg[ng_ + free_[k]];
     }
-    double* U = Uc_.data();  // packed, column-major, upper triangle (row <= col)
-    double* gg = ggc_.data();
-    for (int c = 0; c < nf_; ++c) {
-      const double a0 = w * g0[c], a1 = w * g1[c];
-      double* col = U + static_cast<std::ptrdiff_t>(c) * nf_;
-      for (int i = 0; i <= c; ++i) col[i] += a0 * g0[i] + a1 * g1[i];
-      gg[c] += a0 * r[0] + a1 * r[1];
-    }
+    rank2_update(Uc_.data(), ggc_.data(), g0, g1, nf_, w, r[0], r[1]);
     if (nl_ == 2)  // per-view principal points: the local loops unrolled
       add_local<2>(group, w, r, Jl);
     else if (nl_ > 0)
