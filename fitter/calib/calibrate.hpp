@@ -149,7 +149,10 @@ struct BaselineFit {
   ModelKind kind = ModelKind::Dumay;
   bool ran = false;
   std::string error;  // why it could not be fitted (when !ran)
-  FitResult result;   // when ran; its seconds, log and notes cover the baseline's own stages
+  // When ran: the residual figures, rejections, n_params and the Model (what a report
+  // compares); not the parameter table, axis check, uncertainty, per-view rms or gate. Its
+  // seconds, log and notes cover the baseline's own stages.
+  FitResult result;
 };
 
 // calibrate(), and the baselines `kinds` (Dumay, PerView) into *baselines in that order. A

@@ -27,10 +27,12 @@ BaselineFit FitContext::baseline(const BaselineRequest& req, const Fit& m1,
   o.jobs = 1;
   try {
     FitContext ctx(data_, o);
+    // Only what the report takes from a baseline (its figures and its model).
     if (req.kind == ModelKind::Dumay)
-      ctx.finish(ctx.dumay_from_m1(m1, views, frame1), req.kind, sid_main, &out.result);
+      ctx.finish(ctx.dumay_from_m1(m1, views, frame1), req.kind, sid_main, &out.result, nullptr,
+                 nullptr, true);
     else
-      ctx.finish(m1, req.kind, sid_main, &out.result, m1_cams);
+      ctx.finish(m1, req.kind, sid_main, &out.result, m1_cams, nullptr, true);
     out.ran = true;
   } catch (const std::exception& e) {
     out.error = e.what();

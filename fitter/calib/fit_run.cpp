@@ -268,7 +268,7 @@ FitContext::Fit FitContext::dumay_from_m1(const Fit& m1, const std::vector<int>&
 }
 
 void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitResult* res,
-                        const PerViewSet* known, PerViewSet* used) {
+                        const PerViewSet* known, PerViewSet* used, bool figures_only) {
   Fit fit = fit_in;
   ChainProblem prob(&fit.data, fit.cfg, fit.state);
   recheck_identifiability(kind, &fit, &prob);
@@ -315,16 +315,19 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
          "with its reason in the parameter table)");
 
   // Per-view cameras: the model for PerView, the quality gate's baseline and the axis
-  // check's input for all.
+  // check's input for all (neither of which figures_only reports).
   PerViewSet pv;
   if (known)
     pv = *known;
-  else
+  else if (!figures_only || kind == ModelKind::PerView)
     pv.cams = per_view_fits(fit, &pv.active);
   const std::vector<PerViewCamera>& cams = pv.cams;
   const std::vector<bool>& pv_active = pv.active;
-  const std::vector<Eigen::Vector2d> r_pv = per_view_residuals(fit.data, cams);
-  res->per_view_rms_px = rms_of_active(r_pv, pv_active);
+  std::vector<Eigen::Vector2d> r_pv;
+  if (!cams.empty()) {
+    r_pv = per_view_residuals(fit.data, cams);
+    res->per_view_rms_px = rms_of_active(r_pv, pv_active);
+  }
   if (kind == ModelKind::PerView) {
     note("per-view: each view has its own E (6) and u0, v0; f is held at the M1 value " +
          decimals(fit.state.f, 2) + " px because a single planar view cannot separate f from "
@@ -334,8 +337,11 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
     residual_figures(fit.data, residuals(prob), fit.active, res);
   }
 
-  const solve::Covariance cov = solve::covariance(prob, solve_options(fit));
-  if (!cov.ok) note("the covariance could not be computed (singular normal matrix)");
+  solve::Covariance cov;
+  if (!figures_only) {
+    cov = solve::covariance(prob, solve_options(fit));
+    if (!cov.ok) note("the covariance could not be computed (singular normal matrix)");
+  }
   const int nviews = static_cast<int>(fit.data.views.size());
   if (kind == ModelKind::PerView) {
     res->n_params = 8 * nviews;  // 6 pose + u0, v0 per view
@@ -343,9 +349,9 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
     int n_free = prob.local_dim() * nviews;
     for (int i = 0; i < prob.global_dim(); ++i) n_free += fit.fixed.empty() || !fit.fixed[i];
     res->n_params = n_free;
-    res->params = parameter_table(prob, cov, fit.held);
+    if (!figures_only) res->params = parameter_table(prob, cov, fit.held);
   }
-  res->axis_check = axis_check(fit.data, prob.state().kin, cams, opt_.tolerances);
+  if (!figures_only) res->axis_check = axis_check(fit.data, prob.state().kin, cams, opt_.tolerances);
   if (kind != ModelKind::PerView && cov.ok) {
     res->uncertainty = projection_uncertainty(prob, cov, sid_main);
     if (prob.local_dim() == 2)
@@ -371,7 +377,7 @@ void FitContext::finish(const Fit& fit_in, ModelKind kind, double sid_main, FitR
     const std::string edge = edge_rejection_note(fit.data, fit.active, data_.width, data_.height);
     if (!edge.empty()) note(edge);
   }
-  quality_gate(kind, res);
+  if (!figures_only) quality_gate(kind, res);
   res->log = log_;
   res->cv = cv_rows_;
   res->flex_cv = flex_cv_rows_;

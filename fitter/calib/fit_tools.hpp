@@ -130,9 +130,12 @@ class FitContext {
   std::vector<PerViewCamera> per_view_fits(const Fit& base, std::vector<bool>* active);
   // The report and the Model of a fitted chain (fit_finish.hpp has the jobs it calls).
   // known: the per-view cameras of this same fit, already computed (not solved again).
-  // The per-view cameras it used go to *used when not null.
+  // The per-view cameras it used go to *used when not null. figures_only (a baseline): the
+  // residual figures, rejections, n_params and the Model only; no per-view cameras unless
+  // they are the model, no covariance, parameter table, axis check, uncertainty or gate.
   void finish(const Fit& fit, ModelKind kind, double sid_main, FitResult* res,
-              const PerViewSet* known = nullptr, PerViewSet* used = nullptr);
+              const PerViewSet* known = nullptr, PerViewSet* used = nullptr,
+              bool figures_only = false);
   // The Dumay model (the ideal chain, MODEL.md) started from the M1 fit over `views`.
   Fit dumay_from_m1(const Fit& m1, const std::vector<int>& views, const AnglePoly& frame1);
   // fit_baselines.cpp. One baseline from the M1 fit, on a context of its own (options of
