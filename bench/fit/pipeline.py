@@ -24,17 +24,19 @@ import time
 
 
 CPU = []  # each run's CPU seconds (user + system), beside its wall time
+STDOUT = [""]  # the last run's standard output
 
 
-def run(cmd):
+def run(cmd, env=None):
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
-    p = subprocess.run(cmd, capture_output=True, text=True)
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.monotonic() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     CPU.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
     if p.returncode != 0:
         sys.exit("bench: %s failed (exit %d):\n%s" % (" ".join(cmd), p.returncode, p.stderr))
+    STDOUT[0] = p.stdout
     return wall
 
 
@@ -86,14 +88,10 @@ def main():
     def scipy_fit():
         # The M1 twin of the --no-baselines run: the model scipy starts near.
         twin = os.path.join(a.work, "pts0", "m.json")
+        # One thread, as carm-fit's fit: BLAS threads would only contend on a shared machine.
         env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-        t0 = time.monotonic()
-        p = subprocess.run([a.scipy_python, scipy_m1, points, twin], capture_output=True, text=True,
-                           env=env)
-        wall = time.monotonic() - t0
-        if p.returncode != 0:
-            sys.exit("bench: scipy_m1.py failed (exit %d):\n%s" % (p.returncode, p.stderr))
-        for line in p.stdout.splitlines():
+        wall = run([a.scipy_python, scipy_m1, points, twin], env=env)
+        for line in STDOUT[0].splitlines():
             if line.startswith("scipy_seconds "):
                 scipy_seconds.append(float(line.split()[1]))
             else:
