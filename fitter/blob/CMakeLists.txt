@@ -3,4 +3,4 @@ add_library(carm_blob STATIC blob_common.cpp blob_writer.cpp blob_reader.cpp blo
 add_library(carm::blob ALIAS carm_blob)
 target_include_directories(carm_blob PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_blob PUBLIC cxx_std_17)
-target_link_libraries(carm_blob PUBLIC carm_model PRIVATE carm_util cjson)
+target_link_libraries(carm_blob PUBLIC carm_model carm_util PRIVATE cjson)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "model/model.hpp"
+#include "util/blob_limits.hpp"  // kBlobMax*: what the default runtime loads
 
 namespace carm::fit {
 
@@ -18,16 +19,6 @@ constexpr std::uint16_t kBlobVersionMinor = 1;  // the newest minor this code re
 // The minor version encode_blob writes for a model kind: 1 for FLEX (its section is new in
 // 1.1), 0 for every other kind, so that their bytes stay those of a 1.0 writer.
 std::uint16_t blob_version_minor(ModelKind kind);
-
-// What the default C runtime (include/carm/carm.h) can load. encode_blob refuses a model
-// above any of these, so that every blob written loads in the default runtime; input
-// readers check them early to name the field. tests/blob/blob_limits_test.cpp checks that
-// they equal carm.h's CARM_MAX_* defaults.
-constexpr std::size_t kBlobMaxStringBytes = 255;    // META strings, bytes of UTF-8 (no NUL)
-constexpr std::size_t kBlobMaxViews = 1024;         // = CARM_MAX_VIEWS (DOMN, any kind)
-constexpr std::size_t kBlobMaxM1Views = 128;        // = CARM_MAX_M1_VIEWS
-constexpr std::size_t kBlobMaxPerViewViews = 128;   // = CARM_MAX_PER_VIEW_VIEWS
-constexpr int kBlobMaxPolyDegree = 6;               // = CARM_MAX_POLY_DEGREE
 
 // A model that cannot be written, or bytes that are not a valid blob. what() names the
 // field (e.g. "KINE.a") and, for a reader error, the byte offset of the first bad field.

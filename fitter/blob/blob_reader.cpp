@@ -179,11 +179,12 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
   m.flags = b.u32(o + 4);
   if (m.flags & ~1u) bad(o + 4, "MODL.flags", "reserved bits are set");
   m.image_width = b.u32(o + 8);
-  if (m.image_width < 1 || m.image_width > 65535)
-    bad(o + 8, "MODL.image_width", "must be 1 .. 65535");
+  const std::string side_range = "must be 1 .. " + std::to_string(kBlobMaxImageSide);
+  if (m.image_width < 1 || m.image_width > kBlobMaxImageSide)
+    bad(o + 8, "MODL.image_width", side_range);
   m.image_height = b.u32(o + 12);
-  if (m.image_height < 1 || m.image_height > 65535)
-    bad(o + 12, "MODL.image_height", "must be 1 .. 65535");
+  if (m.image_height < 1 || m.image_height > kBlobMaxImageSide)
+    bad(o + 12, "MODL.image_height", side_range);
   m.pixel_pitch_mm = b.positive(o + 16, "MODL.pixel_pitch_mm");
 
   const char* kind_name = model_kind_name(m.kind);

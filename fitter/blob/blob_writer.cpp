@@ -1,12 +1,12 @@
 // The writer: canonical_model() applies every rule of docs/blob-format.md section 4 (so a
 // blob that the fitter writes is one every reader accepts), then encode_blob() lays out
 // the bytes of sections 2 and 3.
-#include <Eigen/SVD>
 #include <cmath>
 #include <cstring>
 #include <sstream>
 
 #include "blob/blob_internal.hpp"
+#include "geometry/geometry.hpp"  // nearest_rotation
 
 namespace carm::fit {
 
@@ -57,8 +57,7 @@ Mat3 canonical_rotation(const std::string& field, const Mat3& R) {
   // An SVD projection leaves a few 1e-16: anything that close is kept as it is, so that
   // canonicalising a canonical model (a decoded blob) changes no bit.
   if (err <= 1e-14) return R;
-  Eigen::JacobiSVD<Mat3> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  return svd.matrixU() * svd.matrixV().transpose();
+  return nearest_rotation(R);  // det > 0 here, so its reflection fix never applies
 }
 
 Vec3 canonical_axis(const std::string& field, const Vec3& a) {
@@ -183,10 +182,11 @@ Model canonical_model(const Model& m) {
   if (m.flags & ~1u)
     reject("MODL.flags", "only bit 0 (dewarped) is defined; reserved bits are set");
   c.flags = m.flags;
-  if (m.image_width < 1 || m.image_width > 65535)
-    reject("MODL.image_width", "must be 1 .. 65535, is " + std::to_string(m.image_width));
-  if (m.image_height < 1 || m.image_height > 65535)
-    reject("MODL.image_height", "must be 1 .. 65535, is " + std::to_string(m.image_height));
+  const std::string side_range = "must be 1 .. " + std::to_string(kBlobMaxImageSide);
+  if (m.image_width < 1 || m.image_width > kBlobMaxImageSide)
+    reject("MODL.image_width", side_range + ", is " + std::to_string(m.image_width));
+  if (m.image_height < 1 || m.image_height > kBlobMaxImageSide)
+    reject("MODL.image_height", side_range + ", is " + std::to_string(m.image_height));
   c.image_width = m.image_width;
   c.image_height = m.image_height;
   check_positive("MODL.pixel_pitch_mm", m.pixel_pitch_mm);

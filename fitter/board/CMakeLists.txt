@@ -6,4 +6,5 @@ target_sources(carm_board PRIVATE dewarp_plate.cpp)  # the dewarp plate (issue 1
 add_library(carm::board ALIAS carm_board)
 target_include_directories(carm_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_board PUBLIC cxx_std_17)
-target_link_libraries(carm_board PUBLIC Eigen3::Eigen PRIVATE carm_json cjson carm_util)
+target_link_libraries(carm_board PUBLIC Eigen3::Eigen PRIVATE carm_json cjson carm_util
+                      carm_geometry)

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "board/json_fields.hpp"
+#include "geometry/geometry.hpp"  // kPi
 #include "util/json_write.hpp"
 
 namespace carm::fit {
@@ -52,7 +53,7 @@ void validate_dewarp_plate(const DewarpPlate& p, const std::string& src) {
   if (!(p.mu_per_mm > 0 && p.mu_per_mm <= 100))
     fail("mu_per_mm: " + std::to_string(p.mu_per_mm) + " is outside (0, 100] per mm");
   const double row = p.lattice == LatticeKind::Square ? p.pitch_mm : p.pitch_mm * std::sqrt(3.0) / 2;
-  const double holes = 3.14159265358979 * p.radius_mm * p.radius_mm / (p.pitch_mm * row);
+  const double holes = kPi * p.radius_mm * p.radius_mm / (p.pitch_mm * row);
   if (holes > kMaxHoles)
     fail("radius_mm / pitch_mm: about " + std::to_string(long(holes)) + " holes, more than " +
          std::to_string(kMaxHoles));

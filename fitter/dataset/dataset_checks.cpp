@@ -4,28 +4,23 @@
 // be written to. The fit-side checks (image motion, focal length) are in fitter/init/input_checks.*.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <set>
 #include <tuple>
 
-#include "blob/blob.hpp"
 #include "dataset.hpp"
 #include "physical_ranges.hpp"
+#include "util/blob_limits.hpp"
+#include "util/decimals.hpp"
 #include "util/utf8.hpp"
 
 namespace carm::fit {
 
 namespace {
 
-// MODL image_width / image_height (docs/blob-format.md): 1 .. 65535 px.
-constexpr int kBlobMaxImageSide = 65535;
-
 // A number for a message: short, but exact enough to find it in the file.
 std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
+  return significant(v, 10);
 }
 
 std::string view_field(std::size_t j, const char* key) {

@@ -7,4 +7,4 @@ add_library(carm::detect ALIAS carm_detect)
 target_include_directories(carm_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_detect PUBLIC cxx_std_17)
 target_link_libraries(carm_detect PUBLIC carm_board carm_dataset carm_geometry carm_imageio opencv_core
-                      PRIVATE opencv_imgproc opencv_calib3d)
+                      PRIVATE opencv_imgproc opencv_calib3d carm_util)

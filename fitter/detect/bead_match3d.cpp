@@ -8,6 +8,8 @@
 #include <map>
 #include <stdexcept>
 
+#include "util/decimals.hpp"
+
 namespace carm::fit {
 
 void BeadMatch3dOptions::validate() const {
@@ -307,12 +309,6 @@ double prediction_gap(const Mat34& A, const Mat34& B, const BeadPhantom& ph) {
   return d.empty() ? 1e300 : median(d);
 }
 
-std::string fmt(const char* f, double a) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, a);
-  return buf;
-}
-
 }  // namespace
 
 BeadMatch3d match_beads_3d(const std::vector<Blob>& blobs, const BeadPhantom& phantom,
@@ -429,7 +425,7 @@ BeadMatch3d match_beads_3d(const std::vector<Blob>& blobs, const BeadPhantom& ph
     std::string found;
     for (std::size_t a = 0; a < anchors.size(); ++a)
       found += (a ? ", " : "") + std::to_string(cand[a].size()) + " for the " +
-               fmt("%.1f mm", phantom.beads[anchors[a]].diameter_mm) + " anchor";
+               decimals(phantom.beads[anchors[a]].diameter_mm, 1) + " mm anchor";
     out.reason = "anchor beads not found: of " + std::to_string(blobs.size()) +
                  " blobs, " + found + " (two anchors must be in the image)";
     return out;
@@ -524,8 +520,8 @@ BeadMatch3d match_beads_3d(const std::vector<Blob>& blobs, const BeadPhantom& ph
     return out;
   }
   if (out.rms_px > opt.max_rms_px) {
-    out.reason = "the labelling's refit leaves " + fmt("%.2f px", out.rms_px) + " rms, above " +
-                 fmt("%.2f px", opt.max_rms_px) + " (distortion, or blobs off their beads)";
+    out.reason = "the labelling's refit leaves " + decimals(out.rms_px, 2) + " px rms, above " +
+                 decimals(opt.max_rms_px, 2) + " px (distortion, or blobs off their beads)";
     out.labels.clear();
     return out;
   }

@@ -6,11 +6,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "geometry/geometry.hpp"  // kPi
+
 namespace carm::fit {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 20;
 constexpr double kConvergedPx = 1e-4;
 constexpr double kPlaneMovePx = 0.05;  // refit the background plane past this move

@@ -8,9 +8,9 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-namespace carm::fit::detail {
+#include "geometry/geometry.hpp"  // kPi, kDegToRad
 
-constexpr double kPi = 3.14159265358979323846;
+namespace carm::fit::detail {
 
 // The images the detection stages read (flatten.hpp makes them), wires dark.
 struct WireImage {

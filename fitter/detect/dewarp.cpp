@@ -7,6 +7,9 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "geometry/geometry.hpp"  // kPi
+#include "util/decimals.hpp"
+
 namespace carm::fit {
 
 namespace {
@@ -104,12 +107,6 @@ Params levenberg_marquardt(Params x, const std::vector<Eigen::Vector2d>& B,
   return x;
 }
 
-std::string fmt(const char* f, double a, double b = 0) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, f, a, b);
-  return buf;
-}
-
 }  // namespace
 
 Eigen::Vector2d distort(const Distortion& d, const Eigen::Vector2d& p) {
@@ -154,15 +151,15 @@ DewarpResult fit_dewarp(const std::vector<Eigen::Vector2d>& board_xy,
   }
   std::vector<cv::Point2f> hull;
   cv::convexHull(pts, hull);
-  const double hull_fraction = cv::contourArea(hull) / (3.14159265358979 * fi.s * fi.s);
+  const double hull_fraction = cv::contourArea(hull) / (kPi * fi.s * fi.s);
   if (reach < opt.min_reach) {
-    res.reason = "dewarp refused: the points reach only " + fmt("%.2f", reach) +
-                 " of the field radius from the centre (need " + fmt("%.2f", opt.min_reach) + ")";
+    res.reason = "dewarp refused: the points reach only " + decimals(reach, 2) +
+                 " of the field radius from the centre (need " + decimals(opt.min_reach, 2) + ")";
     return res;
   }
   if (hull_fraction < opt.min_hull_fraction) {
-    res.reason = "dewarp refused: the points cover " + fmt("%.0f%%", 100 * hull_fraction) +
-                 " of the field (need " + fmt("%.0f%%)", 100 * opt.min_hull_fraction);
+    res.reason = "dewarp refused: the points cover " + decimals(100 * hull_fraction, 0) + "%" +
+                 " of the field (need " + decimals(100 * opt.min_hull_fraction, 0) + "%)";
     return res;
   }
   // Board frame.
@@ -245,19 +242,21 @@ DewarpResult fit_dewarp(const std::vector<Eigen::Vector2d>& board_xy,
   if (res.n_inliers < opt.min_points) {
     res.reason = "dewarp refused: only " + std::to_string(res.n_inliers) + " of " +
                  std::to_string(n) + " points fit the distortion model within " +
-                 fmt("%.1f px", opt.outlier_px);
+                 decimals(opt.outlier_px, 1) + " px";
     return res;
   }
   if (!(res.rms_after_px <= opt.max_rms_px)) {
-    res.reason = "dewarp refused: the distortion fit leaves " + fmt("%.2f px rms", res.rms_after_px) +
-                 " (limit " + fmt("%.2f px)", opt.max_rms_px);
+    res.reason = "dewarp refused: the distortion fit leaves " + decimals(res.rms_after_px, 2) +
+                 " px rms" +
+                 " (limit " + decimals(opt.max_rms_px, 2) + " px)";
     return res;
   }
   if (!(std::abs(D.k1) < 0.5 && std::abs(D.k2) < 0.5 && std::abs(D.s) < 0.5 &&
         (Eigen::Vector2d(D.cx, D.cy) - fi.c0).norm() < 0.5 * fi.s)) {
-    res.reason = "dewarp refused: implausible distortion (k1 " + fmt("%.3g, k2 %.3g", D.k1, D.k2) +
-                 fmt(", s %.3g rad, centre offset %.0f px)", D.s,
-                     (Eigen::Vector2d(D.cx, D.cy) - fi.c0).norm());
+    res.reason = "dewarp refused: implausible distortion (k1 " + significant(D.k1, 3) +
+                 ", k2 " + significant(D.k2, 3) + ", s " + significant(D.s, 3) +
+                 " rad, centre offset " +
+                 decimals((Eigen::Vector2d(D.cx, D.cy) - fi.c0).norm(), 0) + " px)";
     return res;
   }
   res.undistorted.resize(n);

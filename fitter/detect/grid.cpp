@@ -10,7 +10,7 @@
 namespace carm::fit::detail {
 
 void link_nodes(std::vector<Node>* nodes, double w) {
-  const double cos_tol = std::cos(12.0 * kPi / 180.0);
+  const double cos_tol = std::cos(12.0 * kDegToRad);
   const size_t N = nodes->size();
   for (size_t i = 0; i < N; ++i) {
     Node& a = (*nodes)[i];

@@ -6,11 +6,12 @@
 #include <map>
 #include <unordered_map>
 
+#include "geometry/geometry.hpp"  // kPi, kDegToRad
+
 namespace carm::fit {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Centres binned on a square grid, for nearest-neighbour queries near a position.
 class Buckets {
@@ -127,7 +128,7 @@ LatticeLabels label_lattice(const std::vector<Eigen::Vector2d>& c, LatticeKind k
       const double d = angle_diff(std::atan2(o.y(), o.x()), a1 + step_angle);
       if (d < d2) d2 = d, b2 = m;
     }
-    if (d2 > 12 * kPi / 180) continue;  // not this kind of lattice here
+    if (d2 > 12 * kDegToRad) continue;  // not this kind of lattice here
     seed = k;
     L.a1 = o1;
     L.a2 = c[b2] - c[k];

@@ -9,11 +9,12 @@
 #include <opencv2/calib3d.hpp>
 #include <stdexcept>
 
+#include "geometry/geometry.hpp"  // kRadToDeg
+
 namespace carm::fit {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kOnNode = 0.15;    // of a step: an unlinked blob this close to a node is on it
 constexpr double kOffNode = 0.25;   // of a step: an off-grid blob at least this far from nodes
 constexpr double kMarkerMatch = 0.2;  // of a step: an off-grid blob this close to a marker is it
@@ -387,7 +388,7 @@ PlateLabelling label_plate(const std::vector<Blob>& blobs, const BeadPhantom& pl
     const Vec2 centre(0.5 * (R - 1), 0.5 * (C - 1));
     const Vec2 a = to_seen(pl, centre), b = to_seen(pl, centre + 0.5 * drc);
     const Vec2 pa = apply(Hg, Vec2(a.y(), a.x())), pb = apply(Hg, Vec2(b.y(), b.x()));
-    return std::atan2(pb.y() - pa.y(), pb.x() - pa.x()) * 180 / kPi;
+    return std::atan2(pb.y() - pa.y(), pb.x() - pa.x()) * kRadToDeg;
   };
   if (plate.orientation == PlateOrientation::Symmetry) {
     // Each placement's worse axis against the hint; the best is taken only when it is

@@ -12,6 +12,7 @@
 #include "init/input_checks.hpp"
 #include "init/readout_checks.hpp"
 #include "init/zhang.hpp"
+#include "util/decimals.hpp"
 
 namespace carm::fit {
 
@@ -24,12 +25,6 @@ double seconds_since(Clock::time_point t0) {
 
 Mat3 rot_x(double rad) {
   return Eigen::AngleAxisd(rad, Vec3::UnitX()).toRotationMatrix();
-}
-
-std::string fmt(const char* f, double a, double b = 0, double c = 0) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, f, a, b, c);
-  return buf;
 }
 
 struct UsedView {
@@ -254,14 +249,14 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   }
   if (used.size() < 3)
     throw InitError("initialize: " + std::to_string(used.size()) + " usable motion views " +
-                    (sid_mm > 0 ? fmt("at SID %.1f mm", sid_mm) : std::string("(any SID)")) +
+                    (sid_mm > 0 ? "at SID " + decimals(sid_mm, 1) + " mm" : "(any SID)") +
                     "; Zhang's method needs at least 3 views with " +
                     std::to_string(opt.tolerances.min_points_per_view) +
                     " or more points each" + skipped);
   // One SID: every view within same_sid_mm of the middle of their range.
   if (sid_max - sid_min > 2.0 * opt.tolerances.same_sid_mm)
     throw InitError("initialize: the motion views span SIDs " +
-                    fmt("%.1f to %.1f mm", sid_min, sid_max) +
+                    decimals(sid_min, 1) + " to " + decimals(sid_max, 1) + " mm" +
                     "; constant intrinsics need one SID: pass sid_mm");
   if (data.width <= 0 || data.height <= 0)
     throw InitError("initialize: the dataset gives no image size (width, height)");
@@ -278,7 +273,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
           "not apply and the solve must start from f = SID / pixel spacing: set the dataset's "
           "pixel spacing");
     res.notes.push_back("phantom not in Z = 0: Zhang started from f = SID / pixel spacing = " +
-                        fmt("%.1f px", sid / data.pixel_spacing_mm));
+                        decimals(sid / data.pixel_spacing_mm, 1) + " px");
   }
 
   // A mirrored read-out first: a 3-D phantom's Zhang start would fail on it obscurely (a
@@ -293,8 +288,8 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
                                    : run_zhang_fast(data, used, f_guess, planar, opt);
   res.seconds_zhang = seconds_since(t_zhang);
   if (!(z.f > 0) || !std::isfinite(z.f))
-    throw InitError("initialize: Zhang's method gave a focal length of " + fmt("%g px", z.f) +
-                    "; the views may all face the board head-on (tilt them)");
+    throw InitError("initialize: Zhang's method gave a focal length of " + significant(z.f, 6) +
+                    " px; the views may all face the board head-on (tilt them)");
   res.f_px = z.f;
   res.zhang_rms_px = z.rms;
   res.zhang_iterations = z.iterations;
@@ -307,8 +302,8 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   res.view_t = z.t;
   res.pp.assign(used.size(), Eigen::Vector2d(z.u0, z.v0));
   if (z.rms > 5.0)
-    res.notes.push_back("Zhang's RMS is " + fmt("%.2f px", z.rms) +
-                        ": check the point labels and the lens distortion correction");
+    res.notes.push_back("Zhang's RMS is " + decimals(z.rms, 2) +
+                        " px: check the point labels and the lens distortion correction");
 
   if (opt.physics_checks) {
     // Before (12)-(21): wrong units or axes would surface there as a misleading failure.
@@ -378,7 +373,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     res.notes.push_back(
         "beta never changes between views of one alpha: r and Eac cannot be estimated (the "
         "split of the fixed rotation between E0 and Eac is free); held r = " +
-        fmt("%.1f mm", kin.r) +
+        decimals(kin.r, 1) + " mm" +
         (opt.r_hold_mm > 0 ? std::string(" (given)")
                            : meet ? std::string(" (the sources' distance to where the central rays meet)")
                                   : std::string(" (0.75 SID)")) +
@@ -387,7 +382,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     estimate_r_eac(pairs, &kin.r, &kin.Eac, &res.notes);
     if (!(kin.r > 0) || !std::isfinite(kin.r))
       throw InitError("initialize: the beta pairs give a source-circle radius of " +
-                      fmt("%g mm", kin.r) + "; check the sign and units of the beta angles");
+                      significant(kin.r, 6) + " mm; check the sign and units of the beta angles");
   }
   const Mat4 Eac4 = rigid(kin.Eac, Vec3::Zero());
 
@@ -407,7 +402,7 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
   const Mat4 F = rigid(nearest_rotation(Rsum), tsum / double(groups[base].size()));
   const double g_used = base_is_zero ? 0.0 : g_alpha;
   if (!base_is_zero)
-    res.notes.push_back("no alpha = 0 view: E0 taken from the " + fmt("%.2f deg", g_alpha) +
+    res.notes.push_back("no alpha = 0 view: E0 taken from the " + decimals(g_alpha, 2) + " deg" +
                         " views with the alpha rotation removed");
 
   // 3. The alpha axis from the views outside the base group (16)-(21).
@@ -452,10 +447,10 @@ InitResult initialize(const Dataset& data, double sid_mm, const InitOptions& opt
     kin.p = Vec3(pxz(0), 0, pxz(1));
     if (std::fabs(kin.a.y()) < 0.3)
       res.notes.push_back("the alpha axis is far from the ref y axis (a_y = " +
-                          fmt("%.2f", kin.a.y()) + "): p on the x-z plane is poorly conditioned");
+                          decimals(kin.a.y(), 2) + "): p on the x-z plane is poorly conditioned");
     if (worst > 2.0 * kDegToRad)
       res.notes.push_back("the alpha rotation of some view differs from its console angle by " +
-                          fmt("%.2f deg", worst / kDegToRad) + ": check the angle read-outs");
+                          decimals(worst * kRadToDeg, 2) + " deg: check the angle read-outs");
   }
   // E0 = F Ealpha(g)^-1 (F itself when the base group is alpha = 0).
   const Mat4 E0 = base_is_zero ? F : F * rigid_inverse(ealpha(kin, g_alpha));

@@ -62,10 +62,11 @@ struct InitError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Uses the views whose setup is Motion and whose SID equals `sid_mm` within 0.5 mm
-// (all motion views when sid_mm <= 0; then they must share one SID, or InitError).
-// Views with fewer than 8 labelled points, and degenerate views (points coincident or on
-// one line, init/input_checks.hpp), are skipped and named in the notes. A planar phantom must lie
+// Uses the views whose setup is Motion and whose SID equals `sid_mm` within
+// opt.tolerances.same_sid_mm (all motion views when sid_mm <= 0; then they must share one
+// SID, or InitError). Views with fewer than opt.tolerances.min_points_per_view labelled
+// points, and degenerate views (points coincident or on one line, init/input_checks.hpp),
+// are skipped and named in the notes. A planar phantom must lie
 // in Z = 0; a non-planar (or tilted planar) one needs Dataset::pixel_spacing_mm > 0 for
 // the intrinsic guess f = SID / pixel spacing. Throws InitError with a reason when the
 // design cannot give a starting point (fewer than 3 usable views, unknown ids, ...).
@@ -85,7 +86,7 @@ struct FocalLaw {
   double sigma_k = 0, sigma_delta_mm = 0, sigma_eps_mm = 0;    // 1 sigma, n - 3 dof;
                                                                // 0 when n == 3
   double rms_residual_px = 0;
-  int n_sids = 0;  // distinct SIDs (0.5 mm apart)
+  int n_sids = 0;  // distinct SIDs (Tolerances::same_sid_mm apart)
   std::vector<FocalLawView> views;
   // Warnings: delta poorly determined (it is seen only through the plate-to-detector gap
   // g = delta - eps: m = k (1 + g / (sid + eps))), a plate that is not parallel.

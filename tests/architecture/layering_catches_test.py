@@ -8,6 +8,8 @@ import subprocess
 import sys
 import tempfile
 
+from catches import verdict
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 CHECK = os.path.join(HERE, "layering_test.py")
 
@@ -40,6 +42,10 @@ CASES = [
      [("fitter/truth/truth.cpp", "\n", '\n#include "sim/sim.hpp"\n'),
       ("fitter/truth/CMakeLists.txt", "PRIVATE cjson carm_json)", "PRIVATE cjson carm_json carm_sim)")],
      ["layer", "carm_truth", "fitter/truth/truth.cpp:2", "layer 3", "of carm_sim, layer 4"]),
+    ("a dropped link that only a target_sources file needs",
+     [("fitter/board/CMakeLists.txt", "carm_util\n                      carm_geometry)",
+       "carm_util)")],
+     ["unlinked", "carm_board", "fitter/board/dewarp_plate.cpp:11", "carm_geometry"]),
     ("a dead link with a comment saying why (passes)",
      [("fitter/solve/CMakeLists.txt", "PUBLIC Eigen3::Eigen)",
        "PUBLIC Eigen3::Eigen carm_util)  # carm_util: a symbol used through another header")],
@@ -74,14 +80,7 @@ def main():
             for rel, old, new in edits:
                 edit(root, rel, old, new)
             rc, out = run(root)
-            if expect is None:
-                ok = rc == 0
-            else:
-                ok = rc == 1 and any(all(e in line for e in expect) for line in out.splitlines())
-            print(f"{'ok  ' if ok else 'FAIL'} {name}: exit {rc}")
-            if not ok:
-                failures += 1
-                print(out)
+            failures += not verdict(name, rc, out, expect)
     return 1 if failures else 0
 
 

@@ -3,8 +3,8 @@
 and no fitter module includes a module above it (docs/architecture.md, "The modules").
 
 Reads the CMakeLists.txt files under fitter/ and tools/ (add_library, add_executable,
-target_include_directories, target_link_libraries) and every project #include "..." of each
-target's sources and own headers, then reports, naming file and line:
+target_sources, target_include_directories, target_link_libraries) and every project
+#include "..." of each target's sources and own headers, then reports, naming file and line:
   (a) unlinked: a target includes a module's header without linking that module's library,
       directly or through a PUBLIC dependency; a header another target includes (a public
       header) needs the module it includes linked PUBLIC, or its users get the include alone;
@@ -29,12 +29,9 @@ RUNTIME = "carm::runtime"  # the C99 runtime (runtime/, include/carm/): depends 
 RUNTIME_LAYER = 0
 
 # Known exceptions: (target, included module) -> why. A violation here needs a source
-# change, not a link change; the report of issue 13 lists it.
-KNOWN_EXCEPTIONS = {
-    ("carm_dataset", "carm_blob"):
-        "dataset_checks.cpp uses blob.hpp's constexpr limits (kBlobMax*) to refuse a dataset "
-        "the blob cannot hold; the fix is moving those limits below dataset (a source change)",
-}
+# change, not a link change. None today (dataset_checks.cpp's include of blob.hpp for the
+# kBlobMax* limits was the last: they moved to util/blob_limits.hpp).
+KNOWN_EXCEPTIONS = {}
 
 SOURCE_EXT = (".cpp", ".cc", ".c")
 HEADER_EXT = (".hpp", ".h")
@@ -178,6 +175,13 @@ def read_targets():
                         if p:
                             t.sources.append(p)
                     targets[t.name] = t
+                elif cmd == "target_sources" and args and args[0] in targets:
+                    for a in args[1:]:
+                        if a in VISIBILITY:
+                            continue
+                        p = expand(a, d)
+                        if p:
+                            targets[args[0]].sources.append(p)
                 elif cmd == "target_include_directories" and args[0] in targets:
                     for a in args[1:]:
                         if a in VISIBILITY or a in ("SYSTEM", "BEFORE", "AFTER"):

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <string>
 
-#include "blob/blob.hpp"
 #include "dataset/dataset.hpp"
 #include "dataset/physical_ranges.hpp"
 #include "dataset_test_doc.hpp"
+#include "util/blob_limits.hpp"
 
 namespace carm::fit {
 namespace {

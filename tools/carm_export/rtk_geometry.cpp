@@ -5,12 +5,13 @@
 #include <cmath>
 #include <sstream>
 
+#include "geometry/geometry.hpp"  // kRadToDeg
+
 namespace carm::exporter {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = 180.0 / kPi;
+using carm::fit::kRadToDeg;
 // |skew| / f and |fx / fy - 1| above this are not rounding: the view has them.
 constexpr double kIntrinsicsTol = 1e-12;
 // Euler angles recomputed into a rotation must give the rotation back to this.
@@ -145,13 +146,14 @@ RtkProjection rtk_projection(const double K[3][3], const double R[3][3], const d
       if (std::abs(back[i][j] - m[i][j]) > kRotationTol)
         throw RtkRepresentationError(where + ": the detector orientation is not a rotation that "
                                      "RTK's ZXY angles reproduce (a bad pose)");
-  p.out_of_plane_deg = -b * kDeg;
-  p.gantry_deg = -c * kDeg;
-  p.in_plane_deg = -a * kDeg;
+  p.out_of_plane_deg = -b * kRadToDeg;
+  p.gantry_deg = -c * kRadToDeg;
+  p.in_plane_deg = -a * kRadToDeg;
 
   // RTK's matrix: T(sx - px, sy - py) Mag(-SDD, -SID) T(-sx, -sy, 0) Rot, with Rot rebuilt
   // from the angles as written (so that the reader's consistency check sees its own value).
-  euler_zxy(-p.out_of_plane_deg / kDeg, -p.gantry_deg / kDeg, -p.in_plane_deg / kDeg, back);
+  euler_zxy(-p.out_of_plane_deg / kRadToDeg, -p.gantry_deg / kRadToDeg,
+            -p.in_plane_deg / kRadToDeg, back);
   const double sx = p.source_offset_x_mm, sy = p.source_offset_y_mm;
   const double dx = sx - p.projection_offset_x_mm, dy = sy - p.projection_offset_y_mm;
   // rows of Mag(-SDD, -SID) T(-sx, -sy, 0) applied to (Rot X): (-SDD (x - sx), -SDD (y - sy),

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "blob/blob.hpp"
+#include "geometry/geometry.hpp"
 #include "model/model.hpp"
 #include "util/file_io.hpp"
 #include "util/sha256.hpp"
@@ -30,8 +31,9 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// (deg * kPi) / 180, not deg * kDegToRad: the golden files were written with this rounding.
 Mat3 rot(double x, double y, double z, double deg) {
-  return Eigen::AngleAxisd(deg * M_PI / 180.0, Vec3(x, y, z).normalized()).toRotationMatrix();
+  return Eigen::AngleAxisd(deg * kPi / 180.0, Vec3(x, y, z).normalized()).toRotationMatrix();
 }
 // Small tilts about x, y, z (degrees), applied after `base`.
 Mat3 tilted(const Mat3& base, double rx, double ry, double rz) {

@@ -3,11 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "geometry/geometry.hpp"  // kDegToRad
+
 namespace carm::fit {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // The fixed modes: amplitude (px), displacement direction, wave vector (rad per scale),
 // phase. Chosen once by hand so that no one term dominates; high_order_for_view scales and
@@ -54,7 +55,7 @@ Eigen::Matrix2d high_order_jacobian(const HighOrderDistortion& h, const Eigen::V
 }
 
 HighOrderDistortion high_order_for_view(double alpha_deg, double beta_deg, int width, int height) {
-  const double sa = std::sin(alpha_deg * kPi / 180.0), sb = std::sin(beta_deg * kPi / 180.0);
+  const double sa = std::sin(alpha_deg * kDegToRad), sb = std::sin(beta_deg * kDegToRad);
   HighOrderDistortion h;
   h.enabled = true;
   h.scale = 0.5 * std::min(width, height);

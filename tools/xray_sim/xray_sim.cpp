@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "geometry/geometry.hpp"  // kPi, kDegToRad
+
 namespace carm::fit {
 
 using detail::Camera;
@@ -209,7 +211,7 @@ struct Clutter {
     cv::minMaxLoc(blobs, &lo, &hi);
     if (hi > 0) blobs *= A / hi;
     // Table slab: path length linear along a random direction, 0.25 A .. 0.75 A.
-    const double th = 2 * 3.14159265358979323846 * uni(rng);
+    const double th = 2 * kPi * uni(rng);
     const double gx = std::cos(th), gy = std::sin(th);
     const double span = std::abs(gx) * (W - 1) + std::abs(gy) * (H - 1);
     const double base = std::min(0.0, gx * (W - 1)) + std::min(0.0, gy * (H - 1));
@@ -225,7 +227,7 @@ struct Clutter {
     const double diag = std::hypot(W, H);
     for (int k = 0; k < n_bars; ++k) {
       if (!o.clutter_bars) break;  // same draws before, so the smooth part is unchanged
-      const double a = 3.14159265358979323846 * uni(rng);
+      const double a = kPi * uni(rng);
       bars.push_back({(0.15 + 0.7 * uni(rng)) * W, (0.15 + 0.7 * uni(rng)) * H, std::cos(a),
                       std::sin(a), 0.5 * diag * (0.6 + 0.4 * uni(rng)), 0.5 * (5 + 10 * uni(rng)),
                       2 * A});
@@ -265,8 +267,8 @@ bool in_open_field(const XrayOptions& o, double u, double v, double margin_px) {
 }
 
 Intensifier intensifier_for_view(double alpha_deg, double beta_deg, int width, int height) {
-  const double sa = std::sin(alpha_deg * 3.14159265358979323846 / 180.0);
-  const double sb = std::sin(beta_deg * 3.14159265358979323846 / 180.0);
+  const double sa = std::sin(alpha_deg * kDegToRad);
+  const double sb = std::sin(beta_deg * kDegToRad);
   Intensifier d;
   d.enabled = true;
   d.k1 = 0.035 + 0.010 * sa - 0.006 * sb;
