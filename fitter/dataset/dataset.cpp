@@ -1,13 +1,12 @@
-// read_dataset / write_dataset: docs/dataset-format.md. cJSON parses; the writer prints by
-// hand so that every double goes out as %.17g (exact round trip) and the file stays diffable
-// (one point per line).
+// read_dataset / write_dataset: docs/dataset-format.md. cJSON parses; the writer lays the text
+// out by hand so that the file stays diffable (one point per line), with util/json_write.hpp's
+// numbers (%.17g: exact round trip) and string literals (cJSON's escaping).
 #include "dataset.hpp"
 
 #include <cjson/cJSON.h>
 
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <set>
 #include <sstream>
@@ -16,7 +15,9 @@
 #include "dataset_json.hpp"
 #include "json/json_strict.hpp"
 #include "physical_ranges.hpp"
+#include "util/decimals.hpp"  // exact_text
 #include "util/file_io.hpp"
+#include "util/json_write.hpp"  // string_literal
 
 namespace carm::fit {
 
@@ -72,13 +73,6 @@ JsonLimits dataset_limits() {
   return lim;
 }
 
-// %.17g: the exact value, in messages and in the file.
-std::string format_double(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 // Builds error messages "<file>: <where>: <what>" and collects warnings the same way.
 class Reader {
  public:
@@ -112,7 +106,7 @@ class Reader {
   int integer(const cJSON* item, const std::string& where) const {
     const double v = number(item, where);
     if (v != std::floor(v) || std::fabs(v) > kMaxAbsId)
-      fail(where, "expected an integer, found " + format_double(v));
+      fail(where, "expected an integer, found " + exact_text(v));
     return static_cast<int>(v);
   }
 
@@ -253,7 +247,7 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     d.pixel_spacing_mm = rd.number(ps, "image.pixel_spacing_mm");
     if (d.pixel_spacing_mm <= 0)
       rd.fail("image.pixel_spacing_mm",
-              "must be positive, found " + format_double(d.pixel_spacing_mm));
+              "must be positive, found " + exact_text(d.pixel_spacing_mm));
   }
   rd.check_keys(image, "image", kImageKeys, &d.warnings);
 
@@ -271,8 +265,8 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
     for (int c = 0; c < 3; ++c) {
       X[c] = rd.number(cJSON_GetArrayItem(p, c + 1), index(where, c + 1));
       if (std::fabs(X[c]) > kPhantomMaxAbsMm)
-        rd.fail(index(where, c + 1), format_double(X[c]) + " mm is beyond +-" +
-                                         format_double(kPhantomMaxAbsMm) +
+        rd.fail(index(where, c + 1), exact_text(X[c]) + " mm is beyond +-" +
+                                         exact_text(kPhantomMaxAbsMm) +
                                          " mm; give the phantom's points in mm");
     }
     if (!d.phantom.emplace(id, X).second)
@@ -346,7 +340,7 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
       if (!seen.insert(ip.id).second)
         rd.fail(index(pw, k), "duplicate point id " + std::to_string(ip.id) + " in this view");
       if (ip.u < -0.5 || ip.u > d.width - 0.5 || ip.v < -0.5 || ip.v > d.height - 0.5)
-        rd.fail(index(pw, k), "point (" + format_double(ip.u) + ", " + format_double(ip.v) +
+        rd.fail(index(pw, k), "point (" + exact_text(ip.u) + ", " + exact_text(ip.v) +
                                   ") outside the image: u must be in [-0.5, " +
                                   std::to_string(d.width - 1) + ".5], v in [-0.5, " +
                                   std::to_string(d.height - 1) + ".5]");
@@ -368,45 +362,13 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
 
 namespace {
 
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (c < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          out += buf;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out + "\"";
-}
-
 class Writer {
  public:
   explicit Writer(const std::string& path) : path_(path) {}
   std::string num(double v, const std::string& where) const {
     if (!std::isfinite(v))
       throw DatasetError(path_ + ": " + where + ": not a finite number, cannot write");
-    return format_double(v);
+    return exact_text(v);
   }
 
  private:
@@ -423,7 +385,7 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
   if (d.pixel_spacing_mm > 0)
     o << ", \"pixel_spacing_mm\": " << w.num(d.pixel_spacing_mm, "image.pixel_spacing_mm");
   o << "},\n";
-  o << "  \"phantom\": {\"name\": " << json_string(d.phantom_name) << ", \"points\": [";
+  o << "  \"phantom\": {\"name\": " << json::string_literal(d.phantom_name) << ", \"points\": [";
   std::size_t i = 0;
   for (const auto& [id, X] : d.phantom) {
     const std::string where = index("phantom.points", i);
@@ -431,7 +393,7 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
       << w.num(X.y(), where) << ", " << w.num(X.z(), where) << "]";
   }
   o << "]},\n";
-  o << "  \"device\": " << json_string(d.device) << ",\n";
+  o << "  \"device\": " << json::string_literal(d.device) << ",\n";
   if (d.dewarped) o << "  \"dewarped\": true,\n";
   o << "  \"views\": [";
   for (std::size_t j = 0; j < d.views.size(); ++j) {
@@ -441,11 +403,11 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
       << ", \"beta_deg\": " << w.num(v.beta_deg, where + ".beta_deg")
       << ", \"sid_mm\": " << w.num(v.sid_mm, where + ".sid_mm") << ", \"setup\": \""
       << setup_name(v.setup) << "\"";
-    if (!v.image.empty()) o << ", \"image\": " << json_string(v.image);
+    if (!v.image.empty()) o << ", \"image\": " << json::string_literal(v.image);
     if (!v.dewarp.method.empty())
-      o << ",\n     \"dewarp\": {\"method\": " << json_string(v.dewarp.method)
-        << ", \"plate\": " << json_string(v.dewarp.plate)
-        << ", \"plate_image\": " << json_string(v.dewarp.plate_image)
+      o << ",\n     \"dewarp\": {\"method\": " << json::string_literal(v.dewarp.method)
+        << ", \"plate\": " << json::string_literal(v.dewarp.plate)
+        << ", \"plate_image\": " << json::string_literal(v.dewarp.plate_image)
         << ", \"degree\": " << v.dewarp.degree
         << ", \"cv_rms_px\": " << w.num(v.dewarp.cv_rms_px, where + ".dewarp.cv_rms_px")
         << ", \"plate_points\": " << v.dewarp.plate_points << "}";

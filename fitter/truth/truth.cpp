@@ -7,11 +7,12 @@
 #include <Eigen/Dense>
 
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <memory>
 #include <sstream>
+
+#include "util/decimals.hpp"  // exact_text
 
 namespace carm::fit {
 
@@ -144,9 +145,9 @@ Truth read_truth_json(const std::string& path) {
   }
   if (const cJSON* v = cJSON_GetObjectItemCaseSensitive(root.get(), "version"))
     if (!cJSON_IsNumber(v) || v->valuedouble != 1) {
-      char given[32] = "not a number";  // as written: 1.5 is not "1"
-      if (cJSON_IsNumber(v)) std::snprintf(given, sizeof given, "%.17g", v->valuedouble);
-      fail(path, "version: " + std::string(given) +
+      // as written: 1.5 is not "1"
+      const std::string given = cJSON_IsNumber(v) ? exact_text(v->valuedouble) : "not a number";
+      fail(path, "version: " + given +
                      " is not a version this reader knows (1); use the carm-sim of this release");
     }
 

@@ -1,16 +1,18 @@
-// Small cJSON helpers shared by the JSON writers (the blob's twin, carm-fit's report) and the
-// dataset reader: an owning tree, arrays built from a range, and printing. Header-only so
-// that carm_util itself needs no cJSON; include it only where cjson is linked.
+// Small cJSON helpers shared by the JSON writers (the blob's twin, carm-fit's report, the
+// truth file, the dataset's hand-laid writer) and the dataset reader: an owning tree, exact
+// numbers, string literals, arrays built from a range, and printing. Header-only so that
+// carm_util itself needs no cJSON; include it only where cjson is linked.
 #pragma once
 
 #include <cjson/cJSON.h>
 
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <memory>
 #include <stdexcept>
 #include <string>
+
+#include "util/decimals.hpp"  // exact_text
 
 namespace carm::fit::json {
 
@@ -27,9 +29,18 @@ inline Tree new_object() {
 // enough", and the blob's twin and the truth file must be exact. Non-finite: null.
 inline cJSON* exact_number(double v) {
   if (!std::isfinite(v)) return cJSON_CreateNull();
-  char text[40];
-  std::snprintf(text, sizeof text, "%.17g", v);
-  return cJSON_CreateRaw(text);
+  return cJSON_CreateRaw(carm::fit::exact_text(v).c_str());
+}
+
+// `s` as a JSON string literal, quotes included, escaped as cJSON escapes every string of
+// every other carm JSON file ("\"", "\\", \b \f \n \r \t, other bytes below 0x20 as
+// \u00xx; UTF-8 as it is), for a writer that lays out its own text. Text up to a NUL.
+inline std::string string_literal(const std::string& s) {
+  const Tree item(cJSON_CreateString(s.c_str()));
+  std::unique_ptr<char, decltype(&cJSON_free)> text(
+      item ? cJSON_PrintUnformatted(item.get()) : nullptr, &cJSON_free);
+  if (!text) throw std::runtime_error("out of memory writing a JSON string");
+  return text.get();
 }
 
 inline void add_exact(cJSON* object, const char* key, double v) {

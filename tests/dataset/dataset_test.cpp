@@ -327,6 +327,39 @@ TEST(DatasetWrite, RoundTripIsExact) {
   EXPECT_EQ(e.views.back().setup, Setup::PlateOnDetector);
 }
 
+// The writer lays the file out itself but writes its strings with util/json_write.hpp's
+// string_literal, as every other carm JSON file escapes them. Expected: the escapes of RFC 8259
+// written out here by hand, and the reader getting every byte back.
+TEST(DatasetWrite, StringsAreEscapedAsJsonAndReadBackExactly) {
+  SimOptions opt;
+  opt.orientations = {{0, 0}, {10, 0}, {0, 10}};
+  Dataset d = simulate(default_carm(), opt);
+  std::string every;  // every byte 0x01 .. 0x7f, then UTF-8
+  for (int c = 1; c < 0x80; ++c) every.push_back(static_cast<char>(c));
+  every += "\xc3\xa9";
+  d.device = every;
+  d.phantom_name = "board \b\f\"\\/";
+  d.views[1].image = "dir/a\nb.png";
+  const std::string text = dataset_to_json(d, "escapes.json");
+  EXPECT_NE(text.find(R"("device": "\u0001\u0002\u0003\u0004\u0005\u0006\u0007\b\t\n\u000b\f\r)"
+                      R"(\u000e)"),
+            std::string::npos)
+      << text.substr(0, 400);
+  EXPECT_NE(text.find(R"(\u001f !\"#$%&'()*+,-./0123456789)"), std::string::npos);
+  EXPECT_NE(text.find("XYZ[\\\\]^_`abc"), std::string::npos);
+  EXPECT_NE(text.find("xyz{|}~\x7f\xc3\xa9\""), std::string::npos);
+  EXPECT_NE(text.find(R"("name": "board \b\f\"\\/")"), std::string::npos);
+  EXPECT_NE(text.find(R"("image": "dir/a\nb.png")"), std::string::npos);
+
+  const std::string path = temp_path("escapes.json");
+  write_dataset(d, path);
+  const Dataset e = read_dataset(path);
+  std::remove(path.c_str());
+  EXPECT_EQ(e.device, every);
+  EXPECT_EQ(e.phantom_name, d.phantom_name);
+  EXPECT_EQ(e.views[1].image, d.views[1].image);
+}
+
 // ---- parse_dataset: read_dataset on text already read (carm-fit reads the file once) ----
 
 void expect_same_dataset(const Dataset& a, const Dataset& b) {

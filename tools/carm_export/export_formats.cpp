@@ -3,8 +3,9 @@
 #include "carm_export/rtk_geometry.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <string>
+
+#include "util/decimals.hpp"  // exact_text
 
 namespace carm::exporter {
 
@@ -12,9 +13,7 @@ namespace {
 
 // %.17g: every double comes back bit for bit. Poses from carm_eval are finite.
 std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return carm::fit::exact_text(v);
 }
 
 std::string flags_text(std::uint32_t flags, const char* sep, const char* quote) {
