@@ -22,6 +22,9 @@ add_subdirectory(architecture) # the layering: each target links exactly what it
 if(CARM_BUILD_FITTER)
   add_subdirectory(util)     # fitter/util: SHA-256, hex, UTF-8, output sets
   add_subdirectory(geometry) # fitter/geometry: rotations, rigid transforms, rays, lattices
+  add_subdirectory(model)    # fitter/model: reference_eval against blob-format section 5
+  add_subdirectory(json)     # fitter/json: strict RFC 8259 before cJSON parses
+  add_subdirectory(board)    # fitter/board: wire board, dot code, bead phantom file
   add_subdirectory(solve)    # the block LM engine: values, Schur vs dense, FD checker
   add_subdirectory(calib)    # calibrate(): gradients, values, acceptance against the simulator
   add_subdirectory(plot)     # the SVG fit report: cells, curves, escaping, XML well-formedness

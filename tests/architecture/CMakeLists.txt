@@ -14,6 +14,13 @@ if(Python3_Interpreter_FOUND)
   add_test(NAME architecture_layering_catches
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layering_catches_test.py
                    ${PROJECT_SOURCE_DIR})
+  # Tests where docs/architecture.md says: tests/<module> per fitter module, files X_test.
+  add_test(NAME architecture_test_folders
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/placement_test.py
+                   ${PROJECT_SOURCE_DIR})
+  add_test(NAME architecture_test_folders_catches
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/placement_catches_test.py
+                   ${PROJECT_SOURCE_DIR})
 else()
   message(STATUS "tests/architecture: python3 not found, the layering check is not registered")
 endif()

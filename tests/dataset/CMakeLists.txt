@@ -6,14 +6,9 @@ add_executable(dataset_test dataset_test.cpp)
 target_link_libraries(dataset_test PRIVATE carm_dataset carm_sim carm_util cjson GTest::gtest_main)
 gtest_discover_tests(dataset_test TEST_PREFIX "dataset." DISCOVERY_TIMEOUT 30)
 
-# check_strict_json (fitter/json): strict RFC 8259, paths in messages, limits, blanked spans.
-add_executable(json_strict_test json_strict_test.cpp)
-target_link_libraries(json_strict_test PRIVATE carm_json GTest::gtest_main)
-gtest_discover_tests(json_strict_test TEST_PREFIX "dataset." DISCOVERY_TIMEOUT 30)
-
 # check_dataset_physics and the blob's limits, checked when the dataset is read.
 add_executable(dataset_checks_test dataset_checks_test.cpp)
-target_link_libraries(dataset_checks_test PRIVATE carm_dataset carm_model cjson GTest::gtest_main)
+target_link_libraries(dataset_checks_test PRIVATE carm_dataset cjson GTest::gtest_main)
 gtest_discover_tests(dataset_checks_test TEST_PREFIX "dataset." DISCOVERY_TIMEOUT 30)
 
 # The reader's limits: strict JSON by field, file and string sizes, and its peak memory,
