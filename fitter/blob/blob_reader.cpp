@@ -3,10 +3,10 @@
 #include <cmath>
 #include <cstring>
 #include <map>
-#include <sstream>
 #include <tuple>
 
 #include "blob/blob_internal.hpp"
+#include "util/decimals.hpp"  // exact_text
 
 namespace carm::fit {
 
@@ -19,12 +19,6 @@ namespace {
                   offset, field);
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
 
 // Reads at absolute offsets of a buffer whose bounds the framing checks have proven.
 class Bytes {
@@ -48,18 +42,19 @@ class Bytes {
   }
   double f64(std::size_t o, const std::string& field) const {
     const double v = f64_raw(o);
-    if (!std::isfinite(v)) bad(o, field, "must be finite, is " + num(v));
+    if (!std::isfinite(v)) bad(o, field, "must be finite, is " + exact_text(v));
     return v;
   }
   double angle(std::size_t o, const std::string& field) const {
     const double v = f64(o, field);
     if (!(std::fabs(v) <= kMaxAngleDeg))
-      bad(o, field, "must be within +-" + num(kMaxAngleDeg) + " degrees, is " + num(v));
+      bad(o, field,
+          "must be within +-" + exact_text(kMaxAngleDeg) + " degrees, is " + exact_text(v));
     return v;
   }
   double positive(std::size_t o, const std::string& field) const {
     const double v = f64(o, field);
-    if (!(v > 0)) bad(o, field, "must be > 0, is " + num(v));
+    if (!(v > 0)) bad(o, field, "must be > 0, is " + exact_text(v));
     return v;
   }
   Vec3 vec3(std::size_t o, const std::string& field) const {
@@ -73,7 +68,7 @@ class Bytes {
       R(i / 3, i % 3) = f64(o + 8 * i, field + "[" + std::to_string(i) + "]");
     const double err = orthonormality_error(R);
     if (err > kRotationTol)
-      bad(o, field, "is not orthonormal (max |R^T R - I| = " + num(err) + ")");
+      bad(o, field, "is not orthonormal (max |R^T R - I| = " + exact_text(err) + ")");
     if (!(R.determinant() > 0)) bad(o, field, "has det <= 0 (a reflection)");
     return R;
   }
@@ -243,7 +238,7 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
     m.kin.r = b.positive(o + 96, "KINE.r");
     m.kin.a = b.vec3(o + 104, "KINE.a");
     if (std::fabs(m.kin.a.norm() - 1.0) > kAxisTol)
-      bad(o + 104, "KINE.a", "must be a unit vector, |a| = " + num(m.kin.a.norm()));
+      bad(o + 104, "KINE.a", "must be a unit vector, |a| = " + exact_text(m.kin.a.norm()));
     m.kin.p = b.vec3(o + 128, "KINE.p");
     m.kin.Eac = b.rotation(o + 152, "KINE.Eac_R");
 
@@ -332,7 +327,7 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
           {64, "FLEX.gravity_axis", &f.basis.gravity_axis}}) {
       *out = b.vec3(o + off, field);
       if (std::fabs(out->norm() - 1.0) > kAxisTol)
-        bad(o + off, field, "must be a unit vector, |g| = " + num(out->norm()));
+        bad(o + off, field, "must be a unit vector, |g| = " + exact_text(out->norm()));
     }
     std::size_t c = o + kFlexFixedSize;
     for (int ch = 0; ch < kFlexChannels; ++ch) {

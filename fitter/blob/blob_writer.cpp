@@ -3,10 +3,10 @@
 // the bytes of sections 2 and 3.
 #include <cmath>
 #include <cstring>
-#include <sstream>
 
 #include "blob/blob_internal.hpp"
 #include "geometry/geometry.hpp"  // nearest_rotation
+#include "util/decimals.hpp"      // exact_text
 
 namespace carm::fit {
 
@@ -19,25 +19,19 @@ namespace {
                   field);
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
 
 void check_finite(const std::string& field, double v) {
-  if (!std::isfinite(v)) reject(field, "must be finite, is " + num(v));
+  if (!std::isfinite(v)) reject(field, "must be finite, is " + exact_text(v));
 }
 void check_angle(const std::string& field, double v) {
   check_finite(field, v);
   if (!(std::fabs(v) <= kMaxAngleDeg))
-    reject(field, "must be within +-" + num(kMaxAngleDeg) + " degrees, is " + num(v) +
+    reject(field, "must be within +-" + exact_text(kMaxAngleDeg) + " degrees, is " + exact_text(v) +
                       "; give degrees, unwrapped");
 }
 void check_positive(const std::string& field, double v) {
   check_finite(field, v);
-  if (!(v > 0)) reject(field, "must be > 0, is " + num(v));
+  if (!(v > 0)) reject(field, "must be > 0, is " + exact_text(v));
 }
 template <typename M>
 void check_finite_all(const std::string& field, const M& m) {
@@ -52,8 +46,8 @@ Mat3 canonical_rotation(const std::string& field, const Mat3& R) {
   check_finite_all(field, R);
   const double err = orthonormality_error(R);
   if (err > kRotationTol || !(R.determinant() > 0))
-    reject(field, "is not a rotation (max |R^T R - I| = " + num(err) +
-                      ", det = " + num(R.determinant()) + "); it must be orthonormal with det +1");
+    reject(field, "is not a rotation (max |R^T R - I| = " + exact_text(err) + ", det = " +
+                      exact_text(R.determinant()) + "); it must be orthonormal with det +1");
   // An SVD projection leaves a few 1e-16: anything that close is kept as it is, so that
   // canonicalising a canonical model (a decoded blob) changes no bit.
   if (err <= 1e-14) return R;
@@ -63,7 +57,7 @@ Mat3 canonical_rotation(const std::string& field, const Mat3& R) {
 Vec3 canonical_axis(const std::string& field, const Vec3& a) {
   check_finite_all(field, a);
   const double n = a.norm();
-  if (std::fabs(n - 1.0) > kAxisTol) reject(field, "must be a unit vector, |a| = " + num(n));
+  if (std::fabs(n - 1.0) > kAxisTol) reject(field, "must be a unit vector, |a| = " + exact_text(n));
   if (std::fabs(n - 1.0) <= 1e-15) return a;
   const Vec3 u = a / n;
   if (std::fabs(u.norm() - 1.0) > 1e-12) reject(field, "cannot be normalised");
@@ -257,7 +251,7 @@ Model canonical_model(const Model& m) {
       if (!(d.sid_min_mm + m.delta_mm > 0))
         reject("INTR.delta_mm",
                "sid + delta must be > 0 over the SID range; sid_min_mm + delta = " +
-                   num(d.sid_min_mm + m.delta_mm));
+                   exact_text(d.sid_min_mm + m.delta_mm));
       c.k_px_per_mm = m.k_px_per_mm;
       c.delta_mm = m.delta_mm;
     }

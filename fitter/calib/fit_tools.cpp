@@ -2,6 +2,7 @@
 
 #include "init/initialize.hpp"
 #include "init/input_checks.hpp"
+#include "util/decimals.hpp"  // significant
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
@@ -13,18 +14,10 @@
 #include <limits>
 #include <numeric>
 #include <random>
-#include <sstream>
 
 namespace carm::fit {
 
 namespace {
-
-std::string fmt_e(double v) {
-  std::ostringstream s;
-  s.precision(2);
-  s << v;
-  return s.str();
-}
 
 class ResidualCollector final : public solve::ResidualSink {
  public:
@@ -256,8 +249,8 @@ double hold_undetermined(const ChainProblem& p, const solve::SolveOptions& so_in
     h.name = names[pick];
     h.why = design + (zero_col >= 0 ? "the residuals do not depend on " + names[pick]
                                     : "the column-scaled normal matrix has relative "
-                                      "eigenvalue " + fmt_e(rel) + " < " +
-                                      fmt_e(threshold) +
+                                      "eigenvalue " + significant(rel, 2) + " < " +
+                                      significant(threshold, 2) +
                                       " along a direction that involves " + names[pick]);
     held->push_back(h);
   }

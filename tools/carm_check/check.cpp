@@ -4,16 +4,12 @@
 #include <cmath>
 #include <sstream>
 
+#include "util/decimals.hpp"  // decimals
+
 namespace carm::fit {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(3);
-  os << std::fixed << v;
-  return os.str();
-}
 
 std::string view_name(const DatasetView& v, std::size_t i) {
   std::ostringstream os;
@@ -28,7 +24,8 @@ void judge(CheckResult* r, double value, double warn, double fail, const std::st
   auto raise = [&](Verdict v, double limit, const char* option) {
     if (static_cast<int>(v) <= static_cast<int>(r->verdict)) return;
     r->verdict = v;
-    r->verdict_reason = what + " " + num(value) + " " + unit + " > " + option + " " + num(limit);
+    r->verdict_reason =
+        what + " " + decimals(value, 3) + " " + unit + " > " + option + " " + decimals(limit, 3);
   };
   if (std::isfinite(fail) && value > fail) raise(Verdict::Fail, fail, unit == "px" ? "--fail-px" : "--fail-mm");
   if (std::isfinite(warn) && value > warn) raise(Verdict::Warn, warn, unit == "px" ? "--warn-px" : "--warn-mm");
@@ -51,8 +48,9 @@ void CheckThresholds::validate() const {
       if ((!optional || std::isfinite(v)) && !(v > 0))
         throw std::invalid_argument(name + ": must be a positive number of " + unit);
     if (std::isfinite(warn) && std::isfinite(fail) && warn > fail)
-      throw std::invalid_argument("--warn-" + unit + " " + num(warn) + " is above --fail-" + unit +
-                                  " " + num(fail) + "; the warn limit must be the lower one");
+      throw std::invalid_argument("--warn-" + unit + " " + decimals(warn, 3) + " is above --fail-" +
+                                  unit + " " + decimals(fail, 3) +
+                                  "; the warn limit must be the lower one");
   };
   pair(warn_px, fail_px, "px", false);
   pair(warn_mm, fail_mm, "mm", true);
@@ -159,8 +157,8 @@ CheckResult run_check(const ModelFile& model, const Dataset& data, const CheckTh
     judge(&res, res.worst_view_rms_mm, limits.warn_mm, limits.fail_mm,
           "worst view rms at the isocentre", "mm");
     if (res.verdict == Verdict::Pass)
-      res.verdict_reason = "worst view rms " + num(res.worst_view_rms_px) + " px <= --warn-px " +
-                           num(limits.warn_px);
+      res.verdict_reason = "worst view rms " + decimals(res.worst_view_rms_px, 3) +
+                           " px <= --warn-px " + decimals(limits.warn_px, 3);
   }
   return res;
 }

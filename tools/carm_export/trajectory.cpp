@@ -1,6 +1,7 @@
 #include "carm_export/trajectory.hpp"
 
 #include "dataset/physical_ranges.hpp"
+#include "util/decimals.hpp"  // significant
 #include "util/option_range.hpp"
 
 #include <cerrno>
@@ -32,12 +33,6 @@ bool parse_number(const std::string& text, double* out) {
   return *end == '\0' && errno != ERANGE && std::isfinite(*out);
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
 
 }  // namespace
 
@@ -146,8 +141,10 @@ std::vector<Readout> grid_trajectory(const std::string& spec) {
         r.alpha_deg = alpha;
         r.beta_deg = beta;
         r.sid_mm = sid;
-        r.where = "--grid point " + std::to_string(out.size() + 1) + " (alpha=" + num(alpha) +
-                  ", beta=" + num(beta) + ", sid=" + num(sid) + ")";
+        r.where = "--grid point " + std::to_string(out.size() + 1) +
+                  " (alpha=" + carm::fit::significant(alpha, 10) +
+                  ", beta=" + carm::fit::significant(beta, 10) +
+                  ", sid=" + carm::fit::significant(sid, 10) + ")";
         check_physical(r);
         out.push_back(r);
       }

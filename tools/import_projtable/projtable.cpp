@@ -6,6 +6,7 @@
 #include "truth/truth.hpp"
 #include "truth/truth_write.hpp"
 #include "util/json_write.hpp"
+#include "util/decimals.hpp"  // exact_text
 
 #include <cjson/cJSON.h>
 
@@ -52,12 +53,6 @@ std::vector<double> numbers(const std::string& s, const std::string& path, int l
   return v;
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
 
 std::string short_num(double v) {  // for messages
   std::ostringstream s;
@@ -140,12 +135,12 @@ ProjTable read_projtable(const std::string& path) {
     // A table's primary angle may start anywhere in a turn (it is unwrapped and centred
     // below), but not beyond one; the secondary is a console's CRA/CAU angle.
     if (!(std::abs(v.primary_deg) <= 360))
-      fail(path, l + 1, "primary angle " + num(v.primary_deg) +
+      fail(path, l + 1, "primary angle " + exact_text(v.primary_deg) +
                             " deg is outside [-360, 360]; give degrees within one turn");
     if (!(std::abs(v.secondary_deg) <= kBetaMaxAbsDeg))
-      fail(path, l + 1, "secondary angle " + num(v.secondary_deg) +
-                            " deg is outside the C-arm's range [-" + num(kBetaMaxAbsDeg) + ", " +
-                            num(kBetaMaxAbsDeg) + "]");
+      fail(path, l + 1, "secondary angle " + exact_text(v.secondary_deg) +
+                            " deg is outside the C-arm's range [-" +
+                            exact_text(kBetaMaxAbsDeg) + ", " + exact_text(kBetaMaxAbsDeg) + "]");
     for (int r = 0; r < 3; ++r) {
       l = next();
       const auto row = numbers(lines[l], path, l + 1, 4);
