@@ -1,12 +1,12 @@
 // The writer: canonical_model() applies every rule of docs/blob-format.md section 4 (so a
 // blob that the fitter writes is one every reader accepts), then encode_blob() lays out
 // the bytes of sections 2 and 3.
-#include <Eigen/SVD>
 #include <cmath>
 #include <cstring>
-#include <sstream>
 
 #include "blob/blob_internal.hpp"
+#include "geometry/geometry.hpp"  // nearest_rotation
+#include "util/decimals.hpp"      // exact_text
 
 namespace carm::fit {
 
@@ -19,25 +19,19 @@ namespace {
                   field);
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
 
 void check_finite(const std::string& field, double v) {
-  if (!std::isfinite(v)) reject(field, "must be finite, is " + num(v));
+  if (!std::isfinite(v)) reject(field, "must be finite, is " + exact_text(v));
 }
 void check_angle(const std::string& field, double v) {
   check_finite(field, v);
   if (!(std::fabs(v) <= kMaxAngleDeg))
-    reject(field, "must be within +-" + num(kMaxAngleDeg) + " degrees, is " + num(v) +
+    reject(field, "must be within +-" + exact_text(kMaxAngleDeg) + " degrees, is " + exact_text(v) +
                       "; give degrees, unwrapped");
 }
 void check_positive(const std::string& field, double v) {
   check_finite(field, v);
-  if (!(v > 0)) reject(field, "must be > 0, is " + num(v));
+  if (!(v > 0)) reject(field, "must be > 0, is " + exact_text(v));
 }
 template <typename M>
 void check_finite_all(const std::string& field, const M& m) {
@@ -52,19 +46,18 @@ Mat3 canonical_rotation(const std::string& field, const Mat3& R) {
   check_finite_all(field, R);
   const double err = orthonormality_error(R);
   if (err > kRotationTol || !(R.determinant() > 0))
-    reject(field, "is not a rotation (max |R^T R - I| = " + num(err) +
-                      ", det = " + num(R.determinant()) + "); it must be orthonormal with det +1");
+    reject(field, "is not a rotation (max |R^T R - I| = " + exact_text(err) + ", det = " +
+                      exact_text(R.determinant()) + "); it must be orthonormal with det +1");
   // An SVD projection leaves a few 1e-16: anything that close is kept as it is, so that
   // canonicalising a canonical model (a decoded blob) changes no bit.
   if (err <= 1e-14) return R;
-  Eigen::JacobiSVD<Mat3> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  return svd.matrixU() * svd.matrixV().transpose();
+  return nearest_rotation(R);  // det > 0 here, so its reflection fix never applies
 }
 
 Vec3 canonical_axis(const std::string& field, const Vec3& a) {
   check_finite_all(field, a);
   const double n = a.norm();
-  if (std::fabs(n - 1.0) > kAxisTol) reject(field, "must be a unit vector, |a| = " + num(n));
+  if (std::fabs(n - 1.0) > kAxisTol) reject(field, "must be a unit vector, |a| = " + exact_text(n));
   if (std::fabs(n - 1.0) <= 1e-15) return a;
   const Vec3 u = a / n;
   if (std::fabs(u.norm() - 1.0) > 1e-12) reject(field, "cannot be normalised");
@@ -183,10 +176,11 @@ Model canonical_model(const Model& m) {
   if (m.flags & ~1u)
     reject("MODL.flags", "only bit 0 (dewarped) is defined; reserved bits are set");
   c.flags = m.flags;
-  if (m.image_width < 1 || m.image_width > 65535)
-    reject("MODL.image_width", "must be 1 .. 65535, is " + std::to_string(m.image_width));
-  if (m.image_height < 1 || m.image_height > 65535)
-    reject("MODL.image_height", "must be 1 .. 65535, is " + std::to_string(m.image_height));
+  const std::string side_range = "must be 1 .. " + std::to_string(kBlobMaxImageSide);
+  if (m.image_width < 1 || m.image_width > kBlobMaxImageSide)
+    reject("MODL.image_width", side_range + ", is " + std::to_string(m.image_width));
+  if (m.image_height < 1 || m.image_height > kBlobMaxImageSide)
+    reject("MODL.image_height", side_range + ", is " + std::to_string(m.image_height));
   c.image_width = m.image_width;
   c.image_height = m.image_height;
   check_positive("MODL.pixel_pitch_mm", m.pixel_pitch_mm);
@@ -257,7 +251,7 @@ Model canonical_model(const Model& m) {
       if (!(d.sid_min_mm + m.delta_mm > 0))
         reject("INTR.delta_mm",
                "sid + delta must be > 0 over the SID range; sid_min_mm + delta = " +
-                   num(d.sid_min_mm + m.delta_mm));
+                   exact_text(d.sid_min_mm + m.delta_mm));
       c.k_px_per_mm = m.k_px_per_mm;
       c.delta_mm = m.delta_mm;
     }
