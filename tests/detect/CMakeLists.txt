@@ -40,7 +40,7 @@ target_link_libraries(plate_label_test PRIVATE carm_detect carm_sim carm_board G
 gtest_discover_tests(plate_label_test DISCOVERY_TIMEOUT 30)
 add_test(NAME detect_cli_plate COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_plate_test.sh $<TARGET_FILE_DIR:carm-detect>)
 add_executable(plate_dewarp_test plate_dewarp_test.cpp)
-target_link_libraries(plate_dewarp_test PRIVATE carm_detect carm_xray_sim carm_board opencv_calib3d GTest::gtest_main)
+target_link_libraries(plate_dewarp_test PRIVATE carm_detect carm_xray_sim carm_board GTest::gtest_main)
 gtest_discover_tests(plate_dewarp_test DISCOVERY_TIMEOUT 30)
 add_test(NAME detect_cli_plate_dewarp COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_plate_dewarp_test.sh $<TARGET_FILE_DIR:carm-detect>)
 add_executable(volume_view_test volume_view_test.cpp)

@@ -10,7 +10,6 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/calib3d.hpp>
 #include <random>
 
 #include "board/bead_volume.hpp"
@@ -18,7 +17,6 @@
 #include "board/board.hpp"
 #include "board/dewarp_plate.hpp"
 #include "detect/detect.hpp"
-#include "detect/dewarp.hpp"
 #include "detect/lattice_label.hpp"
 #include "detect/plate_image_dewarp.hpp"
 #include "detect/volume_view.hpp"
@@ -37,47 +35,6 @@ struct View {
 };
 const View kViews[] = {{0, 0}, {30, 20}, {-40, -25}};
 
-struct Strength {
-  double homography_rms = 0, homography_max = 0, five_term_rms = 0;
-};
-
-// One homography and the 5-term model (dewarp.hpp) fitted to the undistorted -> image map
-// of the plate's dense grid; residuals over every point.
-Strength strength(const Intensifier& ii) {
-  const std::vector<PlateHoleImage> holes =
-      plate_hole_images(DewarpPlate(), PlateMount(), ii, kSize, kSize, 2.0);
-  std::vector<cv::Point2d> src, dst;
-  std::vector<Eigen::Vector2d> und, img;
-  for (const PlateHoleImage& h : holes) {
-    src.emplace_back(h.undistorted_px.x(), h.undistorted_px.y());
-    dst.emplace_back(h.image_px.x(), h.image_px.y());
-    und.push_back(h.undistorted_px);
-    img.push_back(h.image_px);
-  }
-  Strength s;
-  const cv::Mat Hm = cv::findHomography(src, dst, 0);
-  std::vector<cv::Point2d> mapped;
-  cv::perspectiveTransform(src, mapped, Hm);
-  double ss = 0;
-  for (size_t k = 0; k < src.size(); ++k) {
-    const double e = std::hypot(mapped[k].x - dst[k].x, mapped[k].y - dst[k].y);
-    ss += e * e;
-    s.homography_max = std::max(s.homography_max, e);
-  }
-  s.homography_rms = std::sqrt(ss / double(src.size()));
-  DewarpOptions o;
-  o.outlier_px = 1e6;  // keep every point: the residual is what is measured
-  o.max_rms_px = 1e6;
-  const DewarpResult d = fit_dewarp(und, img, kSize, kSize, o);
-  ss = 0;
-  for (size_t k = 0; k < und.size(); ++k) {
-    const Eigen::Vector3d h = d.H * Eigen::Vector3d(und[k].x(), und[k].y(), 1);
-    ss += (distort(d.distortion, h.hnormalized()) - img[k]).squaredNorm();
-  }
-  s.five_term_rms = std::sqrt(ss / double(und.size()));
-  return s;
-}
-
 // Noisy image centres of the plate's holes through ii, in a shuffled order.
 struct Centres {
   std::vector<PlateHoleImage> holes;
@@ -94,48 +51,6 @@ Centres noisy_centres(const Intensifier& ii, double noise, std::uint64_t seed) {
 }
 
 }  // namespace
-
-// The realistic distortion's strength, measured as the issue measured the real one: one
-// homography leaves about 2 px rms (max about 6), the 5-term model about 0.5 px.
-TEST(IntensifierHighOrder, StrengthMatchesARealIntensifier) {
-  for (const View& v : kViews) {
-    const Strength low = strength(intensifier_for_view(v.alpha, v.beta, kSize, kSize));
-    const Strength real = strength(realistic_intensifier_for_view(v.alpha, v.beta, kSize, kSize));
-    std::printf("view (%g, %g): low-order only: homography %.2f rms / %.2f max, 5-term %.3f px; "
-                "realistic: homography %.2f rms / %.2f max, 5-term %.3f px\n",
-                v.alpha, v.beta, low.homography_rms, low.homography_max, low.five_term_rms,
-                real.homography_rms, real.homography_max, real.five_term_rms);
-    EXPECT_LT(low.five_term_rms, 0.01);  // the 5-term model is exact for its own distortion
-    EXPECT_GT(real.homography_rms, 1.5);
-    EXPECT_LT(real.homography_rms, 3.0);
-    EXPECT_GT(real.homography_max, 4.0);
-    EXPECT_LT(real.homography_max, 9.0);
-    EXPECT_GT(real.five_term_rms, 0.35);
-    EXPECT_LT(real.five_term_rms, 0.75);
-  }
-}
-
-TEST(IntensifierHighOrder, InverseRoundTrips) {
-  const Intensifier ii = realistic_intensifier_for_view(30, 20, kSize, kSize);
-  for (double u = 40; u < kSize; u += 97)
-    for (double v = 40; v < kSize; v += 89) {
-      const Eigen::Vector2d p(u, v);
-      EXPECT_LT((intensifier_undistort(ii, intensifier_distort(ii, p)) - p).norm(), 1e-8);
-    }
-}
-
-TEST(IntensifierHighOrder, JacobianMatchesFiniteDifferences) {
-  const HighOrderDistortion h = high_order_for_view(-40, -25, kSize, kSize);
-  const Eigen::Vector2d y(300, 700);
-  const double e = 1e-4;
-  Eigen::Matrix2d fd;
-  for (int k = 0; k < 2; ++k) {
-    Eigen::Vector2d d = Eigen::Vector2d::Zero();
-    d[k] = e;
-    fd.col(k) = (high_order_displacement(h, y + d) - high_order_displacement(h, y - d)) / (2 * e);
-  }
-  EXPECT_LT((fd - high_order_jacobian(h, y)).norm(), 1e-8);
-}
 
 // Labels: every labelled hole's index is its true index less the seed's (the mount turns
 // the plate by 0.03 rad only, so no lattice symmetry is involved), and nearly all are found.
@@ -268,37 +183,6 @@ TEST(PlateDewarp, RefusesWrongLabels) {
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.reason.find("cross-validated"), std::string::npos) << r.reason;
 }
-
-TEST(DewarpPlateFile, RoundTripsAndNamesBadFields) {
-  DewarpPlate p;
-  p.name = "hex 6.2";
-  p.lattice = LatticeKind::Square;
-  const DewarpPlate q = dewarp_plate_from_json(dewarp_plate_to_json(p), "x.json");
-  EXPECT_EQ(q.name, p.name);
-  EXPECT_EQ(q.lattice, LatticeKind::Square);
-  EXPECT_EQ(q.pitch_mm, p.pitch_mm);
-  EXPECT_EQ(q.beads, p.beads);
-  const std::string ok = dewarp_plate_to_json(DewarpPlate());
-  auto error_of = [](const std::string& text) {
-    try {
-      dewarp_plate_from_json(text, "plate.json");
-    } catch (const DewarpPlateError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  std::string bad = ok;
-  bad.replace(bad.find("6.2"), 3, "0.1");
-  EXPECT_NE(error_of(bad).find("plate.json: pitch_mm"), std::string::npos) << error_of(bad);
-  bad = ok;
-  bad.replace(bad.find("\"hexagonal\""), 11, "\"round\"");
-  EXPECT_NE(error_of(bad).find("lattice"), std::string::npos);
-  bad = ok;
-  bad.replace(bad.find("{"), 1, "{\"pitch\": 3, ");
-  EXPECT_NE(error_of(bad).find("pitch: unknown key"), std::string::npos) << error_of(bad);
-  EXPECT_NE(error_of(ok + "x").find("plate.json"), std::string::npos);  // strict JSON
-}
-
 // A rendered plate image in every polarity: holes (bright in the raw image), holes
 // display-inverted, and beads (dark): blobs -> lattice -> dewarp, the labels checked
 // against the renderer's true indices, the corrected points against its true positions.

@@ -24,3 +24,8 @@ target_link_libraries(sim_flex_test PRIVATE carm_sim carm_dataset carm_model cjs
 target_compile_definitions(sim_flex_test PRIVATE CARM_SIM_EXE="$<TARGET_FILE:carm-sim>")
 add_dependencies(sim_flex_test carm-sim)
 gtest_discover_tests(sim_flex_test TEST_PREFIX "sim." DISCOVERY_TIMEOUT 30)
+# The realistic intensifier (tools/xray_sim) measured as the issue measured a real one.
+find_package(OpenCV REQUIRED COMPONENTS calib3d)
+add_executable(intensifier_high_order_test intensifier_high_order_test.cpp)
+target_link_libraries(intensifier_high_order_test PRIVATE carm_xray_sim carm_detect carm_board opencv_calib3d GTest::gtest_main)
+gtest_discover_tests(intensifier_high_order_test DISCOVERY_TIMEOUT 30)
