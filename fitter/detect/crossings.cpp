@@ -13,19 +13,56 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+float upper_rank(std::vector<float>* v, size_t k) {
+  const size_t n = v->size(), above = n - k;  // the wanted value and those above it
+  std::vector<float> sub;
+  constexpr size_t kStride = 32;
+  sub.reserve(n / kStride + 1);
+  for (size_t i = 0; i < n; i += kStride) sub.push_back((*v)[i]);
+  // A threshold that leaves about twice `above` values over it, so that the true rank-k
+  // value is over it unless the subsample is very unlike the whole.
+  const size_t want = std::min(sub.size(), 2 * above / kStride + 16);
+  if (want < sub.size()) {
+    const size_t j = sub.size() - want;
+    std::nth_element(sub.begin(), sub.begin() + j, sub.end());
+    const float t = sub[j];
+    std::vector<float> top;
+    for (float x : *v)
+      if (x >= t) top.push_back(x);
+    if (top.size() >= above) {  // the top.size() largest values: rank k is in there
+      const size_t r = top.size() - above;
+      std::nth_element(top.begin(), top.begin() + r, top.end());
+      return top[r];
+    }
+  }
+  std::nth_element(v->begin(), v->begin() + k, v->end());
+  return (*v)[k];
+}
+
 bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out) {
   const int N = 72;
   const double r = std::max(5.0, 2.5 * c.w);
   if (x.x() < r + 1 || x.y() < r + 1 || x.x() > c.g.cols - 2 - r || x.y() > c.g.rows - 2 - r)
     return false;
   if (!c.exposed.at<unsigned char>(int(x.y()), int(x.x()))) return false;
-  double p[N];
-  for (int k = 0; k < N; ++k) {
-    const double t = 2 * kPi * k / N;
-    p[k] = sample(c.flat, x.x() + r * std::cos(t), x.y() + r * std::sin(t));
-  }
-  std::vector<double> pv(p, p + N);
-  const double base = median(pv);
+  // The ring's directions, computed once (every candidate of every image uses them).
+  struct Ring {
+    double cos_t[N], sin_t[N];
+  };
+  static const Ring ring = [] {
+    Ring o;
+    for (int k = 0; k < N; ++k) {
+      const double t = 2 * kPi * k / N;
+      o.cos_t[k] = std::cos(t);
+      o.sin_t[k] = std::sin(t);
+    }
+    return o;
+  }();
+  double p[N], sorted[N];
+  for (int k = 0; k < N; ++k)
+    sorted[k] = p[k] = sample(c.flat, x.x() + r * ring.cos_t[k], x.y() + r * ring.sin_t[k]);
+  std::nth_element(sorted, sorted + N / 2, sorted + N);  // the median, without a heap copy
+  const double base = sorted[N / 2];
   const int H = N / 2;
   double q[H];
   for (int k = 0; k < H; ++k) q[k] = 0.5 * (p[k] + p[k + H]);
@@ -98,6 +135,8 @@ bool fit_wire(const WireImage& c, const Node& n, int which, double r1, double r2
     return n.bg_plane(0) + n.bg_plane(1) * d.x() + n.bg_plane(2) * d.y();
   };
   std::vector<double> ts, ss;
+  ts.reserve(size_t(2 * r2 + 2));
+  ss.reserve(ts.capacity());
   double m2 = 0, m0 = 0;
   for (double t = -r2; t <= r2; t += 1.0) {
     if (!usable(t)) continue;
@@ -302,21 +341,33 @@ bool refine(const WireImage& c, Node* n, double r2_0, double r2_1) {
 namespace {
 
 // The smaller Hessian eigenvalue of a smoothed image: large only where it is dark in
-// every direction (crossings and dots, not single wires).
+// every direction (crossings and dots, not single wires). The second derivatives are
+// cv::Sobel's 3x3 kernels with its border (reflect-101), summed in its order, so the values
+// are the same to the bit, in one pass and without three derivative images.
 cv::Mat dark_spot_response(const cv::Mat& g) {
-  cv::Mat gxx, gyy, gxy;
-  cv::Sobel(g, gxx, CV_32F, 2, 0, 3);
-  cv::Sobel(g, gyy, CV_32F, 0, 2, 3);
-  cv::Sobel(g, gxy, CV_32F, 1, 1, 3);
   cv::Mat R(g.size(), CV_32F);
-  for (int y = 0; y < R.rows; ++y) {
-    const float *a = gxx.ptr<float>(y), *b = gyy.ptr<float>(y), *d = gxy.ptr<float>(y);
+  const int W = g.cols, H = g.rows;
+  auto reflect = [](int i, int n) { return std::clamp(i < 0 ? -i : i >= n ? 2 * n - 2 - i : i, 0, n - 1); };
+  for (int y = 0; y < H; ++y) {
+    const float *a = g.ptr<float>(reflect(y - 1, H)), *b = g.ptr<float>(y),
+                *c = g.ptr<float>(reflect(y + 1, H));
     float* r = R.ptr<float>(y);
-    for (int x = 0; x < R.cols; ++x) {
-      const float m = 0.5f * (a[x] + b[x]),
-                  q = std::sqrt(0.25f * (a[x] - b[x]) * (a[x] - b[x]) + d[x] * d[x]);
+    auto at = [&](int x) {
+      const int l = reflect(x - 1, W), h = reflect(x + 1, W);
+      // Row pass, then column pass, as the separable filter does.
+      const float xa = (a[l] + a[h]) - 2 * a[x], xb = (b[l] + b[h]) - 2 * b[x],
+                  xc = (c[l] + c[h]) - 2 * c[x];
+      const float sa = (a[l] + a[h]) + 2 * a[x], sb = (b[l] + b[h]) + 2 * b[x],
+                  sc = (c[l] + c[h]) + 2 * c[x];
+      const float gxx = (xa + xc) + 2 * xb, gyy = (sa + sc) - 2 * sb,
+                  gxy = (c[h] - c[l]) - (a[h] - a[l]);
+      const float m = 0.5f * (gxx + gyy),
+                  q = std::sqrt(0.25f * (gxx - gyy) * (gxx - gyy) + gxy * gxy);
       r[x] = m - q;
-    }
+    };
+    at(0);
+    for (int x = 1; x < W - 1; ++x) at(x);
+    if (W > 1) at(W - 1);
   }
   return R;
 }
@@ -339,8 +390,7 @@ double top_response(const cv::Mat& R) {
   std::vector<float> all;
   for (int y = 0; y < R.rows; y += 5)
     for (int x = 0; x < R.cols; x += 4) all.push_back(R.at<float>(y, x));
-  std::nth_element(all.begin(), all.begin() + all.size() * 995 / 1000, all.end());
-  return all[all.size() * 995 / 1000];
+  return upper_rank(&all, all.size() * 995 / 1000);
 }
 
 }  // namespace
@@ -348,20 +398,28 @@ double top_response(const cv::Mat& R) {
 Candidates find_crossings(const WireImage& c) {
   Candidates out;
   const cv::Mat R = dark_spot_response(c.flat);
-  cv::Mat dil;
-  const int k = 2 * int(std::max(2.0, c.w)) + 1;
-  cv::dilate(R, dil, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)));
+  // A candidate is the largest response in the square of side 2 half + 1 about it (what a
+  // dilation would give), tested only where the response passes the threshold.
+  const int half = int(std::max(2.0, c.w));
+  auto is_local_max = [&](int x, int y) {
+    const float v = R.at<float>(y, x);
+    for (int yy = y - half; yy <= y + half; ++yy) {
+      const float* r = R.ptr<float>(yy);
+      for (int xx = x - half; xx <= x + half; ++xx)
+        if (r[xx] > v) return false;
+    }
+    return true;
+  };
   // Threshold: 6 robust sigmas of the response to the image's noise alone (measured on
   // white noise of the same level through the same filters: a dense oblique grid leaves
   // too little background to measure it on), and at least a tenth of the strongest
   // responses (crossings), for images with next to no noise.
   const double thr = std::max(6.0 * response_noise(c), 0.1 * top_response(R)) + 1e-12;
-  const int border = int(std::max(6.0, 3 * c.w));
+  const int border = int(std::max(6.0, 3 * c.w));  // >= half: the square is inside R
   for (int y = border; y < R.rows - border; ++y) {
     const float* r = R.ptr<float>(y);
-    const float* m = dil.ptr<float>(y);
     for (int x = border; x < R.cols - border; ++x) {
-      if (r[x] < thr || r[x] < m[x]) continue;
+      if (r[x] < thr || !is_local_max(x, y)) continue;
       ++out.count;
       Node n;
       if (ring_test(c, Eigen::Vector2d(x, y), &n)) out.nodes.push_back(n);

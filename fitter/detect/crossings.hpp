@@ -60,6 +60,12 @@ inline float sample(const cv::Mat& g, double x, double y) {
 
 double median(std::vector<double> v);
 
+// The element of rank k (0-based, ascending) of `v`, as std::nth_element would place it, for
+// a k near the top (a 95th - 99.5th percentile): the values above a threshold taken from
+// every 32nd element are selected alone, so the full array is scanned once, not partitioned.
+// Reorders `v`. `v` must not be empty and k < v.size().
+float upper_rank(std::vector<float>* v, size_t k);
+
 // The ring test: the two wire directions through a candidate at `x`, or false.
 bool ring_test(const WireImage& c, Eigen::Vector2d x, Node* out);
 

@@ -45,14 +45,15 @@ Flattened flatten_background(const cv::Mat& raw, const cv::Mat& smoothed, double
     std::vector<float> lv;
     for (int y = 0; y < bg.rows; y += 7)
       for (int x = 0; x < bg.cols; x += 5) lv.push_back(bg.at<float>(y, x));
-    std::nth_element(lv.begin(), lv.begin() + lv.size() * 95 / 100, lv.end());
-    const double bright = lv[lv.size() * 95 / 100];
+    const double bright = upper_rank(&lv, lv.size() * 95 / 100);
     cv::Mat open = bg >= bright / 6.0;
-    cv::erode(open, out.exposed, box);  // the penumbra and the closing's reach
+    // The penumbra and the closing's reach (nothing to erode in a field open everywhere).
+    if (cv::countNonZero(open) < int(open.total())) cv::erode(open, out.exposed, box);
   }
-  out.exposed_fraction = double(cv::countNonZero(out.exposed)) / double(out.exposed.total());
+  const int n_exposed = cv::countNonZero(out.exposed);
+  out.exposed_fraction = double(n_exposed) / double(out.exposed.total());
   cv::subtract(smoothed, bg, out.flat);
-  out.flat.setTo(0.0f, out.exposed == 0);
+  if (n_exposed < int(out.exposed.total())) out.flat.setTo(0.0f, out.exposed == 0);
   // The smoothed image's noise, from the raw image's (uncorrelated) pixel noise.
   const double blur_gain = 1.0 / (2 * std::sqrt(kPi) * blur_sigma);
   out.blur_gain = blur_gain;

@@ -18,16 +18,22 @@ namespace {
 // over the level's pixel size squared): a line whose profile has standard deviation s
 // then responds most at sigma = s, for any s. The derivatives are Sobel's 3x3 kernels
 // (a quarter of them), evaluated at the samples only.
-void ridge_percentiles(const cv::Mat& img, double s_level, double norm, double* dark,
-                       double* bright) {
-  cv::Mat g;
+// `g`: scratch for the blurred image (reused across scales: no fresh pages per call).
+void ridge_percentiles(const cv::Mat& img, double s_level, double norm, cv::Mat* scratch,
+                       double* dark, double* bright) {
+  cv::Mat& g = *scratch;
   cv::GaussianBlur(img, g, cv::Size(0, 0), s_level, s_level, cv::BORDER_REPLICATE);
   const int edge = int(3 * s_level) + 2;
   const int step = std::max(1, img.rows / 256);
-  std::vector<float> vd, vb;
-  for (int y = edge; y < g.rows - edge; y += step) {
+  const int nx = (g.cols - 2 * edge + step - 1) / step, ny = (g.rows - 2 * edge + step - 1) / step;
+  std::vector<float> vd(size_t(std::max(0, nx) * std::max(0, ny))), vb(vd.size());
+  const float fn = float(norm);
+  for (int iy = 0; iy < ny; ++iy) {
+    const int y = edge + iy * step;
     const float *a = g.ptr<float>(y - 1), *b = g.ptr<float>(y), *c = g.ptr<float>(y + 1);
-    for (int x = edge; x < g.cols - edge; x += step) {
+    float *od = vd.data() + size_t(iy) * size_t(nx), *ob = vb.data() + size_t(iy) * size_t(nx);
+    for (int ix = 0; ix < nx; ++ix) {  // indexed stores, no push_back: the loop vectorises
+      const int x = edge + ix * step;
       auto dxx = [&](const float* r) { return r[x + 1] - 2 * r[x] + r[x - 1]; };
       const float gxx = 0.25f * (dxx(a) + 2 * dxx(b) + dxx(c));
       const float gyy = 0.25f * ((a[x - 1] + 2 * a[x] + a[x + 1]) - 2 * (b[x - 1] + 2 * b[x] + b[x + 1]) +
@@ -35,14 +41,12 @@ void ridge_percentiles(const cv::Mat& img, double s_level, double norm, double* 
       const float gxy = 0.25f * (c[x + 1] - c[x - 1] - a[x + 1] + a[x - 1]);
       const float m = 0.5f * (gxx + gyy),
                   q = std::sqrt(0.25f * (gxx - gyy) * (gxx - gyy) + gxy * gxy);
-      vd.push_back(float(norm) * (m + q));
-      vb.push_back(-float(norm) * (m - q));
+      od[ix] = fn * (m + q);
+      ob[ix] = -fn * (m - q);
     }
   }
   auto p99 = [](std::vector<float>& v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + v.size() * 99 / 100, v.end());
-    return double(v[v.size() * 99 / 100]);
+    return v.empty() ? 0.0 : double(upper_rank(&v, v.size() * 99 / 100));
   };
   *dark = p99(vd);
   *bright = p99(vb);
@@ -79,13 +83,14 @@ void ridge_scan(const cv::Mat& f, const std::vector<double>& sig, std::vector<do
     img.push_back(a);
     prior_var.push_back(0.25 * prior_var.back() + 0.25);
   }
+  std::vector<cv::Mat> scratch(kLevels);
   for (double s : sig) {
     const int l = level_of(s);
     const double lvl = double(1 << l);
     const double s_level = std::sqrt((s / lvl) * (s / lvl) - prior_var[size_t(l)]);
     const double norm = std::pow(s, 1.5) / (lvl * lvl);
     double d, b;
-    ridge_percentiles(img[size_t(l)], s_level, norm, &d, &b);
+    ridge_percentiles(img[size_t(l)], s_level, norm, &scratch[size_t(l)], &d, &b);
     dark->push_back(d);
     bright->push_back(b);
   }
