@@ -8,3 +8,5 @@ target_include_directories(carm_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_detect PUBLIC cxx_std_17)
 target_link_libraries(carm_detect PUBLIC carm_board carm_dataset carm_geometry carm_imageio opencv_core
                       PRIVATE opencv_imgproc opencv_calib3d)
+# sqrt without errno: the per-pixel Hessian loops vectorise (no result changes; nothing here reads errno).
+target_compile_options(carm_detect PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-fno-math-errno>)

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 namespace carm::fit::detail {
 
@@ -269,6 +270,7 @@ bool fit_background(const WireImage& c, Node* n, double extent) {
   if (sin_ang < 0.2) return false;
   const double clear = (std::max(3.0, 1.5 * c.w) + 1.0) / sin_ang;  // off both wires
   std::vector<Eigen::Vector3d> at;                                  // (dx, dy, value)
+  at.reserve(size_t(4 * (extent + 1) * (extent + 1)));
   for (double a = -extent; a <= extent; a += 1.0) {
     if (std::abs(a) < clear) continue;
     for (double b = -extent; b <= extent; b += 1.0) {
@@ -382,7 +384,7 @@ double response_noise(const WireImage& c) {
   std::vector<double> v;
   for (int y = 8; y < R.rows - 8; ++y)
     for (int x = 8; x < R.cols - 8; ++x) v.push_back(std::abs(R.at<float>(y, x)));
-  return 1.4826 * median(v);
+  return 1.4826 * median(std::move(v));
 }
 
 // The response's 99.5th percentile over the image.

@@ -218,7 +218,8 @@ ViewDetection detect_at_width(const cv::Mat& f_dark, const Board& board, const D
       }
     }
     // Refine every grid node with arms reaching 70% of the way to its neighbours.
-    const std::vector<Node> unrefined = nodes;
+    // The unrefined nodes, for a refit at the width that found the grid (below).
+    const std::vector<Node> unrefined = c_found.g.empty() ? std::vector<Node>() : nodes;
     int refinable = 0;
     std::vector<int> kept = refine_grid(c, comp, &nodes, &refinable);
     // A refit that loses many nodes is undone (dense, dark copper wires at 600 quanta lost

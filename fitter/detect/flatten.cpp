@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 #include <vector>
 
 #include "detect/crossings.hpp"
@@ -21,7 +22,7 @@ double masked_noise_sigma(const cv::Mat& f, const cv::Mat& mask) {
     for (int x = 0; x + 1 < f.cols; x += 3)
       if (m[x] && m[x + 1]) d.push_back(std::abs(double(r[x + 1]) - r[x]));
   }
-  return 1.4826 * median(d) / std::sqrt(2.0);
+  return 1.4826 * median(std::move(d)) / std::sqrt(2.0);
 }
 
 }  // namespace

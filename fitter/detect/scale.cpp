@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 #include <vector>
 
 #include "detect/crossings.hpp"
@@ -59,7 +60,7 @@ double pixel_noise(const cv::Mat& f) {
     const float* r = f.ptr<float>(y);
     for (int x = 0; x + 1 < f.cols; x += 3) d.push_back(std::abs(double(r[x + 1]) - r[x]));
   }
-  return 1.4826 * median(d) / std::sqrt(2.0);
+  return 1.4826 * median(std::move(d)) / std::sqrt(2.0);
 }
 
 // Profile sigmas 0.6 .. 7 px in steps of 2^(1/4), read on a pyramid level that keeps at
