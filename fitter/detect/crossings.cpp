@@ -354,8 +354,7 @@ cv::Mat dark_spot_response(const cv::Mat& g) {
     const float *a = g.ptr<float>(reflect(y - 1, H)), *b = g.ptr<float>(y),
                 *c = g.ptr<float>(reflect(y + 1, H));
     float* r = R.ptr<float>(y);
-    auto at = [&](int x) {
-      const int l = reflect(x - 1, W), h = reflect(x + 1, W);
+    auto at = [&](int x, int l, int h) {  // l, h: the columns left and right of x
       // Row pass, then column pass, as the separable filter does.
       const float xa = (a[l] + a[h]) - 2 * a[x], xb = (b[l] + b[h]) - 2 * b[x],
                   xc = (c[l] + c[h]) - 2 * c[x];
@@ -367,9 +366,9 @@ cv::Mat dark_spot_response(const cv::Mat& g) {
                   q = std::sqrt(0.25f * (gxx - gyy) * (gxx - gyy) + gxy * gxy);
       r[x] = m - q;
     };
-    at(0);
-    for (int x = 1; x < W - 1; ++x) at(x);
-    if (W > 1) at(W - 1);
+    at(0, reflect(-1, W), reflect(1, W));
+    for (int x = 1; x < W - 1; ++x) at(x, x - 1, x + 1);
+    if (W > 1) at(W - 1, W - 2, reflect(W, W));
   }
   return R;
 }
@@ -405,6 +404,10 @@ Candidates find_crossings(const WireImage& c) {
   const int half = int(std::max(2.0, c.w));
   auto is_local_max = [&](int x, int y) {
     const float v = R.at<float>(y, x);
+    for (int yy = y - 1; yy <= y + 1; ++yy) {  // the next pixels first: most fail there
+      const float* r = R.ptr<float>(yy);
+      if (r[x - 1] > v || r[x] > v || r[x + 1] > v) return false;
+    }
     for (int yy = y - half; yy <= y + half; ++yy) {
       const float* r = R.ptr<float>(yy);
       for (int xx = x - half; xx <= x + half; ++xx)
