@@ -53,7 +53,8 @@ Flattened flatten_background(const cv::Mat& raw, const cv::Mat& smoothed, double
   }
   const int n_exposed = cv::countNonZero(out.exposed);
   out.exposed_fraction = double(n_exposed) / double(out.exposed.total());
-  cv::subtract(smoothed, bg, out.flat);
+  cv::subtract(smoothed, bg, bg);  // in place: the background is not needed any more
+  out.flat = bg;
   if (n_exposed < int(out.exposed.total())) out.flat.setTo(0.0f, out.exposed == 0);
   // The smoothed image's noise, from the raw image's (uncorrelated) pixel noise.
   const double blur_gain = 1.0 / (2 * std::sqrt(kPi) * blur_sigma);
