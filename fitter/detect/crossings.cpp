@@ -349,7 +349,9 @@ namespace {
 cv::Mat dark_spot_response(const cv::Mat& g) {
   cv::Mat R(g.size(), CV_32F);
   const int W = g.cols, H = g.rows;
-  auto reflect = [](int i, int n) { return std::clamp(i < 0 ? -i : i >= n ? 2 * n - 2 - i : i, 0, n - 1); };
+  auto reflect = [](int i, int n) {
+    return std::clamp(i < 0 ? -i : i >= n ? 2 * n - 2 - i : i, 0, n - 1);
+  };
   for (int y = 0; y < H; ++y) {
     const float *a = g.ptr<float>(reflect(y - 1, H)), *b = g.ptr<float>(y),
                 *c = g.ptr<float>(reflect(y + 1, H));

@@ -19,7 +19,7 @@ namespace {
 // over the level's pixel size squared): a line whose profile has standard deviation s
 // then responds most at sigma = s, for any s. The derivatives are Sobel's 3x3 kernels
 // (a quarter of them), evaluated at the samples only.
-// `g`: scratch for the blurred image (reused across scales: no fresh pages per call).
+// `scratch`: the blurred image's buffer, reused across scales (no fresh pages per call).
 void ridge_percentiles(const cv::Mat& img, double s_level, double norm, cv::Mat* scratch,
                        double* dark, double* bright) {
   cv::Mat& g = *scratch;
