@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 #include <vector>
 
 #include "detect/crossings.hpp"
@@ -21,7 +22,7 @@ double masked_noise_sigma(const cv::Mat& f, const cv::Mat& mask) {
     for (int x = 0; x + 1 < f.cols; x += 3)
       if (m[x] && m[x + 1]) d.push_back(std::abs(double(r[x + 1]) - r[x]));
   }
-  return 1.4826 * median(d) / std::sqrt(2.0);
+  return 1.4826 * median(std::move(d)) / std::sqrt(2.0);
 }
 
 }  // namespace
@@ -45,14 +46,16 @@ Flattened flatten_background(const cv::Mat& raw, const cv::Mat& smoothed, double
     std::vector<float> lv;
     for (int y = 0; y < bg.rows; y += 7)
       for (int x = 0; x < bg.cols; x += 5) lv.push_back(bg.at<float>(y, x));
-    std::nth_element(lv.begin(), lv.begin() + lv.size() * 95 / 100, lv.end());
-    const double bright = lv[lv.size() * 95 / 100];
+    const double bright = upper_rank(&lv, lv.size() * 95 / 100);
     cv::Mat open = bg >= bright / 6.0;
-    cv::erode(open, out.exposed, box);  // the penumbra and the closing's reach
+    // The penumbra and the closing's reach (nothing to erode in a field open everywhere).
+    if (cv::countNonZero(open) < int(open.total())) cv::erode(open, out.exposed, box);
   }
-  out.exposed_fraction = double(cv::countNonZero(out.exposed)) / double(out.exposed.total());
-  cv::subtract(smoothed, bg, out.flat);
-  out.flat.setTo(0.0f, out.exposed == 0);
+  const int n_exposed = cv::countNonZero(out.exposed);
+  out.exposed_fraction = double(n_exposed) / double(out.exposed.total());
+  cv::subtract(smoothed, bg, bg);  // in place: the background is not needed any more
+  out.flat = bg;
+  if (n_exposed < int(out.exposed.total())) out.flat.setTo(0.0f, out.exposed == 0);
   // The smoothed image's noise, from the raw image's (uncorrelated) pixel noise.
   const double blur_gain = 1.0 / (2 * std::sqrt(kPi) * blur_sigma);
   out.blur_gain = blur_gain;
