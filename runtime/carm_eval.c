@@ -253,13 +253,35 @@ static int pose_is_finite(const carm_pose *p) {
   return ok;
 }
 
+/* A mirrored read-out (MODL flag bit 1 or 2): K and P of the proper camera, times the flip F
+ * of the image axis, u' = (W - 1) - u or v' = (H - 1) - v: row 0 (row 1) becomes
+ * (W - 1) row 2 - row 0 ((H - 1) row 2 - row 1). So fx (fy) turns negative; R, t, the source
+ * and the detector centre are the proper camera's (docs/runtime.md, "Mirrored read-outs"). */
+static void mirror_readout(const carm_model *m, carm_pose *out) {
+  int row, j;
+  carm_real n;
+  if (m->flags & CARM__FLAG_MIRRORED_U) {
+    row = 0;
+    n = 2 * m->uc; /* W - 1 */
+  } else if (m->flags & CARM__FLAG_MIRRORED_V) {
+    row = 1;
+    n = 2 * m->vc; /* H - 1 */
+  } else {
+    return;
+  }
+  for (j = 0; j < 3; ++j) out->K[row][j] = n * out->K[2][j] - out->K[row][j];
+  for (j = 0; j < 4; ++j) out->P[row][j] = n * out->P[2][j] - out->P[row][j];
+}
+
 /* One test for all outputs: a sum is NaN or infinite when any term is. R is left out: its
  * entries are products of validated rotations, |R_ij| <= 1 (FLEX: also for a non-finite
  * rotation vector, whose NaN reaches t and P). Four partial sums keep the dependency chain
  * short. A sum of finite terms may still overflow (absurd magnitudes only): then the exact
  * check decides. f: K[0][0] (FLEX: with K[0][1] and K[1][1]). */
-static inline carm_status check_finite_pose(carm_pose *out, carm_real f) {
-  const carm_real s0 = (f + out->K[0][2]) + (out->K[1][2] + out->t[0]) + (out->t[1] + out->t[2]);
+static inline carm_status check_finite_pose(const carm_model *m, carm_pose *out, carm_real f) {
+  carm_real s0;
+  mirror_readout(m, out);
+  s0 = (f + out->K[0][2]) + (out->K[1][2] + out->t[0]) + (out->t[1] + out->t[2]);
   const carm_real s1 = (out->P[0][0] + out->P[0][1]) + (out->P[0][2] + out->P[0][3]) +
                        (out->P[1][0] + out->P[1][1]) + (out->P[1][2] + out->P[1][3]);
   const carm_real s2 = (out->source_w[0] + out->source_w[1]) + out->source_w[2];
@@ -313,7 +335,7 @@ static carm_status flex_pose(const carm_model *m, carm_real f, carm_real focal, 
   out->flags = flags;
   {
     const carm_real k = fy + skew;
-    return check_finite_pose(out, fx + k);
+    return check_finite_pose(m, out, fx + k);
   }
 }
 
@@ -431,5 +453,5 @@ carm_status carm__eval_sincos(const carm_model *m, carm_real alpha_deg, carm_rea
   out->detector_centre_w[1] = Rwc[3] * centre[0] + Rwc[4] * centre[1] + Rwc[5] * centre[2] + c_w[1];
   out->detector_centre_w[2] = Rwc[6] * centre[0] + Rwc[7] * centre[1] + Rwc[8] * centre[2] + c_w[2];
   out->flags = flags;
-  return check_finite_pose(out, f);
+  return check_finite_pose(m, out, f);
 }

@@ -10,6 +10,9 @@ carm_status carm_get_info(const carm_model *m, carm_info *info) {
   info->kind = (carm_model_kind)m->kind;
   info->version_minor = m->version_minor;
   info->dewarped = m->flags & 1u;
+  info->readout = (m->flags & CARM__FLAG_MIRRORED_U)   ? CARM_READOUT_MIRRORED_U
+                  : (m->flags & CARM__FLAG_MIRRORED_V) ? CARM_READOUT_MIRRORED_V
+                                                       : CARM_READOUT_PROPER;
   info->image_width = m->image_width;
   info->image_height = m->image_height;
   info->pixel_pitch_mm = m->pixel_pitch_mm;

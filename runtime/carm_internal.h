@@ -10,6 +10,9 @@
 
 /* carm_model.loaded_magic / loaded_check of a successfully loaded model. A zeroed or
  * uninitialised struct matches both only by accident (1 in 2^64). */
+/* MODL flags (docs/blob-format.md 3.1): bit 1 read-out mirrored in u, bit 2 in v (1.2) */
+#define CARM__FLAG_MIRRORED_U 2u
+#define CARM__FLAG_MIRRORED_V 4u
 #define CARM__LOADED_MAGIC 0x4D524143u /* "CARM" */
 #define CARM__LOADED_CHECK(kind) (0xA5C3E10Fu ^ (uint32_t)(kind))
 
@@ -44,10 +47,11 @@ static inline int carm__is_loaded(const carm_model *m) {
          m->loaded_check == CARM__LOADED_CHECK(m->kind);
 }
 
-/* fx, fy finite and > 0, the skew, u0, v0 finite: the part of K that carm_project uses. */
+/* fx, fy finite and non-zero (negative for a mirrored read-out: K = F K_proper), the skew,
+ * u0, v0 finite: the part of K that carm_project uses. */
 static inline int carm__pose_intrinsics_ok(const carm_pose *pose) {
   const carm_real fx = pose->K[0][0], fy = pose->K[1][1];
-  return isfinite(fx) && isfinite(fy) && fx > 0 && fy > 0 && isfinite(pose->K[0][1]) &&
+  return isfinite(fx) && isfinite(fy) && fx != 0 && fy != 0 && isfinite(pose->K[0][1]) &&
          isfinite(pose->K[0][2]) && isfinite(pose->K[1][2]);
 }
 

@@ -261,7 +261,9 @@ static carm_status load_modl(const loader *l, carm_model *m) {
   if (v < CARM_KIND_M1 || v > CARM_KIND_FLEX) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
   m->kind = v;
   TRY(read_u32(l, &c, &v));
-  if (v & ~1u) return fail(l, CARM_ERR_RESERVED, c.pos - 4);
+  if (v & ~7u) return fail(l, CARM_ERR_RESERVED, c.pos - 4);
+  /* mirrored in u and in v is a half turn: a writer writes proper (blob-format.md 3.1) */
+  if ((v & 6u) == 6u) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);
   m->flags = v;
   TRY(read_u32(l, &c, &v));
   if (v < 1 || v > 65535) return fail(l, CARM_ERR_BAD_VALUE, c.pos - 4);

@@ -163,8 +163,10 @@ def decode(buf):
     modl = m["MODL"] = {"model_kind": kind, "model_kind_name": KINDS[kind], "flags": rd.u32(o + 4),
                         "image_width": rd.u32(o + 8), "image_height": rd.u32(o + 12),
                         "pixel_pitch_mm": rd.f64(o + 16, "MODL.pixel_pitch_mm", True)}
-    if modl["flags"] & ~1:
+    if modl["flags"] & ~7:
         raise Invalid(o + 4, "MODL.flags", "reserved bits are set")
+    if (modl["flags"] & 6) == 6:  # 3.1: mirrored in u and v is a half turn, written as proper
+        raise Invalid(o + 4, "MODL.flags", "mirrored in u and in v (a half turn) is not allowed")
     for off, name in ((8, "image_width"), (12, "image_height")):
         if not 1 <= modl[name] <= 65535:
             raise Invalid(o + off, f"MODL.{name}", "must be 1 .. 65535")
@@ -494,6 +496,13 @@ def evaluate_unchecked(m, alpha, beta, sid):
     yn = (vc - v0) / fy
     centre_cam = [(uc - u0 - skew * yn) / fx * z, yn * z, z]  # K^-1 (uc, vc, 1) at depth z
     detector = matvec(Rt, [p - q for p, q in zip(centre_cam, t)])
+    # 5.10: a mirrored read-out maps through the flip F: row 0 (1) of K and P becomes
+    # (W - 1) (H - 1) times row 2 minus itself
+    mirror = m["MODL"]["flags"] & 6
+    if mirror:
+        row, n = (0, 2 * uc) if mirror == 2 else (1, 2 * vc)
+        for M, w in ((K, 3), (P, 4)):
+            M[row * w:(row + 1) * w] = [n * b - a for a, b in zip(M[row * w:(row + 1) * w], M[2 * w:3 * w])]
     if not (d["alpha_min_deg"] <= alpha <= d["alpha_max_deg"]
             and d["beta_min_deg"] <= beta <= d["beta_max_deg"]
             and d["sid_min_mm"] <= sid <= d["sid_max_mm"]):

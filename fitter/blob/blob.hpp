@@ -13,11 +13,12 @@
 namespace carm::fit {
 
 constexpr std::uint16_t kBlobVersionMajor = 1;
-constexpr std::uint16_t kBlobVersionMinor = 1;  // the newest minor this code reads and writes
+constexpr std::uint16_t kBlobVersionMinor = 2;  // the newest minor this code reads and writes
 
-// The minor version encode_blob writes for a model kind: 1 for FLEX (its section is new in
-// 1.1), 0 for every other kind, so that their bytes stay those of a 1.0 writer.
-std::uint16_t blob_version_minor(ModelKind kind);
+// The minor version encode_blob writes for a model: 2 when a read-out flag is set (MODL
+// bits 1, 2 are new in 1.2), else 1 for FLEX (its section is new in 1.1), else 0, so that
+// every other model's bytes stay those of the writer that first wrote it.
+std::uint16_t blob_version_minor(const Model& m);
 
 // What the default C runtime (include/carm/carm.h) can load. encode_blob refuses a model
 // above any of these, so that every blob written loads in the default runtime; input

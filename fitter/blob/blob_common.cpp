@@ -15,8 +15,9 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
   return crc ^ 0xFFFFFFFFu;
 }
 
-std::uint16_t blob_version_minor(ModelKind kind) {
-  return kind == ModelKind::Flex ? 1 : 0;
+std::uint16_t blob_version_minor(const Model& m) {
+  if (m.flags & (kModelMirroredU | kModelMirroredV)) return 2;
+  return m.kind == ModelKind::Flex ? 1 : 0;
 }
 
 namespace blob_detail {

@@ -39,7 +39,7 @@ std::string blob_to_json(const Model& model) {
   const json::Tree root = json::new_object();
   cJSON* r = root.get();
   cJSON_AddStringToObject(r, "format", "carm-model-json");
-  const std::string version = "1." + std::to_string(blob_version_minor(m.kind));
+  const std::string version = "1." + std::to_string(blob_version_minor(m));
   cJSON_AddStringToObject(r, "blob_version", version.c_str());
 
   cJSON* modl = cJSON_AddObjectToObject(r, "MODL");

@@ -177,7 +177,10 @@ Model decode_blob(const std::uint8_t* data, std::size_t n) {
   if (!valid_kind(kind)) bad(o, "MODL.model_kind", "must be 1 .. 6, is " + std::to_string(kind));
   m.kind = static_cast<ModelKind>(kind);
   m.flags = b.u32(o + 4);
-  if (m.flags & ~1u) bad(o + 4, "MODL.flags", "reserved bits are set");
+  if (m.flags & ~(kModelDewarped | kModelMirroredU | kModelMirroredV))
+    bad(o + 4, "MODL.flags", "reserved bits are set");
+  if ((m.flags & kModelMirroredU) && (m.flags & kModelMirroredV))
+    bad(o + 4, "MODL.flags", "mirrored in u and in v (a half turn) is not allowed");
   m.image_width = b.u32(o + 8);
   if (m.image_width < 1 || m.image_width > 65535)
     bad(o + 8, "MODL.image_width", "must be 1 .. 65535");

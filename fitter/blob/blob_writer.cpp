@@ -180,8 +180,13 @@ Model canonical_model(const Model& m) {
     reject("MODL.model_kind",
            "must be 1 .. 6, is " + std::to_string(static_cast<std::uint32_t>(m.kind)));
   c.kind = m.kind;
-  if (m.flags & ~1u)
-    reject("MODL.flags", "only bit 0 (dewarped) is defined; reserved bits are set");
+  if (m.flags & ~(kModelDewarped | kModelMirroredU | kModelMirroredV))
+    reject("MODL.flags",
+           "only bits 0 (dewarped), 1 and 2 (read-out mirrored in u, v) are defined; "
+           "reserved bits are set");
+  if ((m.flags & kModelMirroredU) && (m.flags & kModelMirroredV))
+    reject("MODL.flags",
+           "the read-out is mirrored in u and in v: that is a half turn, write it as proper");
   c.flags = m.flags;
   if (m.image_width < 1 || m.image_width > 65535)
     reject("MODL.image_width", "must be 1 .. 65535, is " + std::to_string(m.image_width));
@@ -442,7 +447,7 @@ std::vector<std::uint8_t> encode_blob(const Model& model) {
   ByteWriter out;
   out.bytes(kMagic, sizeof kMagic);
   out.u16(kBlobVersionMajor);
-  out.u16(blob_version_minor(m.kind));
+  out.u16(blob_version_minor(m));
   out.u32(static_cast<std::uint32_t>(kHeaderSize + body.data().size() + kCrcSize));
   out.u32(count);
   out.u32(0);

@@ -154,6 +154,18 @@ FlexValues flex_values(const FlexCoefficients& coef, const std::vector<double>& 
   return out;
 }
 
+std::uint32_t readout_flags(Readout r) {
+  if (r == Readout::MirroredU) return kModelMirroredU;
+  if (r == Readout::MirroredV) return kModelMirroredV;
+  return 0;
+}
+
+Readout readout_of_flags(std::uint32_t flags) {
+  if (flags & kModelMirroredU) return Readout::MirroredU;
+  if (flags & kModelMirroredV) return Readout::MirroredV;
+  return Readout::Proper;
+}
+
 EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, double sid_mm,
                           Pose* out) {
   if (!std::isfinite(alpha_deg) || !std::isfinite(beta_deg) || !std::isfinite(sid_mm))
@@ -208,12 +220,17 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
   pose.P.leftCols<3>() = pose.K * pose.R;
   pose.P.col(3) = pose.K * pose.t;
   pose.source_w = -pose.R.transpose() * pose.t;
+  const Mat3 F = readout_flip(readout_of_flags(m.flags), static_cast<int>(m.image_width),
+                              static_cast<int>(m.image_height));
+  const Mat3 K_proper = pose.K;  // the detector centre below is the proper camera's
   // The detector lies at depth fx * pitch; its centre pixel back-projected to that depth.
   const double z = fx * m.pixel_pitch_mm;
   const double uc = 0.5 * (m.image_width - 1.0), vc = 0.5 * (m.image_height - 1.0);
   const double yn = (vc - v0) / fy, xn = (uc - u0 - fv.skew * yn) / fx;
   const Vec3 centre_cam(xn * z, yn * z, z);
   pose.detector_centre_w = pose.R.transpose() * (centre_cam - pose.t);
+  pose.K = F * K_proper;
+  pose.P = F * pose.P;
 
   if (alpha_deg < d.alpha_min_deg || alpha_deg > d.alpha_max_deg || beta_deg < d.beta_min_deg ||
       beta_deg > d.beta_max_deg || sid_mm < d.sid_min_mm || sid_mm > d.sid_max_mm)

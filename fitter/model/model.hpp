@@ -4,6 +4,7 @@
 #pragma once
 
 #include "geometry/geometry.hpp"
+#include "geometry/readout.hpp"
 
 #include <array>
 #include <cstdint>
@@ -131,9 +132,16 @@ struct Metadata {
   std::string device, phantom, fitter_version;
 };
 
+// MODL flags (docs/blob-format.md 3.1). At most one of the two read-out bits is set.
+constexpr std::uint32_t kModelDewarped = 1u;   // the points were dewarped before the fit
+constexpr std::uint32_t kModelMirroredU = 2u;  // the detector reads out mirrored in u (1.2)
+constexpr std::uint32_t kModelMirroredV = 4u;  // mirrored in v (1.2)
+std::uint32_t readout_flags(Readout r);         // 0, kModelMirroredU or kModelMirroredV
+Readout readout_of_flags(std::uint32_t flags);  // the read-out bits (MirroredU when both)
+
 struct Model {
   ModelKind kind = ModelKind::M2;
-  std::uint32_t flags = 0;  // bit 0: points were dewarped before the fit
+  std::uint32_t flags = 0;  // kModel*: dewarped, read-out mirrored in u or v
   std::uint32_t image_width = 1024, image_height = 1024;
   double pixel_pitch_mm = 0.2;
 
@@ -170,7 +178,10 @@ struct Pose {
 // BadPose: the flex focal or aspect terms leave fx or fy <= 0 (the runtime's CARM_ERR_BAD_POSE).
 enum class EvalStatus { Ok, BadInput, SidNotCalibrated, BadPose };
 
-// docs/blob-format.md section 5, literally. `out` is written only on Ok.
+// docs/blob-format.md section 5, literally. `out` is written only on Ok. A model of a
+// mirrored read-out (section 5.10) gives K and P times the image flip F (readout.hpp): the
+// camera of the image as read out, with fx (or fy) < 0; R, t, the source and the detector
+// centre are the proper camera's.
 EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, double sid_mm,
                           Pose* out);
 

@@ -255,10 +255,15 @@ carm_status carm_load(carm_model *m, const void *blob, size_t size, size_t *bad_
 /* The geometry at one C-arm position. */
 typedef struct carm_pose {
   carm_real K[3][3];   /* [[f, 0, u0], [0, f, v0], [0, 0, 1]], px; FLEX: [[fx, skew, u0],
-                          [0, fy, v0], [0, 0, 1]] */
+                          [0, fy, v0], [0, 0, 1]]. A model of a mirrored read-out
+                          (carm_info.readout) gives F K, F the image flip: MIRRORED_U
+                          [[-fx, -skew, W-1-u0], [0, fy, v0], [0, 0, 1]], MIRRORED_V
+                          [[fx, skew, u0], [0, -fy, H-1-v0], [0, 0, 1]]: fx or fy < 0 */
   carm_real R[3][3];   /* world -> camera rotation */
   carm_real t[3];      /* world -> camera translation, mm */
-  carm_real P[3][4];   /* K [R | t], unscaled: world mm -> homogeneous px */
+  carm_real P[3][4];   /* K [R | t], unscaled: world mm -> homogeneous px (of the image
+                          as read out: F K [R | t] for a mirrored read-out; R, t stay a
+                          proper rotation and translation) */
   carm_real source_w[3];          /* X-ray source in the world, mm (= -R^T t) */
   carm_real detector_centre_w[3]; /* detector point under pixel ((W-1)/2, (H-1)/2), mm */
   uint32_t flags;      /* CARM_FLAG_* */
@@ -286,6 +291,11 @@ typedef struct carm_pose {
  *     t) is that of the calibrated view nearest in (alpha, beta), Euclidean in degrees,
  *     lowest index on a tie; CARM_FLAG_NOT_CALIBRATED_VIEW is set when that view is
  *     farther than the blob's angle_tol_deg.
+ *   - A mirrored read-out (MODL flag bit 1 or 2, carm_info.readout): K and P are those of
+ *     the proper camera times the image flip (carm_pose.K), so that P maps the world to
+ *     the image as the detector reads it out; fx (mirrored in u) or fy (in v) is negative.
+ *     R, t, source_w and detector_centre_w are the proper camera's. carm_project and
+ *     carm_backproject take such a K as it is.
  *   - FLEX: the M2 / M3 pose corrected by the flex terms (docs/blob-format.md 5.9). Where
  *     the focal or aspect terms would make fx or fy <= 0 (only far outside the calibrated
  *     domain, or with absurd coefficients), CARM_ERR_BAD_POSE: no pose with f <= 0.
@@ -318,7 +328,8 @@ carm_status carm_eval(const carm_model *m, carm_real alpha_deg, carm_real beta_d
  * fx = K[0][0], fy = K[1][1], s = K[0][1] (the skew; 0 but for FLEX) (equal to P X~ in exact
  * arithmetic, with less cancellation in single precision).
  * Returns CARM_OK, CARM_ERR_NULL_ARGUMENT, CARM_ERR_NONFINITE_INPUT (X not finite),
- * CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite and > 0, the skew, u0 or v0 not finite,
+ * CARM_ERR_BAD_POSE (K[0][0] or K[1][1] not finite or 0 (negative is a mirrored read-out),
+ * the skew, u0 or v0 not finite,
  * or R or t not finite: e.g. a NaN rotation), CARM_ERR_BEHIND_SOURCE (z <= 0: at or behind the plane
  * through the source parallel to the detector), CARM_ERR_NONFINITE_RESULT (a component
  * of X_cam, or the pixel, overflows: a point near the largest carm_real, e.g. 1e308 mm in
@@ -340,10 +351,20 @@ carm_status carm_backproject(const carm_pose *pose, const carm_real uv[2], carm_
 
 /* ---- metadata ------------------------------------------------------------------------- */
 
+/* The detector read-out a model was calibrated for (carm_info.readout). PROPER: u to the
+ * right, v down, as the model's camera. MIRRORED_U: the image is flipped left-right,
+ * u' = (W - 1) - u; MIRRORED_V: up-down, v' = (H - 1) - v. */
+#define CARM_READOUT_PROPER 0u
+#define CARM_READOUT_MIRRORED_U 1u
+#define CARM_READOUT_MIRRORED_V 2u
+
 typedef struct carm_info {
   carm_model_kind kind;
   uint32_t version_minor;     /* of the blob loaded */
   uint32_t dewarped;          /* 1 when MODL flag bit 0 is set */
+  uint32_t readout;           /* CARM_READOUT_*: how the detector is read out (MODL flag
+                                 bits 1, 2; blob 1.2). Mirrored: carm_eval's K and P map
+                                 to the mirrored image, so K[0][0] (or K[1][1]) < 0 */
   uint32_t image_width, image_height;
   double pixel_pitch_mm;
   double alpha_min_deg, alpha_max_deg, beta_min_deg, beta_max_deg, sid_min_mm, sid_max_mm;

@@ -4,6 +4,7 @@ if(CARM_BUILD_FITTER)
   find_package(Python3 COMPONENTS Interpreter)
   set(CARM_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.0)
   set(CARM_GOLDEN_DIR_V1_1 ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.1)
+  set(CARM_GOLDEN_DIR_V1_2 ${CMAKE_CURRENT_SOURCE_DIR}/../golden/v1.2)
   set(CARM_BLOB_DUMP ${CMAKE_CURRENT_SOURCE_DIR}/../../tools/carm_blob_dump.py)
 
   add_executable(blob_test blob_test.cpp blob_limits_test.cpp conrad_test.cpp blob_flex_test.cpp)
@@ -28,7 +29,9 @@ if(CARM_BUILD_FITTER)
                      ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1.c
                      $<TARGET_FILE:blob_verdicts>
                      ${CARM_GOLDEN_DIR_V1_1}
-                     ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1_1.c)
+                     ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1_1.c
+                     ${CARM_GOLDEN_DIR_V1_2}
+                     ${CMAKE_CURRENT_SOURCE_DIR}/../runtime/golden/golden_v1_2.c)
     set_tests_properties(blob_dump_py PROPERTIES SKIP_RETURN_CODE 77)
 
     # The three readers (C runtime, C++ reader, Python decoder) give the same accept /
@@ -44,6 +47,11 @@ if(CARM_BUILD_FITTER)
              COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reader_verdicts_test.py
                      ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR_V1_1} $<TARGET_FILE:blob_verdicts>)
     set_tests_properties(blob_reader_verdicts_v1_1 PROPERTIES SKIP_RETURN_CODE 77)
+    # The same for the 1.2 golden blobs (read-outs mirrored in u and in v).
+    add_test(NAME blob_reader_verdicts_v1_2
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reader_verdicts_test.py
+                     ${CARM_BLOB_DUMP} ${CARM_GOLDEN_DIR_V1_2} $<TARGET_FILE:blob_verdicts>)
+    set_tests_properties(blob_reader_verdicts_v1_2 PROPERTIES SKIP_RETURN_CODE 77)
   else()
     message(STATUS "tests/blob: python3 not found, blob_dump_py not registered")
   endif()

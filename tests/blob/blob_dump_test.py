@@ -6,7 +6,8 @@
 Against truth its code did not produce: the golden blobs and JSON twins of the C++ writer,
 and the golden vectors of the Eigen reference_eval (parsed from golden_v1.c, hex floats).
 The first folder is v1.0 (its m3_deg4 and m1_12views get the field-level checks); further
-pairs (v1.1 and golden_v1_1.c: the FLEX kind) get every check that names no model.
+pairs (v1.1 and golden_v1_1.c: the FLEX kind; v1.2 and golden_v1_2.c: mirrored read-outs)
+get every check that names no model.
 Exit 0 pass, 1 fail, 77 skip.
 """
 import glob
@@ -131,8 +132,10 @@ def main(tool, golden_dir, golden_c, verdicts_exe, *more):
         check(mine == twin, f"{name}: decoded fields equal the JSON twin")
         kind, cblob, queries = golden[name]
         check(cblob == buf, f"{name}: blob in the golden C file equals the .carm file")
-        check(m["blob_version"] == ("1.1" if m["MODL"]["model_kind"] == 6 else "1.0"),
-              f"{name}: version 1.1 for FLEX, 1.0 for every other kind")
+        expected = ("1.2" if m["MODL"]["flags"] & 6 else
+                    "1.1" if m["MODL"]["model_kind"] == 6 else "1.0")
+        check(m["blob_version"] == expected,
+              f"{name}: version 1.2 for a mirrored read-out, else 1.1 for FLEX, else 1.0")
         check(m["MODL"]["model_kind"] == kind, f"{name}: model kind")
         statuses = set()
         for q in queries:
@@ -242,8 +245,9 @@ def main(tool, golden_dir, golden_c, verdicts_exe, *more):
                     math.isfinite(x) for x in e["P"])), f"{name}: {e['query']}: status {e['status']}")
 
     # FLEX (1.1): a bad field is named as the spec names it, at its offset.
-    flex_path = os.path.join(pairs[-1][0], "flex_poly.carm")
-    if os.path.exists(flex_path):
+    flex_path = next((os.path.join(f, "flex_poly.carm") for f, _ in pairs
+                      if os.path.exists(os.path.join(f, "flex_poly.carm"))), "")
+    if flex_path:
         with open(flex_path, "rb") as fh:
             fbuf = fh.read()
         fo = next(x["offset"] for x in dump.decode(fbuf)["sections"] if x["tag"] == "FLEX") + 16

@@ -1,4 +1,4 @@
-/* Golden vectors (golden/golden_v1.c and golden_v1_1.c: blobs by the C++ writer, expected values by the Eigen
+/* Golden vectors (golden/golden_v1.c, golden_v1_1.c and golden_v1_2.c: blobs by the C++ writer, expected values by the Eigen
  * reference) against the runtime, plus corruption sweeps over each golden blob.
  *
  * Double build: every query's status and flags equal, and every output x within
@@ -200,6 +200,129 @@ static void test_model(const golden_model *gm) {
   }
 }
 
+static const golden_model *find_golden(const golden_model *table, size_t n, const char *name) {
+  size_t i;
+  for (i = 0; i < n; ++i)
+    if (strcmp(table[i].name, name) == 0) return &table[i];
+  return NULL;
+}
+
+/* A mirrored model against the proper model it copies (truth the flip code did not make:
+ * the proper blob's own pose): K, P of the mirrored one are F times the proper one's
+ * (TOL_GOLDEN_REL of the row's scale), R, t, source and detector centre are bit for bit the
+ * same, fx or fy is negative, carm_project lands on the flipped pixel, carm_backproject of
+ * the flipped pixel gives the proper ray, and carm_info names the read-out. */
+static void check_mirror_pair(const golden_model *mir, const golden_model *prop, int row,
+                              unsigned readout) {
+  static carm_model mm, mp;
+  carm_info info;
+  size_t q, n_ok = 0;
+  double worst = 0;
+  if (!CHECK(mir && prop)) return;
+  if (!CHECK(carm_load(&mm, mir->blob, mir->blob_size, NULL) == CARM_OK)) return;
+  if (!CHECK(carm_load(&mp, prop->blob, prop->blob_size, NULL) == CARM_OK)) return;
+  CHECK(carm_get_info(&mm, &info) == CARM_OK && info.readout == readout &&
+        info.version_minor == 2);
+  {
+    carm_info pi;
+    CHECK(carm_get_info(&mp, &pi) == CARM_OK && pi.readout == CARM_READOUT_PROPER);
+  }
+  {
+    const double n = row == 0 ? info.image_width - 1.0 : info.image_height - 1.0;
+    for (q = 0; q < mir->n_queries; ++q) {
+      const golden_query *g = &mir->queries[q];
+      carm_pose a, b;
+      carm_real X[3], uv_a[2], uv_b[2], o[3], d_a[3], d_b[3];
+      int i, j;
+      const carm_status sa = carm_eval(&mm, g->alpha_deg, g->beta_deg, g->sid_mm, &a);
+      const carm_status sb = carm_eval(&mp, g->alpha_deg, g->beta_deg, g->sid_mm, &b);
+      CHECK(sa == sb);
+      if (sa != CARM_OK || sb != CARM_OK) continue;
+      ++n_ok;
+      CHECK(a.K[row][row] < 0 && b.K[row][row] > 0);
+      for (i = 0; i < 3; ++i) {
+        double scale = 1;
+        for (j = 0; j < 4; ++j)
+          if (fabs(b.P[i][j]) > scale) scale = fabs(b.P[i][j]);
+        for (j = 0; j < 3; ++j) {
+          const double kf = i == row ? n * b.K[2][j] - b.K[i][j] : b.K[i][j];
+          const double e = fabs(a.K[i][j] - kf) / (fabs(kf) > 1 ? fabs(kf) : 1);
+          if (!(e <= worst)) worst = e;
+          CHECK(a.R[i][j] == b.R[i][j]);
+        }
+        for (j = 0; j < 4; ++j) {
+          const double pf = i == row ? n * b.P[2][j] - b.P[i][j] : b.P[i][j];
+          const double e = fabs(a.P[i][j] - pf) / scale;
+          if (!(e <= worst)) worst = e;
+        }
+        CHECK(a.t[i] == b.t[i] && a.source_w[i] == b.source_w[i] &&
+              a.detector_centre_w[i] == b.detector_centre_w[i]);
+      }
+      /* a point between the source and the detector, off the central ray */
+      for (i = 0; i < 3; ++i)
+        X[i] = (carm_real)(0.6 * b.source_w[i] + 0.4 * b.detector_centre_w[i] + 7.0 * (i + 1));
+      if (CHECK(carm_project(&a, X, uv_a) == CARM_OK && carm_project(&b, X, uv_b) == CARM_OK)) {
+        const double e = fabs(uv_a[row] - (n - uv_b[row])) + fabs(uv_a[1 - row] - uv_b[1 - row]);
+        if (!(e / 1e3 <= worst)) worst = e / 1e3; /* px, against ~1e3 px */
+      }
+      if (CHECK(carm_backproject(&a, uv_a, o, d_a) == CARM_OK &&
+                carm_backproject(&b, uv_b, o, d_b) == CARM_OK))
+        for (i = 0; i < 3; ++i) {
+          const double e = fabs(d_a[i] - d_b[i]);
+          if (!(e <= worst)) worst = e;
+        }
+    }
+  }
+  CHECK(n_ok > 0);
+#ifdef CARM_SINGLE_PRECISION
+  CHECK(worst <= 1e-3);
+#else
+  CHECK(worst <= TOL_GOLDEN_REL);
+#endif
+  printf("# %s against %s: %lu poses, largest scaled difference from F * proper %.3g\n",
+         mir->name, prop->name, (unsigned long)n_ok, worst);
+}
+
+/* The status carm_load gives `blob` with its MODL flags byte (offset 44) set to `flags` and
+ * the CRC fixed; *bad the offset it reports. */
+static carm_status load_with_flags(const golden_model *g, uint8_t flags, size_t *bad) {
+  static uint8_t work[1 << 16];
+  static carm_model m;
+  const size_t n = g->blob_size;
+  uint32_t crc;
+  memcpy(work, g->blob, n);
+  work[44] = flags;
+  crc = carm_crc32(work, n - 4);
+  work[n - 4] = (uint8_t)crc;
+  work[n - 3] = (uint8_t)(crc >> 8);
+  work[n - 2] = (uint8_t)(crc >> 16);
+  work[n - 1] = (uint8_t)(crc >> 24);
+  return carm_load(&m, work, n, bad);
+}
+
+/* Both read-out bits at once is a half turn, refused (BAD_VALUE at MODL.flags, offset 44);
+ * so is any other bit above 2 (RESERVED). The blob is the u-mirrored one with the CRC fixed. */
+static void check_mirror_flags_refused(const golden_model *mir) {
+  size_t bad = 0;
+  if (!CHECK(mir && mir->blob_size <= 1 << 16)) return;
+  CHECK(mir->blob[44] == 2); /* MODL.flags = mirrored in u */
+  CHECK(load_with_flags(mir, 2, &bad) == CARM_OK && bad == 0);
+  CHECK(load_with_flags(mir, 6, &bad) == CARM_ERR_BAD_VALUE && bad == 44);
+  CHECK(load_with_flags(mir, 7, &bad) == CARM_ERR_BAD_VALUE && bad == 44);
+  CHECK(load_with_flags(mir, 10, &bad) == CARM_ERR_RESERVED && bad == 44); /* bits 1 and 3 */
+}
+
+static void test_mirrored_readout(void) {
+  const golden_model *mu = find_golden(golden_models_v1_2, golden_model_count_v1_2, "m3_mirrored_u");
+  const golden_model *mv =
+      find_golden(golden_models_v1_2, golden_model_count_v1_2, "flex_poly_mirrored_v");
+  check_mirror_pair(mu, find_golden(golden_models, golden_model_count, "m3_deg4"), 0,
+                    CARM_READOUT_MIRRORED_U);
+  check_mirror_pair(mv, find_golden(golden_models_v1_1, golden_model_count_v1_1, "flex_poly"), 1,
+                    CARM_READOUT_MIRRORED_V);
+  check_mirror_flags_refused(mu);
+}
+
 int main(void) {
   size_t i;
   int kinds_seen = 0;
@@ -214,5 +337,8 @@ int main(void) {
     CHECK(golden_models_v1_1[i].model_kind == CARM_KIND_FLEX);
     test_model(&golden_models_v1_1[i]);
   }
+  CHECK(golden_model_count_v1_2 > 0);
+  for (i = 0; i < golden_model_count_v1_2; ++i) test_model(&golden_models_v1_2[i]);
+  test_mirrored_readout();
   CHECK_FINISH();
 }

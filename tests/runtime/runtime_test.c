@@ -444,8 +444,10 @@ static void test_validation(void) {
   EXPECT(CARM_ERR_RESERVED, ki + 12, n);
   n = fresh(CARM_KIND_M2, &lay);
   mo = lay.section[TB_MODL] + 16;
-  patch_u32(mo + 4, 2, n);
+  patch_u32(mo + 4, 8, n); /* bit 3: reserved (bits 1, 2 are the read-out, blob 1.2) */
   EXPECT(CARM_ERR_RESERVED, mo + 4, n);
+  patch_u32(mo + 4, 6, n); /* mirrored in u and in v: a half turn, written as proper */
+  EXPECT(CARM_ERR_BAD_VALUE, mo + 4, n);
   n = fresh(CARM_KIND_M2, &lay);
   in = lay.section[TB_INTR] + 16;
   patch_u32(in + 4, 1, n);

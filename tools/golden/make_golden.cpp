@@ -303,6 +303,25 @@ Model make_flex_gravity() {
   return m;
 }
 
+// Read-outs mirrored (blob 1.2, MODL bits 1, 2): the M3 chain read out mirrored in u, and
+// the POLY flex model (skew, LINEAR_SID) mirrored in v and dewarped; their poses are those
+// of the models they copy times the image flip (section 5.10).
+Model make_m3_mirrored_u() {
+  Model m = make_m3();
+  m.flags = kModelMirroredU;
+  m.meta = meta_for("m3_mirrored_u", 21 * 729 - 3);
+  m.meta.fitter_version = "carm golden 1.2";
+  return m;
+}
+
+Model make_flex_poly_mirrored_v() {
+  Model m = make_flex_poly();
+  m.flags = kModelDewarped | kModelMirroredV;
+  m.meta = meta_for("flex_poly_mirrored_v", 21 * 729 - 3);
+  m.meta.fitter_version = "carm golden 1.2";
+  return m;
+}
+
 struct Query {
   double alpha, beta, sid;
 };
@@ -493,7 +512,8 @@ int main(int argc, char** argv) {
     else {
       std::cerr << "usage: carm-make-golden --out-dir DIR\n"
                    "  writes DIR/tests/golden/v1.0/*.carm|.json, DIR/tests/golden/v1.1/*, "
-                   "DIR/tests/runtime/golden/golden_v1.c and golden_v1_1.c\n";
+                   "DIR/tests/golden/v1.2/*, DIR/tests/runtime/golden/golden_v1.c, "
+                   "golden_v1_1.c and golden_v1_2.c\n";
       return 2;
     }
   }
@@ -507,9 +527,11 @@ int main(int argc, char** argv) {
     const fs::path c_dir = fs::path(out_dir) / "tests" / "runtime" / "golden";
     fs::create_directories(golden / "v1.0");
     fs::create_directories(golden / "v1.1");
+    fs::create_directories(golden / "v1.2");
     fs::create_directories(c_dir);
 
-    // 1.0: exactly as the 1.0 generator wrote them (never changed); 1.1: the flex kind.
+    // 1.0: exactly as the 1.0 generator wrote them (never changed); 1.1: the flex kind;
+    // 1.2: mirrored read-outs.
     const std::vector<Golden> v1_0 = {{"m1_12views", make_m1()},
                                       {"m2_deg2", make_m2()},
                                       {"m3_deg4", make_m3()},
@@ -517,11 +539,15 @@ int main(int argc, char** argv) {
                                       {"per_view", make_per_view()}};
     const std::vector<Golden> v1_1 = {{"flex_poly", make_flex_poly()},
                                       {"flex_gravity", make_flex_gravity()}};
+    const std::vector<Golden> v1_2 = {{"m3_mirrored_u", make_m3_mirrored_u()},
+                                      {"flex_poly_mirrored_v", make_flex_poly_mirrored_v()}};
     const std::size_t n =
         write_golden_c(v1_0, "1.0", golden / "v1.0", "golden_models", c_dir / "golden_v1.c") +
         write_golden_c(v1_1, "1.1", golden / "v1.1", "golden_models_v1_1",
-                       c_dir / "golden_v1_1.c");
-    std::cout << "carm-make-golden: " << v1_0.size() + v1_1.size() << " models, " << n
+                       c_dir / "golden_v1_1.c") +
+        write_golden_c(v1_2, "1.2", golden / "v1.2", "golden_models_v1_2",
+                       c_dir / "golden_v1_2.c");
+    std::cout << "carm-make-golden: " << v1_0.size() + v1_1.size() + v1_2.size() << " models, " << n
               << " queries -> " << out_dir << "\n";
   } catch (const std::exception& e) {
     std::cerr << "carm-make-golden: " << e.what() << "\n";

@@ -66,6 +66,9 @@ nb::tuple info(const RawModel &self) {
   d["kind"] = static_cast<int>(i.kind);
   d["version_minor"] = i.version_minor;
   d["dewarped"] = i.dewarped != 0;
+  d["readout"] = i.readout == CARM_READOUT_MIRRORED_U   ? "mirrored-u"
+                 : i.readout == CARM_READOUT_MIRRORED_V ? "mirrored-v"
+                                                        : "proper";
   d["image_width"] = i.image_width;
   d["image_height"] = i.image_height;
   d["pixel_pitch_mm"] = i.pixel_pitch_mm;
