@@ -91,9 +91,12 @@ void FitOptions::validate() const {
   }
 }
 
-FitResult calibrate(const Dataset& data, const FitOptions& opt) {
+FitResult calibrate(const Dataset& declared, const FitOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
   opt.validate();
+  // A declared mirrored read-out: the points go into the proper frame before anything else,
+  // so that every check and the model see a proper camera (build_model records the flip).
+  const Dataset data = in_proper_frame(declared);
   if (data.phantom.empty()) throw FitError("the dataset has no phantom control points");
   if (const std::string why = degenerate_phantom_reason(data); !why.empty())
     throw FitError("phantom: " + why);
@@ -147,6 +150,10 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
 
   check_blob_limits(data, kind, sid_main, opt.tolerances);
 
+  if (data.flipped_from != Readout::Proper)
+    ctx.note(std::string("read-out declared ") + readout_name(data.flipped_from) +
+             ": the points were flipped into the proper frame (u right, v down) for the fit; "
+             "the model records the read-out and evaluates to the image as read out");
   FitResult res = ctx.run(kind, sid_main, try_flex);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return res;

@@ -14,7 +14,10 @@ Model build_model(ModelKind kind, const ChainProblem& p, const Dataset& data, do
   const ChainState& s = p.state();
   Model m;
   m.kind = kind;
-  m.flags = data.dewarped ? 1u : 0u;  // MODL bit 0: the points were dewarped before the fit
+  m.flags = data.dewarped ? kModelDewarped : 0u;  // the points were dewarped before the fit
+  // the fit ran on points flipped into the proper frame (calibrate): the blob says how to
+  // flip the model's camera back to the image as read out
+  m.flags |= readout_flags(data.flipped_from);
   if (data.width > 0) m.image_width = static_cast<std::uint32_t>(data.width);
   if (data.height > 0) m.image_height = static_cast<std::uint32_t>(data.height);
   m.kin = s.kin;

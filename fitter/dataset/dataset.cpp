@@ -31,7 +31,7 @@ constexpr double kMaxAbsId = 2147483647.0;
 // never parsed (parse_dataset_json).
 constexpr const char* kTopKeys[] = {"format", "version",  "image", "phantom",
                                     "device", "dewarped", "views"};
-constexpr const char* kImageKeys[] = {"width", "height", "pixel_spacing_mm"};
+constexpr const char* kImageKeys[] = {"width", "height", "pixel_spacing_mm", "readout"};
 constexpr const char* kPhantomKeys[] = {"name", "points"};
 constexpr const char* kViewKeys[] = {"alpha_deg", "beta_deg", "sid_mm", "setup",
                                      "image",     "points",   "dewarp"};
@@ -255,6 +255,13 @@ Dataset dataset_from_json(const cJSON& root, const std::string& path) {
       rd.fail("image.pixel_spacing_mm",
               "must be positive, found " + format_double(d.pixel_spacing_mm));
   }
+  if (const cJSON* ro = cJSON_GetObjectItemCaseSensitive(image, "readout")) {
+    const std::string name = rd.string(ro, "image.readout");
+    if (!parse_readout(name, &d.readout))
+      rd.fail("image.readout", "unknown read-out \"" + name + "\"; expected " +
+                                   std::string(kReadoutChoices) +
+                                   " (docs/dataset-format.md)");
+  }
   rd.check_keys(image, "image", kImageKeys, &d.warnings);
 
   const cJSON* phantom = rd.object(rd.member(top, "phantom", "top level"), "phantom");
@@ -422,6 +429,7 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
   o << "  \"image\": {\"width\": " << d.width << ", \"height\": " << d.height;
   if (d.pixel_spacing_mm > 0)
     o << ", \"pixel_spacing_mm\": " << w.num(d.pixel_spacing_mm, "image.pixel_spacing_mm");
+  if (d.readout != Readout::Proper) o << ", \"readout\": \"" << readout_name(d.readout) << "\"";
   o << "},\n";
   o << "  \"phantom\": {\"name\": " << json_string(d.phantom_name) << ", \"points\": [";
   std::size_t i = 0;
@@ -460,6 +468,20 @@ std::string dataset_to_json(const Dataset& d, const std::string& path_for_errors
   }
   o << "]\n}\n";
   return o.str();
+}
+
+Dataset in_proper_frame(const Dataset& d) {
+  Dataset out = d;
+  if (d.readout == Readout::Proper) return out;
+  for (DatasetView& v : out.views)
+    for (ImagePoint& p : v.points) {
+      const Eigen::Vector2d uv = flip_pixel(d.readout, d.width, d.height, {p.u, p.v});
+      p.u = uv.x();
+      p.v = uv.y();
+    }
+  out.flipped_from = d.readout;
+  out.readout = Readout::Proper;
+  return out;
 }
 
 void write_dataset(const Dataset& d, const std::string& path) {

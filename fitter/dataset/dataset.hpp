@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include "geometry/readout.hpp"
 #include <cstddef>
 #include <map>
 #include <stdexcept>
@@ -44,6 +45,10 @@ struct DatasetView {
 struct Dataset {
   int width = 0, height = 0;               // image size, px
   double pixel_spacing_mm = 0;             // detector pixel pitch; 0 when the file does not say
+  Readout readout = Readout::Proper;       // image.readout: how the detector reads the image out
+  // Set by in_proper_frame only: the read-out the points were flipped from (the file's
+  // image.readout); the points are then proper and `readout` is Proper.
+  Readout flipped_from = Readout::Proper;
   std::map<int, Eigen::Vector3d> phantom;  // id -> X, Y, Z in mm, phantom frame
   std::vector<DatasetView> views;
   std::string device, phantom_name;  // free text, copied into the blob's metadata
@@ -81,6 +86,11 @@ Dataset parse_dataset(std::string text, const std::string& path);
 void check_dataset_physics(Dataset& d);
 // Writes atomically (temporary file, then rename); throws DatasetError on failure.
 void write_dataset(const Dataset& d, const std::string& path);
+
+// The dataset with every view's points flipped from d.readout into the proper frame
+// (u right, v down: MODEL.md), d.readout recorded in flipped_from: what the fit works on,
+// so that the model stays a proper camera. A proper dataset comes back unchanged.
+Dataset in_proper_frame(const Dataset& d);
 
 // Added for the simulator and the tools (docs/dataset-format.md):
 const char* setup_name(Setup s);  // "motion" or "plate-on-detector"

@@ -112,7 +112,18 @@ std::string check_readout_orientation(const Dataset& data, const std::vector<int
       "flip the images left-right (u' = width - 1 - u) or up-down (v' = height - 1 - v; the "
       "two differ only by a half turn of the detector, which the fit absorbs) before "
       "detection, or export them unmirrored (the console's display flip)";
-  if (r.proper.empty()) {
+  if (data.flipped_from != Readout::Proper) {
+    // the points were flipped by the dataset's declaration: the declaration is wrong
+    const std::string declared = readout_name(data.flipped_from);
+    refuse_or_note("the declared read-out image.readout = \"" + declared +
+                       "\" is contradicted by the 3-D phantom: with the points flipped as "
+                       "declared, the camera det(P[:, :3]) is negative in " +
+                       std::to_string(r.mirrored.size()) + " of " + std::to_string(judged) +
+                       " views judged (e.g. " + describe_view(data, r.mirrored[0]) +
+                       "), so the images are not mirrored that way; " + what +
+                       "; remove the declaration (or --readout) or correct it",
+                   as_notes, notes);
+  } else if (r.proper.empty()) {
     refuse_or_note("the image read-out is mirrored (left-right or up-down): the 3-D phantom's "
                    "camera det(P[:, :3]) is negative in all " + std::to_string(judged) +
                        " views judged (e.g. " + describe_view(data, r.mirrored[0]) + "); " +

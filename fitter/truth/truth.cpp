@@ -17,9 +17,15 @@ namespace carm::fit {
 
 TruthError truth_error_px(const Mat34& P_true, const Mat34& P_fit,
                           const std::vector<Vec3>& lattice) {
-  // project() tests Z > 0, which assumes a positive scale; normalise the sign first.
-  const Mat34 Pt = P_true.leftCols<3>().determinant() < 0 ? Mat34(-P_true) : P_true;
-  const Mat34 Pf = P_fit.leftCols<3>().determinant() < 0 ? Mat34(-P_fit) : P_fit;
+  // project() tests Z > 0, which assumes a positive scale; normalise the sign first, by the
+  // lattice's centroid in front (not by det P[:, :3] > 0: a camera of a mirrored read-out,
+  // F K [R | t], has det < 0 at a positive scale).
+  Vec3 centroid = Vec3::Zero();
+  for (const Vec3& X : lattice) centroid += X / static_cast<double>(lattice.size());
+  const auto in_front = [&](const Mat34& P) {
+    return P.row(2).dot(centroid.homogeneous()) < 0 ? Mat34(-P) : P;
+  };
+  const Mat34 Pt = in_front(P_true), Pf = in_front(P_fit);
   TruthError e;
   int n = 0;
   for (const Vec3& X : lattice) {

@@ -25,3 +25,7 @@ gtest_discover_tests(flex_test PROPERTIES TIMEOUT 300)
 add_executable(rejection_pattern_test rejection_pattern_test.cpp)
 target_link_libraries(rejection_pattern_test PRIVATE carm_calib GTest::gtest_main)
 gtest_discover_tests(rejection_pattern_test)
+
+add_executable(readout_test readout_test.cpp)
+target_link_libraries(readout_test PRIVATE carm_calib carm_sim carm_truth GTest::gtest_main)
+gtest_discover_tests(readout_test PROPERTIES TIMEOUT 300)

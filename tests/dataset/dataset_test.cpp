@@ -250,6 +250,56 @@ TEST(DatasetRead, DewarpedFlagDefaultsFalseAndRoundTrips) {
   expect_names(msg, path, {"dewarped", "true or false"});
 }
 
+// image.readout: proper by default and not written then; each mirrored value round-trips;
+// anything else is refused naming the field and the allowed values.
+TEST(DatasetRead, ReadoutDefaultsProperRoundTripsAndIsChecked) {
+  Json doc = base_doc();
+  std::string path = temp_path("readout.json");
+  write_file(path, print(doc.get()));
+  Dataset d = read_dataset(path);
+  EXPECT_EQ(d.readout, Readout::Proper);
+  EXPECT_EQ(dataset_to_json(d, path).find("readout"), std::string::npos);
+  for (Readout r : {Readout::MirroredU, Readout::MirroredV, Readout::Proper}) {
+    d.readout = r;
+    write_dataset(d, path);
+    EXPECT_EQ(read_dataset(path).readout, r) << readout_name(r);
+  }
+  std::remove(path.c_str());
+  cJSON_AddStringToObject(cJSON_GetObjectItem(doc.get(), "image"), "readout", "flipped");
+  std::string msg = error_of(print(doc.get()), "readout_value", &path);
+  expect_names(msg, path, {"image.readout", "\"flipped\"", "\"proper\"", "\"mirrored-u\"",
+                           "\"mirrored-v\""});
+  cJSON_ReplaceItemInObject(cJSON_GetObjectItem(doc.get(), "image"), "readout",
+                            cJSON_CreateNumber(1));
+  msg = error_of(print(doc.get()), "readout_type", &path);
+  expect_names(msg, path, {"image.readout"});
+}
+
+// in_proper_frame: u' = W - 1 - u (v' = H - 1 - v), the view's other coordinate and
+// everything else unchanged; the read-out recorded in flipped_from.
+TEST(DatasetRead, InProperFrameFlipsThePoints) {
+  const std::string path = temp_path("proper_frame.json");
+  write_file(path, print(base_doc().get()));
+  Dataset d = read_dataset(path);
+  std::remove(path.c_str());
+  const Dataset same = in_proper_frame(d);
+  EXPECT_EQ(same.flipped_from, Readout::Proper);
+  EXPECT_EQ(same.views[3].points[4].u, d.views[3].points[4].u);
+  for (Readout r : {Readout::MirroredU, Readout::MirroredV}) {
+    d.readout = r;
+    const Dataset p = in_proper_frame(d);
+    EXPECT_EQ(p.readout, Readout::Proper);
+    EXPECT_EQ(p.flipped_from, r);
+    for (std::size_t j = 0; j < d.views.size(); ++j)
+      for (std::size_t k = 0; k < d.views[j].points.size(); ++k) {
+        const ImagePoint &a = d.views[j].points[k], &b = p.views[j].points[k];
+        EXPECT_EQ(b.id, a.id);
+        EXPECT_EQ(b.u, r == Readout::MirroredU ? 99.0 - a.u : a.u);  // width 100
+        EXPECT_EQ(b.v, r == Readout::MirroredV ? 79.0 - a.v : a.v);  // height 80
+      }
+  }
+}
+
 // The per-view record of a plate dewarp (carm-detect --dewarp-plate) round-trips, and a
 // bad one is refused by field.
 TEST(DatasetRead, PlateDewarpRecordRoundTripsAndIsChecked) {
