@@ -525,6 +525,7 @@ Dataset detect_dataset(const std::vector<std::string>& images, const Phantom& ph
     require_geometry_all(images, ov);
   }
   Dataset d;
+  d.readout = run_readout(images, opt.readout ? &*opt.readout : nullptr, &d.warnings);
   d.dewarped = opt.dewarp;
   for (const DetectGeometry& g : geometry) d.dewarped |= g.plate_dewarp != nullptr;
   d.phantom = beads ? bead_points(*beads) : std::get<Board>(phantom).points;

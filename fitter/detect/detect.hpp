@@ -9,6 +9,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,10 @@ struct DetectOptions {
   // (a PNG; a DICOM file without (0018,1164)); 0 = none. The labeller needs it with the SID
   // for its nominal camera (volume_view.hpp).
   double pixel_pitch_mm = 0;
+  // The detector read-out (--readout; the dataset's image.readout): given, it beats the
+  // DICOM tags (a note when they disagree); not given, the tags decide (run_readout,
+  // imageio.hpp). The points stay as read out; carm-fit flips them.
+  std::optional<Readout> readout;
   // Throws std::invalid_argument naming the bad option.
   void validate() const;
 };

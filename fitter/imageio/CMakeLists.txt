@@ -5,5 +5,5 @@ add_library(carm_imageio STATIC imageio.cpp image_header.cpp image_folder.cpp ge
 add_library(carm::imageio ALIAS carm_imageio)
 target_include_directories(carm_imageio PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(carm_imageio PUBLIC cxx_std_17)
-target_link_libraries(carm_imageio PUBLIC opencv_core PRIVATE opencv_imgcodecs opencv_imgproc ZLIB::ZLIB carm_util carm_dataset
+target_link_libraries(carm_imageio PUBLIC opencv_core carm_geometry PRIVATE opencv_imgcodecs opencv_imgproc ZLIB::ZLIB carm_util carm_dataset
                       DCMTK::dcmdata DCMTK::dcmjpeg DCMTK::dcmjpls DCMTK::dcmimgle)

@@ -2,7 +2,10 @@
 // and SID are usable, from its tags or supplied values, and one message that names every
 // unusable tag by its state. A PNG, TIFF or PNM file has no tags: its message says so and
 // names no DICOM tag.
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <map>
 #include <string>
@@ -188,6 +191,93 @@ void require_geometry_all(const std::vector<std::string>& paths,
   for (int k = 0; k < 3; ++k)
     if (needed[k]) still.push_back(&all[k]);
   throw ImageError(msg + what_to_do(still, bad_spacing, "each image"));
+}
+
+namespace {
+
+constexpr const char* kFlipTag = "(0018,7034) FieldOfViewHorizontalFlip";
+constexpr const char* kRotationTag = "(0018,7032) FieldOfViewRotation";
+
+// One file's read-out from its tags, and the words that say where it came from. Throws
+// ImageError for a value carm cannot take.
+struct TagReadout {
+  Readout readout = Readout::Proper;
+  std::string source;  // "(0018,7034) FieldOfViewHorizontalFlip YES"; "" when no tag said
+};
+
+TagReadout readout_of_tags(const ImageMeta& m, const std::string& path) {
+  TagReadout r;
+  std::string flip = m.fov_flip;
+  std::transform(flip.begin(), flip.end(), flip.begin(),
+                 [](unsigned char c) { return char(std::toupper(c)); });
+  if (flip == "YES") {
+    r.readout = Readout::MirroredU;
+    r.source = std::string(kFlipTag) + " YES";
+  } else if (flip == "NO") {
+    r.source = std::string(kFlipTag) + " NO";
+  } else if (!flip.empty()) {
+    throw ImageError(path + ": " + kFlipTag + ": present but invalid: \"" + m.fov_flip +
+                     "\" (expected YES or NO); give the read-out with --readout " +
+                     "proper|mirrored-u|mirrored-v");
+  }
+  if (!m.fov_rotation.empty()) {
+    char* end = nullptr;
+    const double deg = std::strtod(m.fov_rotation.c_str(), &end);
+    const double turn = std::isfinite(deg) ? std::fmod(std::fmod(deg, 360.0) + 360.0, 360.0) : -1;
+    if (end == m.fov_rotation.c_str() || *end != '\0' || !(turn == 0 || turn == 180))
+      throw ImageError(
+          path + ": " + kRotationTag + ": \"" + m.fov_rotation +
+          "\" deg: carm takes an image turned by 0 or 180 deg only (a half turn, which the "
+          "fit absorbs); a quarter turn swaps the image axes, which no read-out declaration "
+          "expresses: export the images unrotated (the console's display rotation off)");
+    if (turn == 180) r.source += (r.source.empty() ? "" : ", ") + std::string(kRotationTag) + " 180";
+  }
+  return r;
+}
+
+}  // namespace
+
+Readout run_readout(const std::vector<std::string>& paths, const Readout* option,
+                    std::vector<std::string>* notes) {
+  // The first file of each read-out the tags declare, in order of appearance.
+  std::vector<std::pair<Readout, std::string>> first;  // read-out, "PATH (source)"
+  std::map<Readout, std::size_t> count;
+  for (const std::string& path : paths) {
+    if (!unsupported_reason(sniff_image_format(path)).empty()) continue;  // the reader says why
+    const ImageMeta m = header_of(path);
+    if (!m.is_dicom) continue;  // no tags: declares nothing
+    TagReadout t;
+    try {
+      t = readout_of_tags(m, path);
+    } catch (const ImageError& e) {
+      if (!option) throw;
+      if (notes) notes->push_back(std::string(e.what()) + " (ignored: --readout given)");
+      continue;
+    }
+    if (count[t.readout]++ == 0)
+      first.emplace_back(t.readout, path + " (" + (t.source.empty() ? "no flip tag" : t.source) + ")");
+  }
+  auto listing = [&] {
+    std::string s;
+    for (std::size_t k = 0; k < first.size(); ++k)
+      s += std::string(k ? "; " : "") + readout_name(first[k].first) + " in " +
+           std::to_string(count[first[k].first]) + " (first " + first[k].second + ")";
+    return s;
+  };
+  if (option) {
+    for (const auto& f : first)
+      if (f.first != *option && notes) {
+        notes->push_back(std::string("--readout ") + readout_name(*option) +
+                         " overrides the images' tags, which say: " + listing());
+        break;
+      }
+    return *option;
+  }
+  if (first.size() > 1)
+    throw ImageError("the images of this run disagree on the detector read-out: " + listing() +
+                     "; export every image alike, or give the read-out with --readout "
+                     "proper|mirrored-u|mirrored-v");
+  return first.empty() ? Readout::Proper : first[0].first;
 }
 
 std::string empty_spacing_warning(const std::vector<std::string>& paths, const std::string& tag,

@@ -106,6 +106,13 @@ TagReading read_number_tag(DcmItem* ds, const DcmTagKey& key, double lo, double 
   return r;
 }
 
+std::string trimmed(std::string t) {
+  const auto space = [](unsigned char c) { return std::isspace(c) || c == 0; };
+  while (!t.empty() && space(t.back())) t.pop_back();
+  while (!t.empty() && space(t.front())) t.erase(t.begin());
+  return t;
+}
+
 std::string get_string(DcmItem* ds, const DcmTagKey& key) {
   OFString s;
   if (!ds->findAndGetOFString(key, s).good()) return "";
@@ -176,6 +183,8 @@ ImageMeta meta_of(DcmDataset* ds, const std::string& path) {
   m.manufacturer = get_string(ds, DCM_Manufacturer);
   m.model = get_string(ds, DCM_ManufacturerModelName);
   m.photometric = get_string(ds, DCM_PhotometricInterpretation);
+  m.fov_flip = trimmed(get_string(ds, DCM_FieldOfViewHorizontalFlip));
+  m.fov_rotation = trimmed(get_string(ds, DCM_FieldOfViewRotation));
   return m;
 }
 

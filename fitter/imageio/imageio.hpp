@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "geometry/readout.hpp"
+
 namespace carm::fit {
 
 // Decoding limits, checked from the header before any pixel is decoded (PNG IHDR, TIFF
@@ -43,6 +45,9 @@ struct ImageMeta {
   TagReading alpha_tag, beta_tag, sid_tag, spacing_tag;
   std::string manufacturer, model;  // (0008,0070), (0008,1090)
   std::string photometric;          // (0028,0004), "" for non-DICOM files
+  // (0018,7034) Field of View Horizontal Flip and (0018,7032) Field of View Rotation, as
+  // found (trimmed; "" when missing or empty): the read-out they declare is run_readout's.
+  std::string fov_flip, fov_rotation;
   bool is_dicom = false;
   std::string format;               // "DICOM", "PNG", "TIFF", "PNM"; "" when not read
 };
@@ -122,6 +127,19 @@ void require_geometry(ImageMeta* meta, const std::string& path, const GeometryOv
 // (also for a DICOM file whose header cannot be read).
 void require_geometry_all(const std::vector<std::string>& paths,
                           const std::vector<GeometryOverride>& ov);
+
+// The detector read-out of a run (the dataset's image.readout, docs/dataset-format.md),
+// from the headers only. `option` (carm-detect / carm-fit --readout; null = not given)
+// beats the tags; a file whose tags say otherwise gets one note into *notes (may be null)
+// naming the tag and the first such file. Without it, each DICOM file's tags decide:
+// (0018,7034) FieldOfViewHorizontalFlip YES = mirrored-u, NO or absent = proper;
+// (0018,7032) FieldOfViewRotation 0 or absent as it is, 180 the same (a half turn, which
+// the fit's rotation absorbs), 90 or 270 (any other value) refused naming the tag, as is a
+// flip value other than YES / NO. Files without DICOM tags (PNG, TIFF, PNM) declare
+// nothing: proper unless the option says otherwise. Files that disagree are refused naming
+// the first of each read-out. Throws ImageError.
+Readout run_readout(const std::vector<std::string>& paths, const Readout* option,
+                    std::vector<std::string>* notes);
 
 // The one warning of a run for pitch tags that are present but empty (not an error: the
 // dataset then has no pixel pitch):

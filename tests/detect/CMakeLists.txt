@@ -8,6 +8,8 @@ target_link_libraries(detect_test PRIVATE carm_detect carm_imageio carm_xray_sim
 target_compile_definitions(detect_test PRIVATE CARM_SHARED_DIR="${CARM_SHARED_DIR}")
 gtest_discover_tests(detect_test DISCOVERY_TIMEOUT 30)
 add_test(NAME detect_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:carm-detect>)
+add_test(NAME detect_cli_readout
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_readout_test.sh $<TARGET_FILE_DIR:carm-detect>)
 add_executable(dewarp_test dewarp_test.cpp)
 target_link_libraries(dewarp_test PRIVATE carm_detect carm_xray_sim carm_sim carm_board GTest::gtest_main)
 gtest_discover_tests(dewarp_test DISCOVERY_TIMEOUT 30)

@@ -23,6 +23,10 @@ std::string detect_options_usage(int column) {
       {"--dewarp",
        {"image intensifier: fit and remove the distortion per view", "from the crossings "
         "(docs/detection.md); recorded in the output"}},
+      {"--readout R",
+       {"the detector's read-out: proper, mirrored-u (left-right) or", "mirrored-v (up-down); "
+        "default: DICOM (0018,7034) / (0018,7032),", "else proper. A planar board cannot tell: "
+        "declare it"}},
   };
   std::string out;
   for (const auto& [flag, lines] : rows) {
@@ -45,6 +49,17 @@ bool parse_detect_option(const std::vector<std::string>& args, std::size_t* i,
   }
   if (a == "--dewarp") {
     opt->dewarp = true;
+    return true;
+  }
+  if (a == "--readout") {
+    if (*i + 1 >= args.size())
+      throw DetectOptionError(a + " needs a value: proper, mirrored-u or mirrored-v");
+    const std::string& text = args[++*i];
+    Readout r;
+    if (!parse_readout(text, &r))
+      throw DetectOptionError(a + ": expected proper, mirrored-u or mirrored-v, got \"" + text +
+                              "\"");
+    opt->readout = r;
     return true;
   }
   if (a == "--jobs") {
