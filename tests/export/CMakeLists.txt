@@ -11,7 +11,8 @@ endif()
 if(Python3_Interpreter_FOUND AND TARGET carm-export AND TARGET carm-sim AND TARGET carm-fit
    AND TARGET carm-query AND TARGET carm-import-projtable)
   set(_dump ${PROJECT_SOURCE_DIR}/tools/carm_blob_dump.py)
-  foreach(case formats projtable_roundtrip bad_trajectory domain usage refused_outputs bad_model)
+  foreach(case formats projtable_roundtrip mirrored bad_trajectory domain usage refused_outputs
+               bad_model)
     add_test(NAME export_e2e_${case}
              COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/export_e2e.py ${case}
                      --bin $<TARGET_FILE_DIR:carm-export> --blob-dump ${_dump}

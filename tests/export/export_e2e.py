@@ -143,6 +143,58 @@ def case_projtable_roundtrip(env):
     print("projtable round trip through carm-import-projtable: max relative difference %.3g" % worst)
 
 
+def case_mirrored(env):
+    """A model of a detector read out mirrored in u (image.readout, blob 1.2): the simulated
+    dataset's points flipped, u' = W - 1 - u. carm-query's K has fx < 0; json and csv keep its
+    P; the projtable holds the camera of the images as read out (carm-query's P itself, as
+    CONRAD's Artis table), and carm-import-projtable gets the proper camera F P back."""
+    d = env.fresh("mirrored")
+    run([env.exe("carm-sim"), "-o", d, "--seed", "3", "--sid", "1000,1150", "--plate-series"],
+        expect=0)
+    data = json.load(open(os.path.join(d, "dataset.json")))
+    W = data["image"]["width"]
+    data["image"]["readout"] = "mirrored-u"
+    for v in data["views"]:
+        v["points"] = [[i, W - 1 - u, vv] for i, u, vv in v["points"]]
+    with open(os.path.join(d, "mirrored.json"), "w") as f:
+        json.dump(data, f)
+    blob = os.path.join(d, "model.carm")
+    run([env.exe("carm-fit"), os.path.join(d, "mirrored.json"), "-o", blob, "--model", "m3",
+         "--no-baselines", "--quiet"], expect=0)
+    dump = json.loads(run([sys.executable, BLOB_DUMP, blob, "--json"], expect=0).stdout)
+    check((dump["MODL"]["flags"] & 6) == 2 and dump["blob_version"] == "1.2",
+          "MODL flags %r, version %r" % (dump["MODL"]["flags"], dump["blob_version"]))
+    W, H, p = detector(blob)
+    answers = env.query_all(blob, READOUTS)
+    check(all(q["K"][0][0] < 0 for q in answers), "carm-query's fx is not negative")
+
+    out = os.path.join(d, "g.json")
+    export(env, blob, "json", out, "--grid", GRID)
+    doc = json.load(open(out))
+    check(doc["image"].get("readout") == "mirrored-u", "json image %r" % doc["image"])
+    check(all(v["P"] == q["P"] for v, q in zip(doc["views"], answers)), "json P is not carm-query's")
+
+    table = os.path.join(d, "export.txt")
+    export(env, blob, "projtable", table, "--grid", GRID)
+    as_read = max(rel_diff(q["P"], P) for (_, P), q in zip(read_projtable(table), answers))
+    check(as_read <= 1e-12, "projtable is not the read-out image's camera: %.3g" % as_read)
+    back = os.path.join(d, "back")
+    run([env.exe("carm-import-projtable"), table, "--out", back, "--stride", "1",
+         "--width", str(W), "--height", str(H), "--pixel-spacing", repr(p)], expect=0)
+    views = json.load(open(os.path.join(back, "truth.json")))["views"]
+    check(len(views) == len(READOUTS), "the importer kept %d of %d views" % (len(views), len(READOUTS)))
+    worst = max(rel_diff(unflip(q["P"], W), v["P"]) for q, v in zip(answers, views))
+    check(worst <= 1e-12, "round trip: the proper camera differs by %.3g relative" % worst)
+    for q, v in zip(answers, views):
+        check(abs(v["f_px"] / -q["K"][0][0] - 1) < 1e-9, "importer f %r vs carm -fx %r" % (v["f_px"], q["K"][0][0]))
+
+    out = os.path.join(d, "g.xml")
+    export(env, blob, "rtk", out, "--grid", GRID)
+    check("reads out mirrored in u" in open(out).read(), "rtk export does not say the read-out")
+    print("mirrored-u: projtable = carm-query's P within %.2g; round trip to the proper camera "
+          "within %.2g" % (as_read, worst))
+
+
 def expect_refusal(env, blob, d, args, code, words, out_name="out.csv"):
     out = os.path.join(d, out_name)
     r = export(env, blob, "csv", out, *args, expect=code)

@@ -50,6 +50,16 @@ std::string json_escaped(const std::string& s) {
   return o;
 }
 
+// What the projtable comment says about a model of a mirrored read-out.
+std::string readout_words(unsigned readout) {
+  if (readout == CARM_READOUT_MIRRORED_U)
+    return " (the model's detector reads out mirrored in u: these are its images as read out)";
+  if (readout == CARM_READOUT_MIRRORED_V)
+    return " (the model's detector reads out mirrored in v: these matrices are of its images "
+           "turned a half turn)";
+  return "";
+}
+
 }  // namespace
 
 std::string export_csv(const std::vector<ExportView>& views) {
@@ -71,7 +81,11 @@ std::string export_json(const std::vector<ExportView>& views, const ModelSummary
   o += " \"model\": \"" + json_escaped(model.path) + "\", \"model_kind\": \"" + model.kind + "\",\n";
   o += " \"image\": {\"width\": " + std::to_string(model.width) +
        ", \"height\": " + std::to_string(model.height) +
-       ", \"pixel_pitch_mm\": " + num(model.pixel_pitch_mm) + "},\n";
+       ", \"pixel_pitch_mm\": " + num(model.pixel_pitch_mm) +
+       (model.readout == CARM_READOUT_MIRRORED_U   ? ", \"readout\": \"mirrored-u\""
+        : model.readout == CARM_READOUT_MIRRORED_V ? ", \"readout\": \"mirrored-v\""
+                                                   : "") +
+       "},\n";
   o += " \"P\": \"world mm -> homogeneous px, centre of the top-left pixel at (0, 0), as "
        "carm-query\",\n \"views\": [";
   for (std::size_t i = 0; i < views.size(); ++i) {
@@ -90,12 +104,23 @@ std::string export_json(const std::vector<ExportView>& views, const ModelSummary
   return o;
 }
 
-void projtable_matrix(const carm_pose& pose, int width, double out[3][4]) {
+carm_pose proper_pose(const carm_pose& pose, unsigned readout, int width, int height) {
+  carm_pose p = pose;
+  const int row = readout == CARM_READOUT_MIRRORED_U ? 0 : readout == CARM_READOUT_MIRRORED_V ? 1 : -1;
+  if (row < 0) return p;
+  const double n = (row == 0 ? width : height) - 1.0;
+  for (int c = 0; c < 3; ++c) p.K[row][c] = n * pose.K[2][c] - pose.K[row][c];
+  for (int c = 0; c < 4; ++c) p.P[row][c] = n * pose.P[2][c] - pose.P[row][c];
+  return p;
+}
+
+void projtable_matrix(const carm_pose& pose, const ModelSummary& model, double out[3][4]) {
+  const carm_pose proper = proper_pose(pose, model.readout, model.width, model.height);
   // F * P with F = [[-1, 0, W - 1], [0, 1, 0], [0, 0, 1]] (tools/import_projtable flip_u).
   for (int c = 0; c < 4; ++c) {
-    out[0][c] = -pose.P[0][c] + (width - 1.0) * pose.P[2][c];
-    out[1][c] = pose.P[1][c];
-    out[2][c] = pose.P[2][c];
+    out[0][c] = -proper.P[0][c] + (model.width - 1.0) * proper.P[2][c];
+    out[1][c] = proper.P[1][c];
+    out[2][c] = proper.P[2][c];
   }
   const double depth_norm =
       std::sqrt(out[2][0] * out[2][0] + out[2][1] * out[2][1] + out[2][2] * out[2][2]);
@@ -111,12 +136,13 @@ std::string export_projtable(const std::vector<ExportView>& views, const ModelSu
   o += "# format: angle / entries of projection matrices\n";
   o += "# carm-export of " + model.path + " (" + model.kind + "), image " +
        std::to_string(model.width) + " x " + std::to_string(model.height) + " px at " +
-       num(model.pixel_pitch_mm) + " mm; mirrored in u (u' = W - 1 - u) as CONRAD's Artis table\n";
+       num(model.pixel_pitch_mm) + " mm; mirrored in u (u' = W - 1 - u) as CONRAD's Artis table" +
+       readout_words(model.readout) + "\n";
   o += std::to_string(views.size()) + "\n";
   for (std::size_t i = 0; i < views.size(); ++i) {
     const ExportView& v = views[i];
     double P[3][4];
-    projtable_matrix(v.pose, model.width, P);
+    projtable_matrix(v.pose, model, P);
     o += "\n@ " + std::to_string(i + 1) + "\n";
     o += num(v.readout.alpha_deg) + " " + num(v.readout.beta_deg) + "\n";
     for (int r = 0; r < 3; ++r) {
@@ -147,13 +173,22 @@ std::string export_rtk(const std::vector<ExportView>& views, const ModelSummary&
           ") mm;\n     or not flipped, with direction diag(1, -1) and origin (" + num(ox) + ", " +
           num(-oy) + ") mm. docs/export.md -->\n";
   std::string o;  // the projections
+  if (model.readout != CARM_READOUT_PROPER)
+    head += std::string("<!-- The model's detector reads out mirrored in ") +
+            (model.readout == CARM_READOUT_MIRRORED_U ? "u" : "v") +
+            ", which RTK's geometry cannot express: this is the proper camera, of the images "
+            "flipped " +
+            (model.readout == CARM_READOUT_MIRRORED_U ? "left to right (u' = W - 1 - u)"
+                                                      : "top to bottom (v' = H - 1 - v)") +
+            " before the flip above. docs/export.md -->\n";
   for (const ExportView& v : views) {
+    const carm_pose proper = proper_pose(v.pose, model.readout, model.width, model.height);
     double K[3][3], R[3][3], S[3];
     for (int i = 0; i < 3; ++i) {
-      S[i] = v.pose.source_w[i];
+      S[i] = proper.source_w[i];
       for (int j = 0; j < 3; ++j) {
-        K[i][j] = v.pose.K[i][j];
-        R[i][j] = v.pose.R[i][j];
+        K[i][j] = proper.K[i][j];
+        R[i][j] = proper.R[i][j];
       }
     }
     std::string approx;

@@ -197,6 +197,7 @@ int main(int argc, char** argv) {
   summary.width = static_cast<int>(info.image_width);
   summary.height = static_cast<int>(info.image_height);
   summary.pixel_pitch_mm = info.pixel_pitch_mm;
+  summary.readout = info.readout;
   std::string text;
   try {
     if (format == "csv") text = export_csv(views);
