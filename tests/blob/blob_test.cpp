@@ -242,6 +242,26 @@ TEST(Crc32, CheckValueOfTheSpec) {
   EXPECT_EQ(crc32(nullptr, 0), 0u);
 }
 
+// The read-out flags (1.2): kept by a round trip, version_minor 2 only when one is set
+// (bytes 10..11 of the header), and the same model with the bit clear keeps the minor of
+// its kind (1.0 / 1.1 bytes unchanged).
+TEST(RoundTrip, ReadoutFlagsAndTheirMinorVersion) {
+  for (ModelKind kind : {ModelKind::M1, ModelKind::M2, ModelKind::M3, ModelKind::PerView}) {
+    Model m = make_model(kind);
+    const std::vector<std::uint8_t> plain = encode_blob(m);
+    EXPECT_EQ(plain[10], 0) << model_kind_name(kind);
+    for (std::uint32_t bits : {kModelMirroredU, kModelMirroredV, kModelMirroredU | kModelDewarped}) {
+      m.flags = bits;
+      const std::vector<std::uint8_t> b = encode_blob(m);
+      EXPECT_EQ(b[10], 2) << model_kind_name(kind);
+      EXPECT_EQ(b[11], 0);
+      EXPECT_EQ(decode_blob(b).flags, bits);
+      EXPECT_EQ(readout_of_flags(bits),
+                bits & kModelMirroredU ? Readout::MirroredU : Readout::MirroredV);
+    }
+  }
+}
+
 TEST(RoundTrip, EveryKindIsBitExactAfterCanonicalisation) {
   for (ModelKind kind : kAllKinds) {
     SCOPED_TRACE(model_kind_name(kind));
@@ -401,7 +421,9 @@ TEST(Writer, RejectsBadModelsNamingTheField) {
   expect_write_rejected(m, "META.phantom");
 
   m = make_model(ModelKind::M2);
-  m.flags = 2;
+  m.flags = 8;  // bit 3: reserved (bits 1, 2 are the read-out, 1.2)
+  expect_write_rejected(m, "MODL.flags");
+  m.flags = kModelMirroredU | kModelMirroredV;  // a half turn: written as proper
   expect_write_rejected(m, "MODL.flags");
 
   m = make_model(ModelKind::M2);
@@ -468,7 +490,8 @@ TEST(Reader, RejectsBadFieldsAtTheirOffsets) {
   expect_rejected(edited([&](auto& b) { set_u32(b, meta + 4, 1); }), meta + 4,
                   "META.flags");  // critical bit
   expect_rejected(edited([&](auto& b) { set_u32(b, meta + 12, 1); }), meta + 12, "META.reserved");
-  expect_rejected(edited([&](auto& b) { set_u32(b, 24 + 16 + 4, 2); }), 24 + 16 + 4, "MODL.flags");
+  expect_rejected(edited([&](auto& b) { set_u32(b, 24 + 16 + 4, 8); }), 24 + 16 + 4, "MODL.flags");
+  expect_rejected(edited([&](auto& b) { set_u32(b, 24 + 16 + 4, 6); }), 24 + 16 + 4, "MODL.flags");
   expect_rejected(edited([&](auto& b) { set_u32(b, 24 + 16, 1); }), section_at(good, "PPOL"),
                   "tag");  // M1 + PPOL
   expect_rejected(edited([&](auto& b) { set_u32(b, 16, get_u32(b, 16) - 1); }), meta,

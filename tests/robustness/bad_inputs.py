@@ -1605,7 +1605,8 @@ def blob_corruptions():
            ("meta_size_wrong", lambda b, s: struct.pack_into("<I", b, s["META"][0] + 8,
                                                              s["META"][2] + 1), 1),
            ("model_kind_9", at_section("MODL", 0, "<I", 9), 1),
-           ("modl_flags_reserved", at_section("MODL", 4, "<I", 2), 1),
+           ("modl_flags_reserved", at_section("MODL", 4, "<I", 8), 1),
+           ("modl_flags_half_turn", at_section("MODL", 4, "<I", 6), 1),  # mirrored in u and v
            ("image_width_0", at_section("MODL", 8, "<I", 0), 1),
            ("image_width_70000", at_section("MODL", 8, "<I", 70000), 1),
            ("pixel_pitch_nan", at_section("MODL", 16, "<d", float("nan")), 1),

@@ -288,7 +288,7 @@ static void test_project_batch(void) {
   CHECK(carm_project_batch(&pose, W, H, (const carm_real(*)[3])pts, N, uv, in, st) ==
         CARM_ERR_BAD_POSE);
   pose.t[2] = 0;
-  pose.K[1][1] = -1;
+  pose.K[1][1] = 0; /* negative is a mirrored read-out (docs/runtime.md); 0 is no camera */
   CHECK(carm_project_batch(&pose, W, H, (const carm_real(*)[3])pts, N, uv, in, st) ==
         CARM_ERR_BAD_POSE);
   CHECK(in[0] == 9);
