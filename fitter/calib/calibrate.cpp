@@ -96,7 +96,7 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt) {
   return calibrate(data, opt, {}, nullptr);
 }
 
-FitResult calibrate(const Dataset& data, const FitOptions& opt, const std::vector<ModelKind>& kinds,
+FitResult calibrate(const Dataset& declared, const FitOptions& opt, const std::vector<ModelKind>& kinds,
                     std::vector<BaselineFit>* baselines) {
   for (ModelKind k : kinds)
     if (k != ModelKind::Dumay && k != ModelKind::PerView)
@@ -105,6 +105,9 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt, const std::vecto
   if (!kinds.empty() && !baselines) throw std::invalid_argument("calibrate: baselines is null");
   const auto t_start = std::chrono::steady_clock::now();
   opt.validate();
+  // A declared mirrored read-out: the points go into the proper frame before anything else,
+  // so that every check and the model see a proper camera (build_model records the flip).
+  const Dataset data = in_proper_frame(declared);
   if (data.phantom.empty()) throw FitError("the dataset has no phantom control points");
   if (const std::string why = degenerate_phantom_reason(data); !why.empty())
     throw FitError("phantom: " + why);
@@ -158,6 +161,10 @@ FitResult calibrate(const Dataset& data, const FitOptions& opt, const std::vecto
 
   check_blob_limits(data, kind, sid_main, opt.tolerances);
 
+  if (data.flipped_from != Readout::Proper)
+    ctx.note(std::string("read-out declared ") + readout_name(data.flipped_from) +
+             ": the points were flipped into the proper frame (u right, v down) for the fit; "
+             "the model records the read-out and evaluates to the image as read out");
   // A baseline's own kind has its own blob limits (its calibrate() would have refused).
   std::vector<BaselineRequest> requests;
   for (ModelKind k : kinds) {
