@@ -362,10 +362,11 @@ typedef struct carm_info {
   carm_model_kind kind;
   uint32_t version_minor;     /* of the blob loaded */
   uint32_t dewarped;          /* 1 when MODL flag bit 0 is set */
+  uint32_t image_width, image_height;
+  /* In what was padding before blob 1.2: every other field keeps its offset, and the size. */
   uint32_t readout;           /* CARM_READOUT_*: how the detector is read out (MODL flag
                                  bits 1, 2; blob 1.2). Mirrored: carm_eval's K and P map
                                  to the mirrored image, so K[0][0] (or K[1][1]) < 0 */
-  uint32_t image_width, image_height;
   double pixel_pitch_mm;
   double alpha_min_deg, alpha_max_deg, beta_min_deg, beta_max_deg, sid_min_mm, sid_max_mm;
   uint32_t n_views;           /* calibrated views listed in DOMN */
