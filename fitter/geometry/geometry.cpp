@@ -106,4 +106,46 @@ std::vector<Vec3> lattice_around(const Vec3& centre, double half_span_mm, int n)
   return pts;
 }
 
+namespace {
+
+// The similarity that moves the points' centroid to 0 and their mean distance to sqrt(D)
+// (Hartley); its scale is > 0, so it never changes the sign of a determinant.
+template <int D>
+Eigen::Matrix<double, D + 1, D + 1> hartley_normaliser(
+    const std::vector<Eigen::Matrix<double, D, 1>>& p) {
+  Eigen::Matrix<double, D, 1> c = Eigen::Matrix<double, D, 1>::Zero();
+  for (const auto& x : p) c += x;
+  c /= double(p.size());
+  double mean = 0;
+  for (const auto& x : p) mean += (x - c).norm();
+  mean /= double(p.size());
+  const double s = mean > 0 ? std::sqrt(double(D)) / mean : 1.0;
+  Eigen::Matrix<double, D + 1, D + 1> T = Eigen::Matrix<double, D + 1, D + 1>::Identity();
+  T.template topLeftCorner<D, D>() *= s;
+  T.template topRightCorner<D, 1>() = -s * c;
+  return T;
+}
+
+}  // namespace
+
+Mat34 linear_dlt(const std::vector<Vec3>& X, const std::vector<Eigen::Vector2d>& uv) {
+  if (X.size() != uv.size() || X.size() < 6)
+    throw std::invalid_argument("linear_dlt: needs as many pixels as points, at least 6");
+  const Eigen::Matrix3d T2 = hartley_normaliser<2>(uv);
+  const Eigen::Matrix4d T3 = hartley_normaliser<3>(X);
+  const int n = int(X.size());
+  Eigen::MatrixXd A(2 * n, 12);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::RowVector4d x = (T3 * X[i].homogeneous()).transpose();
+    const Eigen::Vector3d p = T2 * uv[i].homogeneous();  // p.z() = 1: T2 is a similarity
+    A.row(2 * i) << x, Eigen::RowVector4d::Zero(), -p.x() * x;
+    A.row(2 * i + 1) << Eigen::RowVector4d::Zero(), x, -p.y() * x;
+  }
+  const Eigen::Matrix<double, 12, 1> h =
+      Eigen::JacobiSVD<Eigen::MatrixXd>(A, Eigen::ComputeFullV).matrixV().col(11);
+  Mat34 Pn;
+  Pn << h.segment<4>(0).transpose(), h.segment<4>(4).transpose(), h.segment<4>(8).transpose();
+  return T2.inverse() * Pn * T3;
+}
+
 }  // namespace carm::fit

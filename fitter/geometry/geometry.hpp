@@ -57,6 +57,13 @@ struct Ray {
 };
 Ray central_ray(const Mat34& P);  // throws std::invalid_argument for a singular P
 
+// The linear (algebraic) DLT camera of world points X and their pixels uv, parallel, n >= 6,
+// after Hartley's normalisation of both (a similarity each, so that the equations are well
+// conditioned and a determinant's sign is kept): the null vector of the 2n x 12 system,
+// mapped back. Scale and sign arbitrary (|P| about 1 in the normalised frames); no
+// refinement. Points in one plane leave it undetermined: callers check for that first.
+Mat34 linear_dlt(const std::vector<Vec3>& X, const std::vector<Eigen::Vector2d>& uv);
+
 // The point nearest to all rays (least squares on the squared distances). A 1e-9
 // relative pull towards the world origin makes it defined when the rays are parallel
 // (one view): then it is the point of the rays' line nearest to the origin.

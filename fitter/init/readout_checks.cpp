@@ -1,7 +1,6 @@
 #include "init/readout_checks.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,24 +11,6 @@
 namespace carm::fit {
 
 namespace {
-
-// A similarity that moves the points' centroid to 0 and their mean distance to sqrt(D)
-// (Hartley's normalisation, which keeps the DLT well conditioned); scale > 0, so it never
-// changes the sign of a determinant.
-template <int D>
-Eigen::Matrix<double, D + 1, D + 1> normaliser(const std::vector<Eigen::Matrix<double, D, 1>>& p) {
-  Eigen::Matrix<double, D, 1> c = Eigen::Matrix<double, D, 1>::Zero();
-  for (const auto& x : p) c += x;
-  c /= double(p.size());
-  double mean = 0;
-  for (const auto& x : p) mean += (x - c).norm();
-  mean /= double(p.size());
-  const double s = mean > 0 ? std::sqrt(double(D)) / mean : 1.0;
-  Eigen::Matrix<double, D + 1, D + 1> T = Eigen::Matrix<double, D + 1, D + 1>::Identity();
-  T.template topLeftCorner<D, D>() *= s;
-  T.template topRightCorner<D, 1>() = -s * c;
-  return T;
-}
 
 // The sign of det(P[:, :3]) of the view's DLT camera with the points in front (w > 0):
 // +1 proper, -1 mirrored, 0 when the view cannot be judged.
@@ -48,20 +29,7 @@ int dlt_orientation(const Dataset& data, int view) {
   const Vec3 ev = Eigen::SelfAdjointEigenSolver<Mat3>(S).eigenvalues();  // ascending
   if (!(ev(2) > 0) || std::sqrt(std::max(0.0, ev(0)) / ev(2)) < kMinDepthSpreadRatio) return 0;
 
-  const Eigen::Matrix3d T2 = normaliser<2>(uv);
-  const Eigen::Matrix4d T3 = normaliser<3>(X);
-  Eigen::MatrixXd A(2 * n, 12);
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector4d Xh = T3 * X[i].homogeneous();
-    const Eigen::Vector3d xh = T2 * uv[i].homogeneous();
-    A.row(2 * i) << Xh.transpose(), Eigen::RowVector4d::Zero(), -xh.x() * Xh.transpose();
-    A.row(2 * i + 1) << Eigen::RowVector4d::Zero(), Xh.transpose(), -xh.y() * Xh.transpose();
-  }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-  const Eigen::Matrix<double, 12, 1> h = svd.matrixV().col(11);
-  Eigen::Matrix<double, 3, 4> Pn;
-  Pn << h.segment<4>(0).transpose(), h.segment<4>(4).transpose(), h.segment<4>(8).transpose();
-  Eigen::Matrix<double, 3, 4> P = T2.inverse() * Pn * T3;
+  Mat34 P = linear_dlt(X, uv);
   // The points are in front of the source: their depths must share one sign, made positive.
   int front = 0;
   for (const Vec3& x : X) front += P.row(2).dot(x.homogeneous()) > 0 ? 1 : -1;

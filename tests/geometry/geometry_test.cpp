@@ -97,6 +97,26 @@ TEST(Geometry, ProjectAndCentralRayOfAHandBuiltCamera) {
   EXPECT_THROW(central_ray(Mat34::Zero()), std::invalid_argument);
 }
 
+// The DLT of a hand-built camera's exact pixels of a 3-D lattice is that camera up to scale
+// and sign, a mirrored one (negative determinant) included; too few points are refused.
+TEST(Geometry, LinearDltRecoversAHandBuiltCameraUpToScale) {
+  const Vec3 C(5, 700, -3);
+  const std::vector<Vec3> X = lattice_around(Vec3(10, -20, 30), 100.0, 3);
+  Mat34 mirror = Mat34::Zero();  // u' = 1023 - u applied to the camera
+  mirror << -1, 0, 1023, 0, 0, 1, 0, 0, 0, 0, 1, 0;
+  for (const Mat34& truth :
+       {Mat34(hand_camera(C, 1)), Mat34(mirror.leftCols<3>() * hand_camera(C, 1))}) {
+    std::vector<Eigen::Vector2d> uv;
+    for (const Vec3& x : X) uv.push_back((truth * x.homogeneous()).hnormalized());
+    const Mat34 P = linear_dlt(X, uv);
+    const double scale = P.cwiseProduct(truth).sum() / truth.squaredNorm();  // least squares
+    EXPECT_LE(max_abs(P / scale - truth) / max_abs(truth), 1e-9);
+    EXPECT_GT(truth.leftCols<3>().determinant() * (P / scale).leftCols<3>().determinant(), 0);
+  }
+  EXPECT_THROW(linear_dlt(std::vector<Vec3>(5, Vec3::Zero()), std::vector<Eigen::Vector2d>(5)),
+               std::invalid_argument);
+}
+
 TEST(Geometry, RaysCentreAndLattice) {
   const Vec3 iso(1, 2, 3);
   std::vector<Ray> rays;

@@ -10,24 +10,6 @@ namespace carm::fit {
 
 namespace {
 
-// The similarity that moves the points' centroid to 0 and their mean distance to sqrt(dim)
-// (Hartley): the DLT's equations are then well conditioned.
-template <int Dim>
-Eigen::Matrix<double, Dim + 1, Dim + 1> normaliser(
-    const std::vector<Eigen::Matrix<double, Dim, 1>>& pts) {
-  Eigen::Matrix<double, Dim, 1> c = Eigen::Matrix<double, Dim, 1>::Zero();
-  for (const auto& p : pts) c += p;
-  c /= static_cast<double>(pts.size());
-  double d = 0;
-  for (const auto& p : pts) d += (p - c).norm();
-  d /= static_cast<double>(pts.size());
-  const double s = d > 0 ? std::sqrt(static_cast<double>(Dim)) / d : 1.0;
-  Eigen::Matrix<double, Dim + 1, Dim + 1> T = Eigen::Matrix<double, Dim + 1, Dim + 1>::Identity();
-  T.template topLeftCorner<Dim, Dim>() *= s;
-  T.template topRightCorner<Dim, 1>() = -s * c;
-  return T;
-}
-
 double cost_of(const Mat34& P, const std::vector<Vec3>& X, const std::vector<Eigen::Vector2d>& uv) {
   double c = 0;
   for (std::size_t i = 0; i < X.size(); ++i)
@@ -88,30 +70,18 @@ Mat34 dlt_camera(const std::vector<Vec3>& X, const std::vector<Eigen::Vector2d>&
   if (X.size() < 6)
     throw DltError("dlt_camera: " + std::to_string(X.size()) +
                    " points; a 3x4 camera needs at least 6");
-  const Eigen::Matrix4d T3 = normaliser<3>(X);
-  const Eigen::Matrix3d T2 = normaliser<2>(uv);
   {  // a plane (or a line) of points leaves the DLT's null space more than one-dimensional
+    Vec3 c = Vec3::Zero();
+    for (const Vec3& p : X) c += p;
+    c /= double(X.size());
     Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-    for (const Vec3& p : X) {
-      const Vec3 q = (T3 * p.homogeneous()).hnormalized();
-      S += q * q.transpose();
-    }
+    for (const Vec3& p : X) S += (p - c) * (p - c).transpose();
     const Eigen::Vector3d ev = Eigen::JacobiSVD<Eigen::Matrix3d>(S).singularValues();
     if (ev(2) < 1e-8 * ev(0))
       throw DltError("dlt_camera: the points lie in one plane; a planar phantom determines a "
                      "homography, not a 3x4 camera");
   }
-  Eigen::MatrixXd A(2 * X.size(), 12);
-  for (std::size_t i = 0; i < X.size(); ++i) {
-    const Eigen::RowVector4d x = (T3 * X[i].homogeneous()).transpose();
-    const Eigen::Vector2d p = (T2 * uv[i].homogeneous()).hnormalized();
-    A.row(2 * i) << x, Eigen::RowVector4d::Zero(), -p.x() * x;
-    A.row(2 * i + 1) << Eigen::RowVector4d::Zero(), x, -p.y() * x;
-  }
-  const Eigen::VectorXd h = Eigen::JacobiSVD<Eigen::MatrixXd>(A, Eigen::ComputeFullV).matrixV().col(11);
-  Mat34 Pn;
-  Pn << h.segment<4>(0).transpose(), h.segment<4>(4).transpose(), h.segment<4>(8).transpose();
-  const Mat34 P = T2.inverse() * Pn * T3;
+  const Mat34 P = linear_dlt(X, uv);
   if (!(std::abs(P(2, 3)) > 1e-12 * P.norm()))
     throw DltError("dlt_camera: the world origin lies in the camera's focal plane; the "
                    "P(2, 3) = 1 gauge needs it in front");
