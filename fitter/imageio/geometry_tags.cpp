@@ -242,6 +242,7 @@ Readout run_readout(const std::vector<std::string>& paths, const Readout* option
   // The first file of each read-out the tags declare, in order of appearance.
   std::vector<std::pair<Readout, std::string>> first;  // read-out, "PATH (source)"
   std::map<Readout, std::size_t> count;
+  std::map<Readout, bool> tagged;  // some file says it with a tag (not only by having none)
   for (const std::string& path : paths) {
     if (!unsupported_reason(sniff_image_format(path)).empty()) continue;  // the reader says why
     const ImageMeta m = header_of(path);
@@ -254,6 +255,7 @@ Readout run_readout(const std::vector<std::string>& paths, const Readout* option
       if (notes) notes->push_back(std::string(e.what()) + " (ignored: --readout given)");
       continue;
     }
+    tagged[t.readout] = tagged[t.readout] || !t.source.empty();
     if (count[t.readout]++ == 0)
       first.emplace_back(t.readout, path + " (" + (t.source.empty() ? "no flip tag" : t.source) + ")");
   }
@@ -266,7 +268,7 @@ Readout run_readout(const std::vector<std::string>& paths, const Readout* option
   };
   if (option) {
     for (const auto& f : first)
-      if (f.first != *option && notes) {
+      if (f.first != *option && tagged[f.first] && notes) {
         notes->push_back(std::string("--readout ") + readout_name(*option) +
                          " overrides the images' tags, which say: " + listing());
         break;

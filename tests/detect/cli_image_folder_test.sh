@@ -31,6 +31,33 @@ check_folder_run() {  # $1 = tool, $2 = its stderr file
 check_folder_run carm-fit "$tmp/fit.err"
 grep -q "\[3/3\]" "$tmp/fit.err" || fail "carm-fit did not detect 3 views"
 
+# The read-out declared on carm-fit's image input (images without a flip tag: no note about
+# tags) reaches the model: MODL flag bit 1, and carm_eval's P is F P of a proper camera, so
+# on the board's plane it projects like the proper fit of the same images (a planar board
+# cannot tell the two apart; docs/usage.md, "Mirrored read-outs").
+"$bin/carm-fit" "$tmp/in" -o "$tmp/mu.carm" --model m1 --no-baselines --readout mirrored-u \
+  >"$tmp/mu.out" 2>"$tmp/mu.err" || fail "carm-fit --readout mirrored-u: exit $? $(cat "$tmp/mu.err")"
+grep -q "read-out declared mirrored-u" "$tmp/mu.out" || fail "carm-fit did not note the read-out"
+! grep -q "overrides the images' tags" "$tmp/mu.err" || fail "a note about tags the images do not have"
+"$bin/carm-query" "$tmp/m.carm" --alpha 20 --beta -10 --sid 1000 >"$tmp/qp.json"
+"$bin/carm-query" "$tmp/mu.carm" --alpha 20 --beta -10 --sid 1000 >"$tmp/qu.json"
+python3 - "$tmp/mu.json" "$tmp/qp.json" "$tmp/qu.json" <<'PY' || fail "the mirrored-u model"
+import json, sys
+flags = json.load(open(sys.argv[1]))["MODL"]["flags"]
+assert flags == 2, f"MODL flags {flags}, expected 2 (bit 1: mirrored in u)"
+Pp, Pu = (json.loads(open(f).readline())["P"] for f in sys.argv[2:4])
+Ku = json.loads(open(sys.argv[3]).readline())["K"]
+assert Ku[0][0] < 0, f"K[0][0] = {Ku[0][0]}: a mirrored-u camera has fx < 0"
+def px(P, X):
+    h = [sum(P[r][c] * X[c] for c in range(3)) + P[r][3] for r in range(3)]
+    return h[0] / h[2], h[1] / h[2]
+worst = 0
+for X in [(x, y, 0.0) for x in (-60, 0, 60) for y in (-60, 0, 60)]:  # on the board's plane
+    (a, b), (c, d) = px(Pp, X), px(Pu, X)
+    worst = max(worst, abs(a - c), abs(b - d))
+assert worst < 0.5, f"on the board's plane the two fits differ by {worst:.3f} px"
+PY
+
 "$bin/carm-detect" "$tmp/in" -o "$tmp/det.json" >"$tmp/carm-detect.out" 2>"$tmp/det.err" ||
   fail "carm-detect on the folder: exit $? $(cat "$tmp/det.err")"
 check_folder_run carm-detect "$tmp/det.err"

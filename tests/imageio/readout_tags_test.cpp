@@ -100,7 +100,16 @@ TEST(RunReadout, OptionBeatsTheTagsWithANote) {
   EXPECT_TRUE(notes.empty());
   EXPECT_EQ(run_readout(run_of("ro_option_v", {{nullptr, nullptr}}), &mv, &notes),
             Readout::MirroredV);
-  ASSERT_EQ(notes.size(), 1u);  // absent tags say proper
+  EXPECT_TRUE(notes.empty());  // absent tags read as proper, but they declare nothing to override
+  // A tagged proper file beside an untagged one: the tag is overridden, and the note says so.
+  EXPECT_EQ(
+      run_readout(run_of("ro_option_v_tagged", {{nullptr, nullptr}, {"NO", nullptr}}), &mv, &notes),
+      Readout::MirroredV);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(
+      notes[0].find("--readout mirrored-v overrides the images' tags, which say: proper in 2"),
+      std::string::npos)
+      << notes[0];
 }
 
 TEST(RunReadout, FilesWithoutTagsDeclareNothing) {
