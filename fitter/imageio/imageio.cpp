@@ -2,6 +2,7 @@
 
 #include "dataset/physical_ranges.hpp"
 #include "imageio/image_header.hpp"
+#include "util/decimals.hpp"  // significant
 #include "util/file_io.hpp"
 #include "util/output_set.hpp"
 
@@ -61,10 +62,12 @@ std::string size_fields(const ImageMeta& m) {
          (m.frames > 1 ? " x " + tag_label(DCM_NumberOfFrames) : "");
 }
 
-std::string number_text(double v) {
-  std::ostringstream o;
-  o << v;
-  return o.str();
+// A DICOM value without its padding (spaces, and NULs).
+std::string trimmed(std::string t) {
+  const auto space = [](unsigned char c) { return std::isspace(c) || c == 0; };
+  while (!t.empty() && space(t.back())) t.pop_back();
+  while (!t.empty() && space(t.front())) t.erase(t.begin());
+  return t;
 }
 
 // A numeric acquisition tag, told apart: missing, present with no value, a value that is
@@ -84,10 +87,7 @@ TagReading read_number_tag(DcmItem* ds, const DcmTagKey& key, double lo, double 
     r.detail = "the value cannot be read";
     return r;
   }
-  std::string text(value.c_str());
-  const auto space = [](unsigned char c) { return std::isspace(c) || c == 0; };
-  while (!text.empty() && space(text.back())) text.pop_back();
-  while (!text.empty() && space(text.front())) text.erase(text.begin());
+  const std::string text = trimmed(value.c_str());
   if (text.empty()) return r;  // only padding: empty
   r.status = TagStatus::invalid;
   char* end = nullptr;
@@ -97,20 +97,13 @@ TagReading read_number_tag(DcmItem* ds, const DcmTagKey& key, double lo, double 
     return r;
   }
   if (v < lo || v > hi) {
-    r.detail = number_text(v) + " " + unit + " is outside [" + number_text(lo) + ", " +
-               number_text(hi) + "] " + unit;
+    r.detail = significant(v, 6) + " " + unit + " is outside [" + significant(lo, 6) + ", " +
+               significant(hi, 6) + "] " + unit;
     return r;
   }
   r.status = TagStatus::ok;
   *out = v;
   return r;
-}
-
-std::string trimmed(std::string t) {
-  const auto space = [](unsigned char c) { return std::isspace(c) || c == 0; };
-  while (!t.empty() && space(t.back())) t.pop_back();
-  while (!t.empty() && space(t.front())) t.erase(t.begin());
-  return t;
 }
 
 std::string get_string(DcmItem* ds, const DcmTagKey& key) {
@@ -145,9 +138,7 @@ ImageMeta meta_of(DcmDataset* ds, const std::string& path) {
     // Integer String: one positive integer; anything else would silently become 1 frame.
     OFString text;
     ds->findAndGetOFString(DCM_NumberOfFrames, text);
-    std::string t(text.c_str());
-    while (!t.empty() && std::isspace((unsigned char)t.back())) t.pop_back();
-    while (!t.empty() && std::isspace((unsigned char)t.front())) t.erase(t.begin());
+    const std::string t = trimmed(text.c_str());  // c_str(): no NUL inside
     char* end = nullptr;
     const long n = t.empty() ? 0 : std::strtol(t.c_str(), &end, 10);
     if (t.empty())
