@@ -222,14 +222,14 @@ EvalStatus reference_eval(const Model& m, double alpha_deg, double beta_deg, dou
   pose.source_w = -pose.R.transpose() * pose.t;
   const Mat3 F = readout_flip(readout_of_flags(m.flags), static_cast<int>(m.image_width),
                               static_cast<int>(m.image_height));
-  const Mat3 K_proper = pose.K;  // the detector centre below is the proper camera's
   // The detector lies at depth fx * pitch; its centre pixel back-projected to that depth.
   const double z = fx * m.pixel_pitch_mm;
   const double uc = 0.5 * (m.image_width - 1.0), vc = 0.5 * (m.image_height - 1.0);
   const double yn = (vc - v0) / fy, xn = (uc - u0 - fv.skew * yn) / fx;
   const Vec3 centre_cam(xn * z, yn * z, z);
   pose.detector_centre_w = pose.R.transpose() * (centre_cam - pose.t);
-  pose.K = F * K_proper;
+  // K and P of the image as read out; R, t, source and detector centre stay the proper ones.
+  pose.K = F * pose.K;  // an Eigen product: evaluated into a temporary, no aliasing
   pose.P = F * pose.P;
 
   if (alpha_deg < d.alpha_min_deg || alpha_deg > d.alpha_max_deg || beta_deg < d.beta_min_deg ||
